@@ -1,0 +1,27 @@
+/* Counter-based random numbers: every draw is a pure function of
+ * (seed, stream, index), so results do not depend on thread count or on the
+ * order in which work is scheduled, and a resumed run needs only the seed
+ * and the step to continue the same sequence. */
+#ifndef DN_RNG_H
+#define DN_RNG_H
+#include <stdint.h>
+
+/* 64-bit mix of (seed, stream, index). */
+uint64_t rng_bits(uint64_t seed, uint64_t stream, uint64_t index);
+/* Uniform in [0, 1). */
+double rng_uniform(uint64_t seed, uint64_t stream, uint64_t index);
+/* Standard normal (Box-Muller on two derived uniforms). */
+double rng_normal(uint64_t seed, uint64_t stream, uint64_t index);
+
+/* Streams used by the program; combine with the step as stream = base + step
+ * so that each step has its own numbers. */
+enum {
+    RNG_STREAM_INIT = 1,               /* parameter initialisation */
+    RNG_STREAM_SHUFFLE = 2,            /* pixel-pool shuffle, + epoch */
+    RNG_STREAM_JITTER = 0x100000000ull,  /* DSK input jitter, + step */
+    RNG_STREAM_PERTURB = 0x200000000ull, /* stratified sampling, + step */
+    RNG_STREAM_NOISE = 0x300000000ull,   /* raw density noise, + step */
+    RNG_STREAM_PDF = 0x400000000ull      /* importance sampling, + step */
+};
+
+#endif

@@ -1,0 +1,63 @@
+/* Training/rendering configuration in the configargparse format of the
+ * published code. Field names are the config keys. */
+#ifndef DN_CONFIG_H
+#define DN_CONFIG_H
+#include <stdio.h>
+#include "../core/err.h"
+
+#define CFG_STR 512
+
+typedef struct {
+    char config[CFG_STR];      /* path of the config file read, "" if none */
+    char expname[CFG_STR], basedir[CFG_STR], datadir[CFG_STR], dataset_type[CFG_STR];
+    int factor;                /* 0 = none given */
+    int llffhold;
+    int N_rand, N_samples, N_importance, N_iters;
+    double lrate; int lrate_decay;
+    int netdepth, netwidth, netdepth_fine, netwidth_fine;
+    int multires, multires_views, i_embed;
+    int use_viewdirs;
+    double raw_noise_std, perturb;
+    char rgb_activate[CFG_STR], sigma_activate[CFG_STR];
+    int no_ndc, lindisp, spherify, white_bkgd;
+    int chunk, netchunk;
+    int no_reload; char ft_path[CFG_STR];
+    char kernel_type[CFG_STR];            /* deformablesparsekernel | none */
+    int kernel_ptnum, kernel_hwindow;
+    double kernel_random_hwindow;
+    char kernel_random_mode[CFG_STR];
+    int kernel_img_embed, kernel_rand_embed, kernel_spatial_embed, kernel_depth_embed;
+    int kernel_num_hidden, kernel_num_wide, kernel_shortcut;
+    int kernel_spatialvariant_trans, kernel_global_trans, kernel_isglobal;
+    double kernel_pattern_init_radius;
+    int kernel_start_iter;
+    double kernel_align_weight;
+    long long align_start_iter, align_end_iter;
+    char tone_mapping_type[CFG_STR];      /* none | gamma | learn */
+    int render_rmnearplane;
+    double render_focuspoint_scale, render_radius_scale;
+    int render_factor;
+    int i_print, i_weights, i_testset, i_video;
+    long long seed;
+    /* ours */
+    char backbone[CFG_STR];               /* mlp (published) */
+    int threads;                          /* 0 = all cores */
+} Config;
+
+/* The published defaults (option_deblurnerf.py), plus ours. */
+void config_defaults(Config *c);
+/* Reads a config file: `key = value`, `key: value`, `key value`, a bare `flag`
+ * (true), `flag = True/False`, `#`/`;` comments (whole-line, or inline after
+ * whitespace). Unknown keys and bad values fail naming file:line. Keys used only
+ * by the PyTorch code are accepted; a note for each is printed to `notes` if non-NULL. */
+int config_load_file(Config *c, const char *path, FILE *notes, DnErr *err);
+/* Sets one key from text; `where` names the source for errors (e.g. "--N_iters"). */
+int config_set(Config *c, const char *key, const char *value, const char *where, FILE *notes, DnErr *err);
+/* Whether key is a boolean flag (so `--flag` needs no value on the command line). */
+int config_key_is_flag(const char *key);
+/* Checks values against each other and their ranges (positive sizes, known enum strings, ...). */
+int config_validate(const Config *c, DnErr *err);
+/* Writes every key as `key = value`, loadable by config_load_file. */
+void config_write(const Config *c, FILE *f);
+
+#endif

@@ -1,0 +1,26 @@
+# Each test is a plain executable. Tests named test64_* link the double build
+# (float64 golden cases, finite differences); test32_* the float build.
+set(DN_GOLDEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/golden)
+file(GLOB T64 CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test64_*.c)
+file(GLOB T32 CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test32_*.c)
+foreach(src ${T64})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src} testutil.c)
+  target_link_libraries(${name} PRIVATE dn64)
+  target_compile_definitions(${name} PRIVATE DN_GOLDEN_DIR="${DN_GOLDEN_DIR}" DN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endforeach()
+foreach(src ${T32})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src} testutil.c)
+  target_link_libraries(${name} PRIVATE dn32)
+  target_compile_definitions(${name} PRIVATE DN_GOLDEN_DIR="${DN_GOLDEN_DIR}" DN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endforeach()
+# Command-line tests (shell scripts run against the built binary).
+file(GLOB TSH CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli_*.sh)
+foreach(src ${TSH})
+  get_filename_component(name ${src} NAME_WE)
+  add_test(NAME ${name} COMMAND bash ${src} $<TARGET_FILE:deblur-nerf> ${PROJECT_SOURCE_DIR}
+           WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endforeach()
