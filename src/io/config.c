@@ -1,1 +1,497 @@
-/* stub: being written */
+/* Config files in the format of configargparse's DefaultConfigFileParser, with
+ * the keys, types and defaults of the published option_deblurnerf.py. */
+#include "config.h"
+#include <ctype.h>
+#include <errno.h>
+#include <limits.h>
+#include <math.h>
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef enum { K_INT, K_LL, K_DBL, K_STR, K_FLAG } Kind;
+
+typedef struct {
+    const char *key;
+    Kind kind;
+    long off;                    /* offset in Config, -1: accepted but not stored */
+    const char *def;             /* default, as config text */
+    const char *const *choices;  /* NULL-terminated enum values, or NULL */
+    const char *ignored;         /* if non-NULL: reason it has no effect here (printed as a note) */
+} Key;
+
+#define F(field) ((long)offsetof(Config, field))
+#define NONE (-1L)
+
+static const char *const E_KERNEL[] = {"deformablesparsekernel", "none", NULL};
+static const char *const E_TONE[] = {"none", "gamma", "learn", NULL};
+static const char *const E_RGB[] = {"sigmoid", "exp", "none", NULL};
+static const char *const E_SIGMA[] = {"relu", "exp", "softplus", NULL};
+/* The published train() exits with "Unknown dataset type" for anything but llff. */
+static const char *const E_DATASET[] = {"llff", NULL};
+static const char *const E_RANDMODE[] = {"input", "output", NULL};
+static const char *const E_BACKBONE[] = {"mlp", "hash", NULL};
+static const char *const E_SPARSITY[] = {"tv", "normalize", "robust", NULL}; /* argparse choices */
+
+static const char PYTORCH[] = "is used only by the PyTorch code; ignored";
+static const char OTHERDATA[] = "applies only to blender/deepvoxels data in the PyTorch code; ignored";
+static const char UNUSEDLOSS[] =
+    "has no effect in the published code (only the align loss is ever produced); ignored";
+static const char OTHERKERNEL[] = "is not used by the deformablesparsekernel model; ignored";
+static const char RENDERMODE[] = "selects a PyTorch render-only mode; ignored (use the render command)";
+
+static const Key KEYS[] = {
+    {"expname", K_STR, F(expname), "", NULL, NULL},           /* published: None */
+    {"basedir", K_STR, F(basedir), "./logs/", NULL, NULL},
+    {"datadir", K_STR, F(datadir), "", NULL, NULL},           /* published: required */
+    {"datadownsample", K_DBL, NONE, "-1", NULL, PYTORCH},     /* > 0 is rejected, see set_key */
+    {"tbdir", K_STR, NONE, "", NULL, PYTORCH},
+    {"num_gpu", K_INT, NONE, "1", NULL, PYTORCH},
+    {"torch_hub_dir", K_STR, NONE, "", NULL, PYTORCH},
+    {"netdepth", K_INT, F(netdepth), "8", NULL, NULL},
+    {"netwidth", K_INT, F(netwidth), "256", NULL, NULL},
+    {"netdepth_fine", K_INT, F(netdepth_fine), "8", NULL, NULL},
+    {"netwidth_fine", K_INT, F(netwidth_fine), "256", NULL, NULL},
+    {"N_rand", K_INT, F(N_rand), "4096", NULL, NULL},
+    {"lrate", K_DBL, F(lrate), "5e-4", NULL, NULL},
+    {"lrate_decay", K_INT, F(lrate_decay), "250", NULL, NULL},
+    {"chunk", K_INT, F(chunk), "32768", NULL, NULL},
+    {"netchunk", K_INT, F(netchunk), "65536", NULL, "is a PyTorch memory setting; stored but ignored"},
+    {"no_reload", K_FLAG, F(no_reload), "False", NULL, NULL},
+    {"ft_path", K_STR, F(ft_path), "", NULL, NULL},           /* published: None */
+    {"N_iters", K_INT, F(N_iters), "50000", NULL, NULL},
+    {"N_samples", K_INT, F(N_samples), "64", NULL, NULL},
+    {"N_importance", K_INT, F(N_importance), "0", NULL, NULL},
+    {"perturb", K_DBL, F(perturb), "1.", NULL, NULL},
+    {"use_viewdirs", K_FLAG, F(use_viewdirs), "False", NULL, NULL},
+    {"i_embed", K_INT, F(i_embed), "0", NULL, NULL},
+    {"multires", K_INT, F(multires), "10", NULL, NULL},
+    {"multires_views", K_INT, F(multires_views), "4", NULL, NULL},
+    {"raw_noise_std", K_DBL, F(raw_noise_std), "0.", NULL, NULL},
+    {"rgb_activate", K_STR, F(rgb_activate), "sigmoid", E_RGB, NULL},
+    {"sigma_activate", K_STR, F(sigma_activate), "relu", E_SIGMA, NULL},
+    /* Deviation: the published default 'kernel' makes train() raise
+     * "kernel_type kernel not recognized"; "none" is the plain NeRF it can run. */
+    {"kernel_type", K_STR, F(kernel_type), "none", E_KERNEL, NULL},
+    {"kernel_isglobal", K_FLAG, F(kernel_isglobal), "False", NULL, NULL},
+    {"kernel_start_iter", K_INT, F(kernel_start_iter), "0", NULL, NULL},
+    {"kernel_ptnum", K_INT, F(kernel_ptnum), "5", NULL, NULL},
+    {"kernel_random_hwindow", K_DBL, F(kernel_random_hwindow), "0.25", NULL, NULL},
+    {"kernel_img_embed", K_INT, F(kernel_img_embed), "32", NULL, NULL},
+    {"kernel_rand_dim", K_INT, NONE, "2", NULL, OTHERKERNEL},
+    {"kernel_rand_embed", K_INT, F(kernel_rand_embed), "3", NULL, NULL},
+    {"kernel_rand_mode", K_STR, NONE, "float", NULL, OTHERKERNEL},
+    {"kernel_random_mode", K_STR, F(kernel_random_mode), "input", E_RANDMODE, NULL},
+    {"kernel_spatial_embed", K_INT, F(kernel_spatial_embed), "0", NULL, NULL},
+    {"kernel_depth_embed", K_INT, F(kernel_depth_embed), "0", NULL, NULL},
+    {"kernel_hwindow", K_INT, F(kernel_hwindow), "10", NULL, NULL},
+    {"kernel_pattern_init_radius", K_DBL, F(kernel_pattern_init_radius), "0.1", NULL, NULL},
+    {"kernel_num_hidden", K_INT, F(kernel_num_hidden), "3", NULL, NULL},
+    {"kernel_num_wide", K_INT, F(kernel_num_wide), "64", NULL, NULL},
+    {"kernel_shortcut", K_FLAG, F(kernel_shortcut), "False", NULL, NULL},
+    /* Declared int with default 1e10 in the published code: long long, and
+     * float notation is accepted when the value is integral. */
+    {"align_start_iter", K_LL, F(align_start_iter), "0", NULL, NULL},
+    {"align_end_iter", K_LL, F(align_end_iter), "10000000000", NULL, NULL},
+    {"kernel_align_weight", K_DBL, F(kernel_align_weight), "0", NULL, NULL},
+    {"prior_start_iter", K_LL, NONE, "0", NULL, UNUSEDLOSS},
+    {"prior_end_iter", K_LL, NONE, "10000000000", NULL, UNUSEDLOSS},
+    {"kernel_prior_weight", K_DBL, NONE, "0", NULL, UNUSEDLOSS},
+    {"sparsity_start_iter", K_LL, NONE, "0", NULL, UNUSEDLOSS},
+    {"sparsity_end_iter", K_LL, NONE, "10000000000", NULL, UNUSEDLOSS},
+    {"kernel_sparsity_type", K_STR, NONE, "tv", E_SPARSITY, UNUSEDLOSS},
+    {"kernel_sparsity_weight", K_DBL, NONE, "0", NULL, UNUSEDLOSS},
+    {"kernel_spatialvariant_trans", K_FLAG, F(kernel_spatialvariant_trans), "False", NULL, NULL},
+    {"kernel_global_trans", K_FLAG, F(kernel_global_trans), "False", NULL, NULL},
+    {"tone_mapping_type", K_STR, F(tone_mapping_type), "none", E_TONE, NULL},
+    {"render_only", K_FLAG, NONE, "False", NULL, RENDERMODE},
+    {"render_test", K_FLAG, NONE, "False", NULL, RENDERMODE},
+    {"render_multipoints", K_FLAG, NONE, "False", NULL, RENDERMODE},
+    {"render_rmnearplane", K_INT, F(render_rmnearplane), "0", NULL, NULL},
+    {"render_focuspoint_scale", K_DBL, F(render_focuspoint_scale), "1.", NULL, NULL},
+    {"render_radius_scale", K_DBL, F(render_radius_scale), "1.", NULL, NULL},
+    {"render_factor", K_INT, F(render_factor), "0", NULL, NULL},
+    {"render_epi", K_FLAG, NONE, "False", NULL, RENDERMODE},
+    /* Deviation: published default None; 0 means "not given" (full-size images/). */
+    {"factor", K_INT, F(factor), "0", NULL, NULL},
+    {"no_ndc", K_FLAG, F(no_ndc), "False", NULL, NULL},
+    {"lindisp", K_FLAG, F(lindisp), "False", NULL, NULL},
+    {"spherify", K_FLAG, F(spherify), "False", NULL, NULL},
+    {"llffhold", K_INT, F(llffhold), "8", NULL, NULL},
+    {"precrop_iters", K_INT, NONE, "0", NULL, OTHERDATA},
+    {"precrop_frac", K_DBL, NONE, ".5", NULL, OTHERDATA},
+    {"dataset_type", K_STR, F(dataset_type), "llff", E_DATASET, NULL},
+    {"testskip", K_INT, NONE, "8", NULL, OTHERDATA},
+    {"shape", K_STR, NONE, "greek", NULL, OTHERDATA},
+    {"white_bkgd", K_FLAG, F(white_bkgd), "False", NULL, NULL},
+    {"half_res", K_FLAG, NONE, "False", NULL, OTHERDATA},
+    {"i_print", K_INT, F(i_print), "200", NULL, NULL},
+    {"i_tensorboard", K_INT, NONE, "200", NULL, PYTORCH},
+    {"i_weights", K_INT, F(i_weights), "20000", NULL, NULL},
+    {"i_testset", K_INT, F(i_testset), "20000", NULL, NULL},
+    {"i_video", K_INT, F(i_video), "20000", NULL, NULL},
+    {"plenoxel", K_FLAG, NONE, "False", NULL, PYTORCH}, /* True is rejected, see set_key */
+    /* Ours (not in the published code). */
+    {"seed", K_LL, F(seed), "0", NULL, NULL},
+    {"backbone", K_STR, F(backbone), "mlp", E_BACKBONE, NULL},
+    {"threads", K_INT, F(threads), "0", NULL, NULL},
+};
+#define NKEYS (sizeof KEYS / sizeof KEYS[0])
+
+static const Key *find_key(const char *key) {
+    for (size_t i = 0; i < NKEYS; i++)
+        if (strcmp(KEYS[i].key, key) == 0) return &KEYS[i];
+    return NULL;
+}
+
+int config_key_is_flag(const char *key) {
+    if (key[0] == '-' && key[1] == '-') key += 2;
+    const Key *k = find_key(key);
+    return k && k->kind == K_FLAG;
+}
+
+/* ---- value parsing (Python int()/float() and configargparse's flag words) ---- */
+
+static int parse_int_text(const char *s, long long *v) {
+    const char *p = s;
+    if (*p == '+' || *p == '-') p++;
+    if (!isdigit((unsigned char)*p)) return -1;
+    while (isdigit((unsigned char)*p)) p++;
+    if (*p) return -1;
+    errno = 0;
+    *v = strtoll(s, NULL, 10);
+    return errno == ERANGE ? -1 : 0;
+}
+
+static int parse_double_text(const char *s, double *v) {
+    if (!*s || strpbrk(s, "xX")) return -1; /* strtod reads hex; Python float() does not */
+    if (isspace((unsigned char)*s)) return -1;
+    char *end;
+    errno = 0;
+    *v = strtod(s, &end);
+    if (*end || end == s) return -1;
+    if (errno == ERANGE && fabs(*v) > 1.0) return -1; /* overflow; Python gives inf, we refuse */
+    return 0;
+}
+
+/* Integer, or float notation with an integral value (align_end_iter = 1e10). */
+static int parse_ll_text(const char *s, long long *v) {
+    if (parse_int_text(s, v) == 0) return 0;
+    double d;
+    if (parse_double_text(s, &d) != 0 || !isfinite(d) || d != floor(d) || fabs(d) > 9.2e18) return -1;
+    *v = (long long)d;
+    return 0;
+}
+
+static int ieq(const char *a, const char *b) {
+    for (; *a && *b; a++, b++)
+        if (tolower((unsigned char)*a) != tolower((unsigned char)*b)) return 0;
+    return *a == *b;
+}
+
+static int parse_flag_text(const char *s, int *v) {
+    static const char *const yes[] = {"true", "yes", "on", "1"}, *const no[] = {"false", "no", "off", "0"};
+    for (int i = 0; i < 4; i++) {
+        if (ieq(s, yes[i])) { *v = 1; return 0; }
+        if (ieq(s, no[i])) { *v = 0; return 0; }
+    }
+    return -1;
+}
+
+static void choices_text(const char *const *ch, char *buf, size_t cap) {
+    size_t n = 0;
+    buf[0] = 0;
+    for (int i = 0; ch[i]; i++) n += (size_t)snprintf(buf + n, n < cap ? cap - n : 0, "%s%s", i ? ", " : "", ch[i]);
+}
+
+static int in_choices(const char *const *ch, const char *s) {
+    for (int i = 0; ch[i]; i++)
+        if (strcmp(ch[i], s) == 0) return 1;
+    return 0;
+}
+
+/* Sets k from text. Returns 0, or -1 with the error in err. */
+static int set_key(Config *c, const Key *k, const char *value, const char *where, FILE *notes, DnErr *err) {
+    char *base = (char *)c;
+    long long ll = 0;
+    double d = 0;
+    int flag = 0;
+    switch (k->kind) {
+    case K_INT:
+        if (parse_int_text(value, &ll) != 0 || ll < INT_MIN || ll > INT_MAX)
+            return dn_fail(err, "%s: bad value '%s' for %s (expected an integer)", where, value, k->key);
+        if (k->off >= 0) *(int *)(base + k->off) = (int)ll;
+        break;
+    case K_LL:
+        if (parse_ll_text(value, &ll) != 0)
+            return dn_fail(err, "%s: bad value '%s' for %s (expected an integer)", where, value, k->key);
+        if (k->off >= 0) *(long long *)(base + k->off) = ll;
+        break;
+    case K_DBL:
+        if (parse_double_text(value, &d) != 0)
+            return dn_fail(err, "%s: bad value '%s' for %s (expected a number)", where, value, k->key);
+        if (k->off >= 0) *(double *)(base + k->off) = d;
+        break;
+    case K_FLAG:
+        if (parse_flag_text(value, &flag) != 0)
+            return dn_fail(err, "%s: bad value '%s' for %s (expected true/false, yes/no, on/off or 1/0)", where,
+                           value, k->key);
+        if (k->off >= 0) *(int *)(base + k->off) = flag;
+        break;
+    case K_STR:
+        if (k->choices && !in_choices(k->choices, value)) {
+            char buf[256];
+            choices_text(k->choices, buf, sizeof buf);
+            return dn_fail(err, "%s: bad value '%s' for %s (expected one of: %s)", where, value, k->key, buf);
+        }
+        if (strlen(value) >= CFG_STR)
+            return dn_fail(err, "%s: value for %s is too long (at most %d characters)", where, k->key, CFG_STR - 1);
+        if (k->off >= 0) strcpy(base + k->off, value);
+        break;
+    }
+    /* Accepted keys that would change the published training if set: refuse
+     * rather than silently train something else. */
+    if (strcmp(k->key, "datadownsample") == 0 && d > 0)
+        return dn_fail(err, "%s: datadownsample = %s is not supported (training-image resizing is not implemented; use factor)",
+                       where, value);
+    if (strcmp(k->key, "plenoxel") == 0 && flag)
+        return dn_fail(err, "%s: plenoxel is not supported (the Plenoxel backbone is not implemented)", where);
+    if (k->ignored && notes) fprintf(notes, "%s: note: '%s' %s\n", where, k->key, k->ignored);
+    return 0;
+}
+
+int config_set(Config *c, const char *key, const char *value, const char *where, FILE *notes, DnErr *err) {
+    if (key[0] == '-' && key[1] == '-') key += 2; /* configargparse accepts both spellings */
+    if (strcmp(key, "config") == 0) {
+        if (strlen(value) >= CFG_STR) return dn_fail(err, "%s: config path too long", where);
+        strcpy(c->config, value);
+        return 0;
+    }
+    const Key *k = find_key(key);
+    if (!k) return dn_fail(err, "%s: unknown key '%s'", where, key);
+    return set_key(c, k, value, where, notes, err);
+}
+
+void config_defaults(Config *c) {
+    memset(c, 0, sizeof *c);
+    for (size_t i = 0; i < NKEYS; i++) set_key(c, &KEYS[i], KEYS[i].def, "default", NULL, NULL);
+}
+
+/* ---- file parsing ---- */
+
+static int is_ws(char ch) { return ch == ' ' || ch == '\t' || ch == '\r' || ch == '\n' || ch == '\f' || ch == '\v'; }
+
+/* Splits one stripped, non-comment line into key and value, as configargparse's
+ * DefaultConfigFileParser regex does: key up to whitespace or one of ":=;#";
+ * separator '=', ':' or whitespace; value optionally quoted; an inline comment
+ * starts at whitespace followed by '#' or ';'. A key with no separator and no
+ * value is a bare flag ("true"); `key =` gives "". Returns -1 if there is no key. */
+static int split_line(char *line, char **key, char **value, int *bare) {
+    static char truestr[] = "true";
+    char *p = line;
+    *key = p;
+    while (*p && !is_ws(*p) && !strchr(":=;#", *p)) p++;
+    if (p == line) return -1;
+    char *kend = p;
+    while (is_ws(*p)) p++;
+    int explicit_sep = 0;
+    if (*p == '=' || *p == ':') {
+        explicit_sep = 1;
+        p++;
+        while (is_ws(*p)) p++;
+    } else if (*p && p == kend) {
+        return -1; /* e.g. "key;x" or "key#x" */
+    }
+    *kend = 0;
+    *bare = 0;
+    /* A comment right where the value would start (e.g. "flag  # c" or "key = # c"). */
+    if ((*p == '#' || *p == ';') && is_ws(p[-1])) *p = 0;
+    if (!*p) {
+        *bare = !explicit_sep;
+        *value = explicit_sep ? p : truestr;
+        return 0;
+    }
+    if (*p == '\'' || *p == '"') {
+        /* Quoted: the first matching quote after which only blanks or a comment follow. */
+        char q = *p;
+        for (char *e = strchr(p + 1, q); e; e = strchr(e + 1, q)) {
+            char *r = e + 1;
+            while (is_ws(*r)) r++;
+            if (!*r || ((*r == '#' || *r == ';') && r > e + 1)) {
+                *e = 0;
+                *value = p + 1;
+                return 0;
+            }
+        }
+    }
+    char *v = p, *end = p;
+    for (; *end; end++)
+        if ((*end == '#' || *end == ';') && end > v && is_ws(end[-1])) break;
+    *end = 0;
+    while (end > v && is_ws(end[-1])) *--end = 0;
+    *value = v;
+    return 0;
+}
+
+int config_load_file(Config *c, const char *path, FILE *notes, DnErr *err) {
+    FILE *f = fopen(path, "r");
+    if (!f) return dn_fail(err, "%s: cannot open: %s", path, strerror(errno));
+    char *line = NULL;
+    size_t cap = 0;
+    ssize_t len;
+    int lineno = 0, rc = 0;
+    while ((len = getline(&line, &cap, f)) >= 0) {
+        lineno++;
+        char where[CFG_STR + 32];
+        snprintf(where, sizeof where, "%s:%d", path, lineno);
+        if ((size_t)len != strlen(line)) {
+            rc = dn_fail(err, "%s: NUL byte in line", where);
+            break;
+        }
+        char *s = line;
+        while (is_ws(*s)) s++;
+        char *e = s + strlen(s);
+        while (e > s && is_ws(e[-1])) *--e = 0;
+        if (!*s || *s == '#' || *s == ';' || *s == '[' || strncmp(s, "---", 3) == 0) continue;
+        char *key, *value;
+        int bare;
+        if (split_line(s, &key, &value, &bare) != 0) {
+            rc = dn_fail(err, "%s: cannot parse line '%s'", where, s);
+            break;
+        }
+        if (key[0] == '-' && key[1] == '-') key += 2;
+        if (strcmp(key, "config") == 0) {
+            rc = dn_fail(err, "%s: 'config' cannot be set inside a config file", where);
+            break;
+        }
+        const Key *k = find_key(key);
+        if (!k) {
+            rc = dn_fail(err, "%s: unknown key '%s'", where, key);
+            break;
+        }
+        if (bare && k->kind != K_FLAG) {
+            rc = dn_fail(err, "%s: %s needs a value", where, key);
+            break;
+        }
+        if (set_key(c, k, value, where, notes, err) != 0) {
+            rc = -1;
+            break;
+        }
+    }
+    if (rc == 0 && ferror(f)) rc = dn_fail(err, "%s: read error", path);
+    free(line);
+    fclose(f);
+    if (rc == 0) {
+        if (strlen(path) >= CFG_STR) return dn_fail(err, "%s: config path too long", path);
+        strcpy(c->config, path);
+    }
+    return rc;
+}
+
+/* ---- validation ---- */
+
+int config_validate(const Config *c, DnErr *err) {
+    const char *src = c->config[0] ? c->config : "config";
+    char buf[256];
+    for (size_t i = 0; i < NKEYS; i++) {
+        const Key *k = &KEYS[i];
+        if (k->kind != K_STR || !k->choices || k->off < 0) continue;
+        const char *v = (const char *)c + k->off;
+        if (!in_choices(k->choices, v)) {
+            choices_text(k->choices, buf, sizeof buf);
+            return dn_fail(err, "%s: bad value '%s' for %s (expected one of: %s)", src, v, k->key, buf);
+        }
+    }
+#define NEED(cond, ...) \
+    do { if (!(cond)) return dn_fail(err, __VA_ARGS__); } while (0)
+    NEED(c->datadir[0], "%s: datadir is not set", src);
+    NEED(c->expname[0], "%s: expname is not set", src);
+    NEED(c->basedir[0], "%s: basedir is empty", src);
+    NEED(c->N_rand > 0, "%s: N_rand must be positive (got %d)", src, c->N_rand);
+    NEED(c->N_samples > 0, "%s: N_samples must be positive (got %d)", src, c->N_samples);
+    NEED(c->N_importance >= 0, "%s: N_importance must be >= 0 (got %d)", src, c->N_importance);
+    NEED(c->N_iters > 0, "%s: N_iters must be positive (got %d)", src, c->N_iters);
+    NEED(c->netdepth >= 1 && c->netdepth <= 16, "%s: netdepth must be in [1, 16] (got %d)", src, c->netdepth);
+    NEED(c->netdepth_fine >= 1 && c->netdepth_fine <= 16, "%s: netdepth_fine must be in [1, 16] (got %d)", src,
+         c->netdepth_fine);
+    NEED(c->netwidth > 0, "%s: netwidth must be positive (got %d)", src, c->netwidth);
+    NEED(c->netwidth_fine > 0, "%s: netwidth_fine must be positive (got %d)", src, c->netwidth_fine);
+    NEED(c->lrate > 0 && isfinite(c->lrate), "%s: lrate must be positive (got %g)", src, c->lrate);
+    /* decay_steps = lrate_decay * 1000 divides the step in the published schedule. */
+    NEED(c->lrate_decay > 0, "%s: lrate_decay must be positive (got %d)", src, c->lrate_decay);
+    NEED(c->multires >= 0, "%s: multires must be >= 0 (got %d)", src, c->multires);
+    NEED(c->multires_views >= 0, "%s: multires_views must be >= 0 (got %d)", src, c->multires_views);
+    /* The published -1 (identity embedding) is not implemented by the model. */
+    NEED(c->i_embed == 0, "%s: i_embed = %d is not supported (only 0, the positional encoding)", src, c->i_embed);
+    NEED(c->perturb >= 0 && isfinite(c->perturb), "%s: perturb must be >= 0 (got %g)", src, c->perturb);
+    NEED(c->raw_noise_std >= 0 && isfinite(c->raw_noise_std), "%s: raw_noise_std must be >= 0 (got %g)", src,
+         c->raw_noise_std);
+    NEED(c->chunk > 0, "%s: chunk must be positive (got %d)", src, c->chunk);
+    NEED(c->netchunk > 0, "%s: netchunk must be positive (got %d)", src, c->netchunk);
+    NEED(c->factor >= 0, "%s: factor must be >= 0 (0 = full size) (got %d)", src, c->factor);
+    NEED(c->llffhold >= 0, "%s: llffhold must be >= 0 (got %d)", src, c->llffhold);
+    NEED(c->render_factor >= 0, "%s: render_factor must be >= 0 (got %d)", src, c->render_factor);
+    NEED(c->render_rmnearplane >= 0, "%s: render_rmnearplane must be >= 0 (got %d)", src, c->render_rmnearplane);
+    NEED(c->i_print > 0 && c->i_weights > 0 && c->i_testset > 0 && c->i_video > 0,
+         "%s: i_print, i_weights, i_testset and i_video must be positive", src);
+    NEED(c->seed >= 0, "%s: seed must be >= 0 (got %lld)", src, c->seed);
+    NEED(c->threads >= 0, "%s: threads must be >= 0 (0 = all cores) (got %d)", src, c->threads);
+    if (strcmp(c->kernel_type, "deformablesparsekernel") == 0) {
+        NEED(c->kernel_ptnum >= 1, "%s: kernel_ptnum must be >= 1 (got %d)", src, c->kernel_ptnum);
+        NEED(c->kernel_hwindow > 0, "%s: kernel_hwindow must be positive (got %d)", src, c->kernel_hwindow);
+        NEED(c->kernel_num_hidden >= 1 && c->kernel_num_hidden <= 8, "%s: kernel_num_hidden must be in [1, 8] (got %d)",
+             src, c->kernel_num_hidden);
+        NEED(c->kernel_num_wide > 0, "%s: kernel_num_wide must be positive (got %d)", src, c->kernel_num_wide);
+        NEED(c->kernel_img_embed >= 0 && c->kernel_rand_embed >= 0 && c->kernel_spatial_embed >= 0 &&
+                 c->kernel_depth_embed >= 0,
+             "%s: kernel_img_embed, kernel_rand_embed, kernel_spatial_embed and kernel_depth_embed must be >= 0", src);
+        NEED(c->kernel_random_hwindow >= 0, "%s: kernel_random_hwindow must be >= 0 (got %g)", src,
+             c->kernel_random_hwindow);
+        NEED(c->kernel_pattern_init_radius >= 0, "%s: kernel_pattern_init_radius must be >= 0 (got %g)", src,
+             c->kernel_pattern_init_radius);
+        NEED(c->kernel_align_weight >= 0, "%s: kernel_align_weight must be >= 0 (got %g)", src, c->kernel_align_weight);
+        NEED(c->kernel_start_iter >= 0, "%s: kernel_start_iter must be >= 0 (got %d)", src, c->kernel_start_iter);
+        /* DSKnet.forward raises NotImplementedError for this combination. */
+        NEED(!(strcmp(c->kernel_random_mode, "output") == 0 && c->kernel_random_hwindow > 0),
+             "%s: kernel_random_mode = output is not implemented in the published code (with kernel_random_hwindow > 0)",
+             src);
+    }
+#undef NEED
+    return 0;
+}
+
+/* ---- writing ---- */
+
+static void write_str(FILE *f, const char *key, const char *v) {
+    /* Quote when the reader would otherwise cut or strip the value. */
+    int quote = v[0] == '\'' || v[0] == '"' || (v[0] && (is_ws(v[0]) || is_ws(v[strlen(v) - 1])));
+    for (const char *p = v; *p && !quote; p++)
+        if ((*p == '#' || *p == ';') && p > v && is_ws(p[-1])) quote = 1;
+    if (quote) fprintf(f, "%s = %c%s%c\n", key, strchr(v, '"') ? '\'' : '"', v, strchr(v, '"') ? '\'' : '"');
+    else fprintf(f, "%s = %s\n", key, v);
+}
+
+static void write_double(FILE *f, const char *key, double v) {
+    char buf[64];
+    for (int prec = 15; prec <= 17; prec++) {
+        snprintf(buf, sizeof buf, "%.*g", prec, v);
+        if (strtod(buf, NULL) == v) break;
+    }
+    fprintf(f, "%s = %s\n", key, buf);
+}
+
+void config_write(const Config *c, FILE *f) {
+    const char *base = (const char *)c;
+    for (size_t i = 0; i < NKEYS; i++) {
+        const Key *k = &KEYS[i];
+        if (k->off < 0) continue; /* not stored: nothing to write */
+        const void *p = base + k->off;
+        switch (k->kind) {
+        case K_INT: fprintf(f, "%s = %d\n", k->key, *(const int *)p); break;
+        case K_LL: fprintf(f, "%s = %lld\n", k->key, *(const long long *)p); break;
+        case K_DBL: write_double(f, k->key, *(const double *)p); break;
+        case K_FLAG: fprintf(f, "%s = %s\n", k->key, *(const int *)p ? "True" : "False"); break;
+        case K_STR: write_str(f, k->key, (const char *)p); break;
+        }
+    }
+}

@@ -51,4 +51,9 @@ void dsk_forward(const Dsk *d, const real *P, const DskBatch *b, const real *jit
 void dsk_backward(const Dsk *d, const real *P, real *G, const DskBatch *b, const real *act,
                   const real *drays, const real *dweight, real dalign);
 
+/* Tests only (double build): round the float32-parameter path (tanh(pattern_pos), scaling,
+ * in_embed PE) to float as the published float64 model does; off by default. No effect in
+ * the float build. */
+void dsk_emulate_f32_params(int on);
+
 #endif

@@ -19,7 +19,7 @@ void tonemap_init(const Tonemap *t, real *P, unsigned long long seed, unsigned l
 size_t tonemap_act_floats(const Tonemap *t, int n);
 /* y = T(x) for n scalars; act keeps what backward needs (may be NULL for none/gamma). */
 void tonemap_forward(const Tonemap *t, const real *P, const real *x, int n, real *act, real *y);
-/* dx = dy * T'(x) (overwrites); accumulates parameter gradients into G (learn). */
+/* dx = dy * T'(x) (overwrites; dx may alias dy, not x); accumulates parameter gradients into G (learn). */
 void tonemap_backward(const Tonemap *t, const real *P, real *G, const real *x, int n,
                       const real *act, const real *dy, real *dx);
 

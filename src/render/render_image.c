@@ -1,0 +1,29 @@
+#include "render_image.h"
+#include <stdlib.h>
+#include "rays.h"
+
+void render_image(const RenderSetup *s, const Tonemap *tm, const real *P, RenderWork *work, const real *c2w,
+                  const double *K, int H, int W, float *rgb, float *depth) {
+    const int R = work->R;
+    const long npix = (long)H * W;
+    real o[3 * 256], d[3 * 256];
+    const int R2 = R < 256 ? R : 256;
+    real *tm_act = malloc(sizeof(real) * (tonemap_act_floats(tm, 3 * 256) + 1));
+    for (long p0 = 0; p0 < npix; p0 += R2) {
+        int nr = npix - p0 < R2 ? (int)(npix - p0) : R2;
+        for (int i = 0; i < nr; i++) {
+            long p = p0 + i;
+            ray_for_pixel(c2w, K, (real)(p % W) + (real)0.5, (real)(p / W) + (real)0.5, o + 3 * i, d + 3 * i);
+        }
+        render_forward(s, P, work, nr, o, d, NULL);
+        const real *lin = render_final_rgb(s, work);
+        real y[3 * 256];
+        tonemap_forward(tm, P, lin, nr * 3, tm_act, y);
+        for (int i = 0; i < nr * 3; i++) rgb[p0 * 3 + i] = (float)y[i];
+        if (depth) {
+            const real *dp = render_final_depth(s, work);
+            for (int i = 0; i < nr; i++) depth[p0 + i] = (float)dp[i];
+        }
+    }
+    free(tm_act);
+}

@@ -1,0 +1,54 @@
+/* torch.optim.Adam (single-tensor form of torch 1.x) element by element.
+ * Bias corrections and the step size are Python floats (double) in torch and
+ * are rounded to the tensor type when used as scalars, as here. */
+#include "adam.h"
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+int adam_init(Adam *a, size_t n) {
+    memset(a, 0, sizeof *a);
+    a->beta1 = 0.9;
+    a->beta2 = 0.999;
+    a->eps = 1e-8;
+    a->n = n;
+    a->m = calloc(n ? n : 1, sizeof(real));
+    a->v = calloc(n ? n : 1, sizeof(real));
+    if (!a->m || !a->v) {
+        adam_free(a);
+        return -1;
+    }
+    return 0;
+}
+
+void adam_step(Adam *a, real *params, const real *grads, double lr) {
+    a->t++;
+    const double bc1 = 1.0 - pow(a->beta1, (double)a->t);
+    const double bc2 = 1.0 - pow(a->beta2, (double)a->t);
+    const real b1 = (real)a->beta1, omb1 = (real)(1.0 - a->beta1);
+    const real b2 = (real)a->beta2, omb2 = (real)(1.0 - a->beta2);
+    const real neg_step = (real)(-(lr / bc1));
+    const real bc2_sqrt = (real)sqrt(bc2);
+    const real eps = (real)a->eps;
+    real *m = a->m, *v = a->v;
+    const size_t n = a->n;
+#pragma omp parallel for simd schedule(static) if (n > 65536)
+    for (size_t i = 0; i < n; i++) {
+        const real g = grads[i];
+        m[i] = m[i] * b1 + g * omb1;           /* exp_avg.mul_(b1).add_(g, alpha=1-b1) */
+        v[i] = v[i] * b2 + (g * g) * omb2;     /* exp_avg_sq.mul_(b2).addcmul_(g, g, 1-b2) */
+        const real denom = (real)sqrt(v[i]) / bc2_sqrt + eps;
+        params[i] += neg_step * (m[i] / denom); /* addcdiv_(m, denom, value=-step_size) */
+    }
+}
+
+void adam_free(Adam *a) {
+    free(a->m);
+    free(a->v);
+    a->m = a->v = NULL;
+    a->n = 0;
+}
+
+double lr_schedule(double lrate, int lrate_decay, long long step) {
+    return lrate * pow(0.1, (double)step / ((double)lrate_decay * 1000.0));
+}

@@ -1,0 +1,39 @@
+/* An experiment: the config, its scene, its model and its output folder
+ * basedir/expname, shared by `train` and `render`. */
+#ifndef DN_EXPERIMENT_H
+#define DN_EXPERIMENT_H
+#include "../data/llff.h"
+#include "../io/config.h"
+#include "model.h"
+#include "step.h"
+
+typedef struct {
+    Config cfg;
+    Scene scene;
+    Model model;
+    real *poses;      /* n x 12, the scene's camera-to-world in `real` */
+    double K[9];
+    char dir[2048];   /* basedir/expname */
+} Experiment;
+
+/* Loads the scene (images too when load_images) and builds the model (params
+ * zero; call model_init_params or load a checkpoint). */
+int experiment_open(Experiment *e, const Config *c, int load_images, DnErr *err);
+void experiment_close(Experiment *e);
+Cameras experiment_cameras(const Experiment *e);
+
+/* Renders n views (3x4 poses, double) with the test settings into outdir as
+ * NNN.png (+ NNN_depth.png if depth); if rgb_out is non-NULL, keeps the colour
+ * of each view (n x H x W x 3). Returns 0 or -1. */
+int experiment_render_views(Experiment *e, const double *poses, int n, const char *outdir, int save_depth,
+                            float *rgb_out, int quiet, DnErr *err);
+
+/* Renders the held-out views, writes outdir/NNN.png and appends the metrics to
+ * dir/test_metrics.txt and writes dir/test_metrics.json; prints the table. */
+int experiment_eval_test(Experiment *e, long long iter, const char *outdir, double *mean_psnr, double *mean_ssim,
+                         DnErr *err);
+
+/* mkdir -p. */
+int make_dirs(const char *path, DnErr *err);
+
+#endif

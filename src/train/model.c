@@ -1,0 +1,106 @@
+#include "model.h"
+#include <string.h>
+#include "../core/rng.h"
+#include "../model/embed.h"
+
+static int parse_rgb_act(const char *s, RgbAct *a) {
+    if (!strcmp(s, "sigmoid")) *a = RGB_ACT_SIGMOID;
+    else if (!strcmp(s, "exp")) *a = RGB_ACT_EXP;
+    else if (!strcmp(s, "none")) *a = RGB_ACT_NONE;
+    else return -1;
+    return 0;
+}
+
+static int parse_sigma_act(const char *s, SigmaAct *a) {
+    if (!strcmp(s, "relu")) *a = SIGMA_ACT_RELU;
+    else if (!strcmp(s, "exp")) *a = SIGMA_ACT_EXP;
+    else if (!strcmp(s, "softplus")) *a = SIGMA_ACT_SOFTPLUS;
+    else return -1;
+    return 0;
+}
+
+int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
+    memset(m, 0, sizeof *m);
+    params_init(&m->ps);
+    m->has_dsk = strcmp(c->kernel_type, "deformablesparsekernel") == 0;
+    m->has_fine = c->N_importance > 0;
+    if (m->has_dsk) {
+        Dsk *d = &m->dsk;
+        d->num_img = sc->num_img;
+        d->num_pt = c->kernel_ptnum;
+        d->hwindow = c->kernel_hwindow;
+        d->random_hwindow = c->kernel_random_hwindow;
+        d->init_radius = c->kernel_pattern_init_radius;
+        d->in_embed = c->kernel_rand_embed;
+        d->img_embed = c->kernel_img_embed;
+        d->spatial_embed = c->kernel_spatial_embed;
+        d->num_hidden = c->kernel_num_hidden;
+        d->num_wide = c->kernel_num_wide;
+        d->shortcut = c->kernel_shortcut;
+        d->sv_trans = c->kernel_spatialvariant_trans;
+        d->global_trans = c->kernel_global_trans;
+        d->isglobal = c->kernel_isglobal;
+        if (c->kernel_depth_embed > 0)
+            return dn_fail(err, "%s: kernel_depth_embed > 0 is not supported (deprecated in the published code)",
+                           c->config[0] ? c->config : "config");
+        dsk_register(d, &m->ps, "kernelsnet");
+    }
+    int in_ch = embed_dim(3, c->multires);
+    int in_ch_views = c->use_viewdirs ? embed_dim(3, c->multires_views) : 0;
+    nerf_mlp_register(&m->coarse, &m->ps, "mlp_coarse", c->netdepth, c->netwidth, in_ch, in_ch_views,
+                      c->use_viewdirs);
+    if (m->has_fine)
+        nerf_mlp_register(&m->fine, &m->ps, "mlp_fine", c->netdepth_fine, c->netwidth_fine, in_ch, in_ch_views,
+                          c->use_viewdirs);
+    TonemapType tt = !strcmp(c->tone_mapping_type, "gamma") ? TONEMAP_GAMMA
+                     : !strcmp(c->tone_mapping_type, "learn") ? TONEMAP_LEARN
+                                                              : TONEMAP_NONE;
+    tonemap_register(&m->tm, &m->ps, tt);
+    if (params_alloc(&m->ps) != 0) return dn_fail(err, "out of memory allocating %zu parameters", m->ps.total);
+
+    RenderSetup *r = &m->rs;
+    r->coarse = &m->coarse;
+    r->fine = m->has_fine ? &m->fine : NULL;
+    r->N_samples = c->N_samples;
+    r->N_importance = m->has_fine ? c->N_importance : 0;
+    r->multires = c->multires;
+    r->multires_views = c->multires_views;
+    r->use_viewdirs = c->use_viewdirs;
+    r->ndc = !c->no_ndc;
+    r->H = sc->H;
+    r->W = sc->W;
+    r->focal = sc->focal;
+    r->near = r->ndc ? 0.0 : sc->near;
+    r->far = r->ndc ? 1.0 : sc->far;
+    r->lindisp = c->lindisp;
+    if (parse_rgb_act(c->rgb_activate, &r->vol.rgb_act) || parse_sigma_act(c->sigma_activate, &r->vol.sigma_act))
+        return dn_fail(err, "bad rgb_activate/sigma_activate");
+    r->vol.white_bkgd = c->white_bkgd;
+    r->vol.rmnear = 0;
+    r->perturb = c->perturb > 0;
+    r->raw_noise_std = c->raw_noise_std;
+    m->kernel_start_iter = c->kernel_start_iter;
+    m->align_weight = c->kernel_align_weight;
+    m->align_start_iter = c->align_start_iter;
+    m->align_end_iter = c->align_end_iter;
+    m->render_rmnearplane = c->render_rmnearplane;
+    return 0;
+}
+
+void model_init_params(Model *m, uint64_t seed) {
+    real *P = m->ps.data;
+    if (m->has_dsk) dsk_init(&m->dsk, P, seed, RNG_STREAM_INIT * 1000 + 300);
+    nerf_mlp_init(&m->coarse, P, seed, RNG_STREAM_INIT * 1000 + 100);
+    if (m->has_fine) nerf_mlp_init(&m->fine, P, seed, RNG_STREAM_INIT * 1000 + 200);
+    tonemap_init(&m->tm, P, seed, RNG_STREAM_INIT * 1000 + 400);
+}
+
+void model_free(Model *m) { params_free(&m->ps); }
+
+RenderSetup model_test_setup(const Model *m) {
+    RenderSetup r = m->rs;
+    r.perturb = 0;
+    r.raw_noise_std = 0;
+    r.vol.rmnear = m->render_rmnearplane > 0 ? (real)(m->render_rmnearplane / 128.0) : 0;
+    return r;
+}

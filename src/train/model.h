@@ -1,0 +1,42 @@
+/* The whole trainable model of a run: NeRF MLPs (coarse, fine), the DSK, the
+ * tone mapping, all in one ParamSet, built from a Config. */
+#ifndef DN_MODEL_H
+#define DN_MODEL_H
+#include <stdint.h>
+#include "../core/err.h"
+#include "../core/params.h"
+#include "../io/config.h"
+#include "../model/dsk.h"
+#include "../model/nerf_mlp.h"
+#include "../model/tonemap.h"
+#include "../render/render_rays.h"
+
+typedef struct {
+    ParamSet ps;
+    NerfMlp coarse, fine;
+    int has_fine;
+    Dsk dsk;
+    int has_dsk;
+    Tonemap tm;
+    RenderSetup rs;        /* training settings; rs.coarse/fine point into this struct: do not copy */
+    int kernel_start_iter; /* iteration (1-based, as published) from which the DSK is used */
+    double align_weight;
+    long long align_start_iter, align_end_iter;
+    int render_rmnearplane;
+} Model;
+
+/* Scene facts the model needs: views, image size, focal, sampling bounds. */
+typedef struct {
+    int num_img;
+    double H, W, focal;
+    double near, far; /* used when no_ndc */
+} ModelScene;
+
+int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err);
+/* Initialises every parameter from the seed (PyTorch's init rules, our RNG). */
+void model_init_params(Model *m, uint64_t seed);
+void model_free(Model *m);
+/* The settings for rendering test views: no jitter, no noise, rmnearplane. */
+RenderSetup model_test_setup(const Model *m);
+
+#endif

@@ -1,0 +1,189 @@
+#include "step.h"
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include "../core/rng.h"
+#include "../render/rays.h"
+
+static real *alloc_real(size_t n) {
+    real *p = aligned_alloc(64, ((n ? n : 1) * sizeof(real) + 63) & ~(size_t)63);
+    if (p) memset(p, 0, (n ? n : 1) * sizeof(real));
+    return p;
+}
+
+int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
+    memset(w, 0, sizeof *w);
+    int P = m->has_dsk ? m->dsk.num_pt : 1;
+    int spr = m->rs.N_samples + m->rs.N_importance;
+    int rays = netchunk / spr;
+    if (rays < P) rays = P;
+    w->Bmax = Bmax;
+    w->P = P;
+    w->px_chunk = rays / P;
+    if (w->px_chunk > Bmax) w->px_chunk = Bmax;
+    int R = w->px_chunk * P;
+    if (render_work_alloc(&w->rw, &m->rs, R, 1) != 0) return -1;
+    size_t BP = (size_t)Bmax * P, C3 = (size_t)w->px_chunk * 3;
+#define A(f, n) if (!(w->f = alloc_real(n))) goto fail
+    if (m->has_dsk) {
+        A(dsk_act, dsk_act_floats(&m->dsk, Bmax));
+        A(rays, BP * 6); A(kw, BP); A(drays, BP * 6); A(dkw, BP); A(jitter, BP * 2);
+    }
+    A(o, (size_t)R * 3); A(d, (size_t)R * 3); A(drgb_f, (size_t)R * 3); A(drgb_c, (size_t)R * 3); A(d_o, (size_t)R * 3); A(d_d, (size_t)R * 3);
+    A(lin, C3); A(lin0, C3); A(y, C3); A(y0, C3); A(dy, C3); A(dy0, C3); A(dlin, C3); A(dlin0, C3);
+    A(tm_act, tonemap_act_floats(&m->tm, (int)C3)); A(tm_act0, tonemap_act_floats(&m->tm, (int)C3));
+    A(rgb, (size_t)Bmax * 3); A(rgb0, (size_t)Bmax * 3);
+#undef A
+    return 0;
+fail:
+    step_work_free(w);
+    return -1;
+}
+
+void step_work_free(StepWork *w) {
+    render_work_free(&w->rw);
+    real **f[] = {&w->dsk_act, &w->rays, &w->kw, &w->drays, &w->dkw, &w->jitter, &w->o, &w->d, &w->drgb_f, &w->drgb_c, &w->d_o, &w->d_d,
+                  &w->lin, &w->lin0, &w->y, &w->y0, &w->dy, &w->dy0, &w->dlin, &w->dlin0, &w->tm_act,
+                  &w->tm_act0, &w->rgb, &w->rgb0};
+    for (size_t i = 0; i < sizeof f / sizeof f[0]; i++) {
+        free(*f[i]);
+        *f[i] = NULL;
+    }
+}
+
+static DskBatch dsk_batch(const Cameras *cam, const PixelBatch *b) {
+    DskBatch db;
+    db.B = b->B;
+    db.img_idx = b->img_idx;
+    db.rays_x = b->px;
+    db.rays_y = b->py;
+    db.H = cam->H;
+    db.W = cam->W;
+    memcpy(db.K, cam->K, sizeof db.K);
+    db.poses = cam->poses;
+    return db;
+}
+
+void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long long step, uint64_t seed, int rng_on,
+                     StepWork *w, StepStats *st) {
+    const real *P = m->ps.data;
+    real *G = m->ps.grad;
+    const long long iter = step + 1; /* the published loop counts iterations from 1 */
+    const int use_kernel = m->has_dsk && iter >= m->kernel_start_iter;
+    const int use_align = use_kernel && m->align_weight > 0 && m->align_start_iter <= iter &&
+                          iter <= m->align_end_iter;
+    const int Pk = use_kernel ? m->dsk.num_pt : 1;
+    const int B = b->B;
+    const int has_fine = m->has_fine;
+    params_zero_grad(&m->ps);
+    memset(st, 0, sizeof *st);
+    st->used_kernel = use_kernel;
+    st->used_align = use_align;
+
+    DskBatch db = dsk_batch(cam, b);
+    real align = 0;
+    if (use_kernel) {
+        const real *jit = NULL;
+        if (rng_on && m->dsk.random_hwindow > 0) {
+            for (size_t i = 0; i < (size_t)B * Pk * 2; i++)
+                w->jitter[i] = (real)rng_normal(seed, RNG_STREAM_JITTER + (uint64_t)step, i);
+            jit = w->jitter;
+        }
+        dsk_forward(&m->dsk, P, &db, jit, w->dsk_act, w->rays, w->kw, &align);
+        memset(w->drays, 0, (size_t)B * Pk * 6 * sizeof(real));
+        memset(w->dkw, 0, (size_t)B * Pk * sizeof(real));
+    }
+
+    /* mse = mean over B x 3 values; its gradient is 2 (y - t) / (3B). */
+    const double gscale = 2.0 / (3.0 * B);
+    double sse = 0, sse0 = 0;
+    for (int p0 = 0; p0 < B; p0 += w->px_chunk) {
+        const int np = B - p0 < w->px_chunk ? B - p0 : w->px_chunk;
+        const int nr = np * Pk;
+        for (int q = 0; q < np; q++) {
+            int bi = p0 + q;
+            for (int k = 0; k < Pk; k++) {
+                real *o = w->o + 3 * (q * Pk + k), *d = w->d + 3 * (q * Pk + k);
+                if (use_kernel) {
+                    const real *ry = w->rays + ((size_t)bi * Pk + k) * 6;
+                    for (int c = 0; c < 3; c++) {
+                        o[c] = ry[2 * c];
+                        d[c] = ry[2 * c + 1];
+                    }
+                } else {
+                    ray_for_pixel(cam->poses + (size_t)b->img_idx[bi] * 12, cam->K, b->px[bi], b->py[bi], o, d);
+                }
+            }
+        }
+        RenderRng rr = {seed, (uint64_t)step, (int64_t)p0 * Pk};
+        render_forward(&m->rs, P, &w->rw, nr, w->o, w->d, rng_on ? &rr : NULL);
+        const real *rgb_f = render_final_rgb(&m->rs, &w->rw);
+        const real *rgb_c = w->rw.rgb_c;
+
+        /* blend the kernel rays in linear space */
+        for (int q = 0; q < np; q++)
+            for (int c = 0; c < 3; c++) {
+                real s = 0, s0 = 0;
+                for (int k = 0; k < Pk; k++) {
+                    real wk = use_kernel ? w->kw[(size_t)(p0 + q) * Pk + k] : 1;
+                    s += wk * rgb_f[3 * (q * Pk + k) + c];
+                    if (has_fine) s0 += wk * rgb_c[3 * (q * Pk + k) + c];
+                }
+                w->lin[3 * q + c] = s;
+                w->lin0[3 * q + c] = s0;
+            }
+        tonemap_forward(&m->tm, P, w->lin, np * 3, w->tm_act, w->y);
+        if (has_fine) tonemap_forward(&m->tm, P, w->lin0, np * 3, w->tm_act0, w->y0);
+        for (int i = 0; i < np * 3; i++) {
+            double t = b->target[(size_t)p0 * 3 + i];
+            double e = w->y[i] - t;
+            sse += e * e;
+            w->dy[i] = (real)(gscale * e);
+            w->rgb[(size_t)p0 * 3 + i] = w->y[i];
+            if (has_fine) {
+                double e0 = w->y0[i] - t;
+                sse0 += e0 * e0;
+                w->dy0[i] = (real)(gscale * e0);
+                w->rgb0[(size_t)p0 * 3 + i] = w->y0[i];
+            }
+        }
+        tonemap_backward(&m->tm, P, G, w->lin, np * 3, w->tm_act, w->dy, w->dlin);
+        if (has_fine) tonemap_backward(&m->tm, P, G, w->lin0, np * 3, w->tm_act0, w->dy0, w->dlin0);
+
+        /* d(ray colour) = kernel weight * d(blend); d(kernel weight) = <d blend, ray colour> */
+        real *drgb_f = w->drgb_f, *drgb_c = w->drgb_c;
+        for (int q = 0; q < np; q++)
+            for (int k = 0; k < Pk; k++) {
+                int r = q * Pk + k;
+                real wk = use_kernel ? w->kw[(size_t)(p0 + q) * Pk + k] : 1;
+                real gw = 0;
+                for (int c = 0; c < 3; c++) {
+                    drgb_f[3 * r + c] = wk * w->dlin[3 * q + c];
+                    drgb_c[3 * r + c] = has_fine ? wk * w->dlin0[3 * q + c] : 0;
+                    gw += w->dlin[3 * q + c] * rgb_f[3 * r + c];
+                    if (has_fine) gw += w->dlin0[3 * q + c] * rgb_c[3 * r + c];
+                }
+                if (use_kernel) w->dkw[(size_t)(p0 + q) * Pk + k] = gw;
+            }
+        render_backward(&m->rs, P, G, &w->rw, nr, w->o, w->d, drgb_f, drgb_c, use_kernel ? w->d_o : NULL,
+                        use_kernel ? w->d_d : NULL);
+        if (use_kernel)
+            for (int q = 0; q < np; q++)
+                for (int k = 0; k < Pk; k++) {
+                    int r = q * Pk + k;
+                    real *dr = w->drays + ((size_t)(p0 + q) * Pk + k) * 6;
+                    for (int c = 0; c < 3; c++) {
+                        dr[2 * c] = w->d_o[3 * r + c];
+                        dr[2 * c + 1] = w->d_d[3 * r + c];
+                    }
+                }
+    }
+    if (use_kernel)
+        dsk_backward(&m->dsk, P, G, &db, w->dsk_act, w->drays, w->dkw, use_align ? (real)m->align_weight : 0);
+
+    st->mse = sse / (3.0 * B);
+    st->mse0 = has_fine ? sse0 / (3.0 * B) : 0;
+    st->align = use_kernel ? align : 0;
+    st->loss = st->mse + st->mse0 + (use_align ? m->align_weight * align : 0);
+    st->psnr = -10.0 * log10(st->mse);
+}

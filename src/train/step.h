@@ -1,0 +1,50 @@
+/* One training step's loss and gradients (published NeRFAll.forward in
+ * training mode + the loss of run_nerf.py): DSK rays per pixel (from
+ * kernel_start_iter on) or one plain ray; coarse and fine renders blended with
+ * the kernel weights in linear space, tone-mapped, compared with the blurry
+ * pixel; loss = mse(fine) + mse(coarse) + align_weight * align. Pixels are
+ * processed in chunks whose activations are freed after their backward, so
+ * memory does not grow with N_rand. */
+#ifndef DN_STEP_H
+#define DN_STEP_H
+#include <stdint.h>
+#include "model.h"
+
+typedef struct {
+    int B;
+    const int *img_idx;   /* view of each pixel */
+    const real *px, *py;  /* pixel centres (column + 0.5, row + 0.5) */
+    const real *target;   /* B x 3 */
+} PixelBatch;
+
+typedef struct {
+    const real *poses;    /* num_img x 3 x 4 camera-to-world */
+    double H, W;
+    double K[9];
+} Cameras;
+
+typedef struct {
+    double loss, mse, mse0, align, psnr;
+    int used_kernel, used_align;
+} StepStats;
+
+typedef struct {
+    int Bmax, P, px_chunk;
+    RenderWork rw;
+    real *dsk_act, *rays, *kw, *drays, *dkw, *jitter; /* B x P x ... */
+    real *o, *d, *d_o, *d_d, *drgb_f, *drgb_c;        /* px_chunk x P x 3 */
+    real *lin, *lin0, *y, *y0, *dy, *dy0, *dlin, *dlin0, *tm_act, *tm_act0; /* px_chunk x 3 */
+    real *rgb, *rgb0;                                 /* B x 3: the step's tone-mapped outputs */
+} StepWork;
+
+/* netchunk: samples per chunk (sets how many pixels are rendered at once). */
+int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk);
+void step_work_free(StepWork *w);
+
+/* Zeroes the gradients, computes loss and gradients into m->ps.grad.
+ * step: 0-based global step (iteration = step + 1 as published). rng_on: draw
+ * jitter/perturb/noise from (seed, step); off: deterministic (golden tests). */
+void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long long step, uint64_t seed, int rng_on,
+                     StepWork *w, StepStats *st);
+
+#endif

@@ -1,0 +1,16 @@
+/* `deblur-nerf train`: the published training loop with checkpoints, resume,
+ * periodic test-view evaluation and spiral renders. */
+#ifndef DN_TRAIN_LOOP_H
+#define DN_TRAIN_LOOP_H
+#include "../core/err.h"
+#include "../io/config.h"
+
+typedef struct {
+    double time_budget_min; /* > 0: stop after this many minutes (then save, render, evaluate) */
+    int quiet;
+} TrainOptions;
+
+/* Returns 0 on success, 2 for bad input (err says why), 1 for other failures. */
+int train_run(const Config *c, const TrainOptions *o, DnErr *err);
+
+#endif

@@ -1,0 +1,290 @@
+/* LLFF loader against the published load_llff_data (golden cases
+ * llff_room1_motion_f2 and llff_fern), plus its error cases. */
+#include <dirent.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include "testutil.h"
+#include "../src/data/llff.h"
+#include "../src/io/image.h"
+#include "../src/io/npy.h"
+
+/* The golden poses/bds/render_poses are float32 and the published loader works in float32
+ * after the axis reorder; we compute in double. 1e-5 relative, with 1e-6 absolute for
+ * entries near 0 (float32 round-off of O(1) quantities is ~1e-7). */
+#define RTOL 1e-5
+#define ATOL 1e-6
+
+static LlffOptions default_opts(int factor, int load_images) {
+    LlffOptions o = {factor, 8, 1.0, 1.0, load_images};
+    return o;
+}
+
+/* Golden (n, 3, 5) -> 3x4 part and column 4 (H, W, focal) per pose. */
+static void split_poses(const double *g, int n, double *p34, double *hwf) {
+    for (int i = 0; i < n; i++)
+        for (int r = 0; r < 3; r++) {
+            for (int c = 0; c < 4; c++) p34[i * 12 + r * 4 + c] = g[i * 15 + r * 5 + c];
+            hwf[i * 3 + r] = g[i * 15 + r * 5 + 4];
+        }
+}
+
+static void compare_golden(const char *gcase, const Scene *s, int check_pixels) {
+    size_t np, nb, nr, ns;
+    double *gp = tu_load_f64(gcase, "poses", &np);
+    double *gb = tu_load_f64(gcase, "bds", &nb);
+    double *gr = tu_load_f64(gcase, "render_poses", &nr);
+    double *gs = tu_load_f64(gcase, "image_shape", &ns);
+    char label[128];
+    CHECK(ns == 4);
+    CHECK(s->n == (int)gs[0] && s->H == (int)gs[1] && s->W == (int)gs[2] && gs[3] == 3);
+    CHECK(np == (size_t)s->n * 15 && nb == (size_t)s->n * 2);
+    CHECK(nr == 120 * 15 && s->n_render == 120);
+    if (np != (size_t)s->n * 15 || nr != 120 * 15) goto done;
+    {
+        double *p34 = malloc(np * sizeof(double)), *hwf = malloc(s->n * 3 * sizeof(double));
+        double *r34 = malloc(120 * 12 * sizeof(double)), *rhwf = malloc(120 * 3 * sizeof(double));
+        split_poses(gp, s->n, p34, hwf);
+        split_poses(gr, 120, r34, rhwf);
+        snprintf(label, sizeof label, "%s poses", gcase);
+        tu_close(label, s->poses, p34, (size_t)s->n * 12, RTOL, ATOL);
+        snprintf(label, sizeof label, "%s bds", gcase);
+        tu_close(label, s->bds, gb, (size_t)s->n * 2, RTOL, ATOL);
+        snprintf(label, sizeof label, "%s render_poses", gcase);
+        tu_close(label, s->render_poses, r34, 120 * 12, RTOL, ATOL);
+        /* H, W exact; focal/factor stored as float32: 1e-6 relative */
+        double mine[3] = {s->H, s->W, s->focal};
+        snprintf(label, sizeof label, "%s hwf (pose 0)", gcase);
+        tu_close(label, mine, hwf, 3, 1e-6, 0);
+        snprintf(label, sizeof label, "%s hwf (render pose 0)", gcase);
+        tu_close(label, mine, rhwf, 3, 1e-6, 0);
+        free(p34); free(hwf); free(r34); free(rhwf);
+    }
+    if (check_pixels) {
+        double *gsum = tu_load_f64(gcase, "image0_pixel_sum", NULL);
+        double sum = 0;
+        for (size_t i = 0; i < (size_t)s->H * s->W * 3; i++) sum += s->images[i];
+        /* byte/255 values stored as float32 (as published): 1e-7 relative covers their rounding */
+        snprintf(label, sizeof label, "%s image0_pixel_sum", gcase);
+        tu_close(label, &sum, gsum, 1, 1e-7, 0);
+        free(gsum);
+    }
+done:
+    free(gp); free(gb); free(gr); free(gs);
+}
+
+static void test_room1(void) {
+    Scene s;
+    DnErr err;
+    LlffOptions o = default_opts(2, 1);
+    int rc = llff_load(DN_SOURCE_DIR "/demo/room1_motion", &o, &s, &err);
+    if (rc) printf("room1: %s\n", err.msg);
+    CHECK(rc == 0);
+    if (rc) return;
+    compare_golden("llff_room1_motion_f2", &s, 1);
+    /* llffhold 8 over 34 views: test 0, 8, 16, 24, 32 */
+    CHECK(s.n_test == 5 && s.n_train == 29);
+    for (int k = 0; k < s.n_test && k < 5; k++) CHECK(s.i_test[k] == 8 * k);
+    CHECK(s.i_train[0] == 1 && s.i_train[6] == 7 && s.i_train[7] == 9 && s.i_train[28] == 33);
+    CHECK(!strcmp(s.names[0], "000.png") && !strcmp(s.names[33], "033.png"));
+    scene_free(&s);
+}
+
+/* ---- temp scene helpers ---- */
+
+static int copy_file(const char *src, const char *dst) {
+    FILE *a = fopen(src, "rb"), *b = a ? fopen(dst, "wb") : NULL;
+    char buf[8192];
+    size_t k;
+    int ok = a && b;
+    while (ok && (k = fread(buf, 1, sizeof buf, a)) > 0) ok = fwrite(buf, 1, k, b) == k;
+    if (a) fclose(a);
+    if (b && fclose(b)) ok = 0;
+    return ok ? 0 : -1;
+}
+
+static void rm_tree(const char *dir) {
+    DIR *d = opendir(dir);
+    if (!d) return;
+    struct dirent *e;
+    char p[4096];
+    while ((e = readdir(d))) {
+        if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, "..")) continue;
+        snprintf(p, sizeof p, "%s/%s", dir, e->d_name);
+        struct stat st;
+        if (stat(p, &st) == 0 && S_ISDIR(st.st_mode)) rm_tree(p);
+        else unlink(p);
+    }
+    closedir(d);
+    rmdir(dir);
+}
+
+/* Writes n flat grey W x H PNGs named 000.png.. into dir/sub. */
+static int write_images(const char *dir, const char *sub, int n, int W, int H) {
+    char p[4096];
+    snprintf(p, sizeof p, "%s/%s", dir, sub);
+    mkdir(p, 0755);
+    float *img = malloc((size_t)W * H * 3 * sizeof(float));
+    for (size_t i = 0; i < (size_t)W * H * 3; i++) img[i] = 0.5f;
+    DnErr err;
+    int rc = 0;
+    for (int i = 0; i < n && !rc; i++) {
+        snprintf(p, sizeof p, "%s/%s/%03d.png", dir, sub, i);
+        rc = image_save_png(p, img, W, H, &err);
+        if (rc) printf("write_images: %s\n", err.msg);
+    }
+    free(img);
+    return rc;
+}
+
+static int make_tmp(char *buf, size_t cap) {
+    snprintf(buf, cap, "/tmp/dn_llff_XXXXXX");
+    return mkdtemp(buf) ? 0 : -1;
+}
+
+/* Loads and expects failure with a message containing `want`. */
+static void expect_fail(const char *what, const char *dir, const LlffOptions *o, const char *want) {
+    Scene s;
+    DnErr err;
+    err.msg[0] = 0;
+    int rc = llff_load(dir, o, &s, &err);
+    int ok = rc == -1 && strstr(err.msg, want) != NULL;
+    printf("%-44s %s  \"%s\"\n", what, ok ? "ok  " : "FAIL", err.msg);
+    if (!ok) tu_failures++;
+    if (rc == 0) scene_free(&s);
+}
+
+/* Writes dir/poses_bounds.npy from raw fern poses, modified by `edit`. */
+static int write_npy(const char *dir, const double *raw, int n, int cols) {
+    char p[4096];
+    snprintf(p, sizeof p, "%s/poses_bounds.npy", dir);
+    long shape[2] = {n, cols};
+    DnErr err;
+    double *buf = malloc((size_t)n * cols * sizeof(double));
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < cols; j++) buf[i * cols + j] = raw[i * 17 + (j < 17 ? j : 16)];
+    int rc = npy_save(p, NPY_F64, 2, shape, buf, &err);
+    if (rc) printf("write_npy: %s\n", err.msg);
+    free(buf);
+    return rc;
+}
+
+static void test_fern_and_errors(void) {
+    const char *fern_npy = DN_SOURCE_DIR "/tests/data/fern/poses_bounds.npy";
+    char tmp[256], p[4096];
+    if (make_tmp(tmp, sizeof tmp)) { CHECK(!"mkdtemp"); return; }
+    snprintf(p, sizeof p, "%s/poses_bounds.npy", tmp);
+    CHECK(copy_file(fern_npy, p) == 0);
+    /* fern images are not shipped: 20 placeholders of the images_8 size (504 x 378) */
+    CHECK(write_images(tmp, "images_8", 20, 504, 378) == 0);
+
+    Scene s;
+    DnErr err;
+    LlffOptions o = default_opts(8, 0);
+    int rc = llff_load(tmp, &o, &s, &err);
+    if (rc) printf("fern: %s\n", err.msg);
+    CHECK(rc == 0);
+    if (rc == 0) {
+        CHECK(s.images == NULL);
+        compare_golden("llff_fern", &s, 0);
+        CHECK(s.n_test == 3 && s.i_test[1] == 8 && s.i_test[2] == 16 && s.n_train == 17);
+        scene_free(&s);
+    }
+    /* radius scale touches x and y of the spiral only; focus scale moves the look-at point */
+    {
+        LlffOptions o2 = o;
+        o2.render_radius_scale = 0.5;
+        Scene a, b;
+        if (llff_load(tmp, &o, &a, &err) == 0 && llff_load(tmp, &o2, &b, &err) == 0) {
+            double diff = 0;
+            for (int i = 0; i < a.n * 12; i++) diff = fmax(diff, fabs(a.poses[i] - b.poses[i]));
+            CHECK(diff == 0);
+            CHECK(fabs(a.render_poses[3] - b.render_poses[3]) > 1e-6); /* render pose 0 x translation */
+            scene_free(&a);
+            scene_free(&b);
+        } else CHECK(!"load with radius scale");
+    }
+
+    /* factor 1 with no images_1/: falls back to images/, focal not divided */
+    {
+        char t1[256];
+        if (make_tmp(t1, sizeof t1) == 0) {
+            snprintf(p, sizeof p, "%s/poses_bounds.npy", t1);
+            CHECK(copy_file(fern_npy, p) == 0);
+            CHECK(write_images(t1, "images", 20, 40, 30) == 0);
+            LlffOptions o1 = default_opts(1, 1);
+            Scene s1, s8;
+            LlffOptions o8 = default_opts(8, 0);
+            int r1 = llff_load(t1, &o1, &s1, &err);
+            if (r1) printf("factor 1: %s\n", err.msg);
+            CHECK(r1 == 0);
+            if (r1 == 0 && llff_load(tmp, &o8, &s8, &err) == 0) {
+                CHECK(s1.H == 30 && s1.W == 40 && s1.images != NULL && fabs(s1.images[7] - 128.0 / 255) < 1e-7);
+                printf("factor 1 focal %.6f, factor 8 focal %.6f\n", s1.focal, s8.focal);
+                CHECK(fabs(s1.focal - 8 * s8.focal) < 1e-9 * s1.focal);
+                scene_free(&s8);
+            }
+            if (r1 == 0) scene_free(&s1);
+            LlffOptions o0 = default_opts(0, 0);
+            rc = llff_load(t1, &o0, &s1, &err);
+            CHECK(rc == 0);
+            if (rc == 0) scene_free(&s1);
+            LlffOptions o4 = default_opts(4, 0);
+            expect_fail("missing images_4/", t1, &o4, "/images_4: no such directory");
+            rm_tree(t1);
+        }
+    }
+
+    /* error cases */
+    expect_fail("missing datadir", "/nonexistent/dn_scene", &o, "/nonexistent/dn_scene: no such directory");
+    LlffOptions bad = o;
+    bad.llffhold = 0;
+    expect_fail("llffhold 0", tmp, &bad, "llffhold must be > 0");
+
+    snprintf(p, sizeof p, "%s/images_8/019.png", tmp);
+    unlink(p);
+    char want[4200];
+    snprintf(want, sizeof want, "%s/images_8: 19 images but poses_bounds.npy has 20 poses", tmp);
+    expect_fail("wrong image count", tmp, &o, want);
+    /* a differently sized image */
+    {
+        float px[3 * 8 * 6] = {0};
+        CHECK(image_save_png(p, px, 8, 6, &err) == 0);
+        LlffOptions ol = default_opts(8, 1);
+        expect_fail("image size mismatch", tmp, &ol, "019.png: image is 8x6 but 000.png is 504x378");
+    }
+
+    NpyArray a;
+    if (npy_load(fern_npy, &a, &err) == 0) {
+        int n = (int)a.shape[0];
+        double *raw = malloc(a.count * sizeof(double));
+        for (size_t i = 0; i < a.count; i++) raw[i] = npy_get(&a, i);
+        npy_free(&a);
+        CHECK(write_npy(tmp, raw, n, 16) == 0);
+        expect_fail("bad npy shape (20, 16)", tmp, &o, "poses_bounds.npy: expected shape (N, 17), got (20, 16)");
+        raw[3 * 17 + 15] = -0.5;
+        CHECK(write_npy(tmp, raw, n, 17) == 0);
+        expect_fail("negative bound", tmp, &o, "bounds of row 3 must be positive");
+        raw[3 * 17 + 15] = 1;
+        raw[5 * 17 + 3] = NAN;
+        CHECK(write_npy(tmp, raw, n, 17) == 0);
+        expect_fail("NaN in poses", tmp, &o, "non-finite value in row 5, column 3");
+        free(raw);
+    } else {
+        printf("cannot load %s: %s\n", fern_npy, err.msg);
+        CHECK(0);
+    }
+    snprintf(p, sizeof p, "%s/poses_bounds.npy", tmp);
+    unlink(p);
+    expect_fail("missing poses_bounds.npy", tmp, &o, "poses_bounds.npy");
+    rm_tree(tmp);
+}
+
+int main(void) {
+    test_room1();
+    test_fern_and_errors();
+    return tu_finish("test64_llff");
+}
