@@ -1,7 +1,7 @@
 /* Throughput of the published-size NeRF MLP (D=8, W=256, inputs 63 + 27, use_viewdirs)
  * forward + backward, next to plain OpenBLAS sgemm on the same shapes, so the gap
  * between the network and the GEMM roofline of this machine is visible.
- * Usage: bench_mlp [n_rows (65536)] [reps (3)]
+ * Usage: bench_mlp [n_rows (65536)] [reps (5)]
  * FLOPs: 2*in*out per linear per row forward; backward 2x that (dW and dX), minus dX
  * of the first layer; the "with dinput" line also counts that dX. */
 #include <omp.h>
@@ -13,22 +13,31 @@
 
 static double lin_flops(const Linear *L) { return 2.0 * L->in * L->out; }
 
-static double bench_gemm(int tA, int tB, int M, int N, int K, int reps) {
-    real *A = malloc(sizeof(real) * (size_t)M * K), *B = malloc(sizeof(real) * (size_t)K * N);
-    real *C = malloc(sizeof(real) * (size_t)M * N);
-    for (size_t i = 0; i < (size_t)M * K; i++) A[i] = (real)(i % 7) * 0.1f;
-    for (size_t i = 0; i < (size_t)K * N; i++) B[i] = (real)(i % 5) * 0.1f;
-    int lda = tA ? M : K, ldb = tB ? K : N;
-    dn_gemm(tA, tB, M, N, K, 1, A, lda, B, ldb, 0, C, N); /* warm-up */
-    double t0 = omp_get_wtime();
-    for (int r = 0; r < reps; r++) dn_gemm(tA, tB, M, N, K, 1, A, lda, B, ldb, 0, C, N);
-    double t = (omp_get_wtime() - t0) / reps;
-    free(A), free(B), free(C);
-    return 2.0 * M * N * K / t * 1e-9;
+typedef struct {
+    int tA, tB, M, N, K;
+    real *A, *B, *C;
+} GemmCase;
+
+static void gemm_setup(GemmCase *g, int tA, int tB, int M, int N, int K) {
+    g->tA = tA, g->tB = tB, g->M = M, g->N = N, g->K = K;
+    g->A = malloc(sizeof(real) * (size_t)M * K), g->B = malloc(sizeof(real) * (size_t)K * N);
+    g->C = malloc(sizeof(real) * (size_t)M * N);
+    for (size_t i = 0; i < (size_t)M * K; i++) g->A[i] = (real)(i % 7) * 0.1f;
+    for (size_t i = 0; i < (size_t)K * N; i++) g->B[i] = (real)(i % 5) * 0.1f;
 }
 
+static double gemm_time(const GemmCase *g) {
+    double t0 = omp_get_wtime();
+    dn_gemm(g->tA, g->tB, g->M, g->N, g->K, 1, g->A, g->tA ? g->M : g->K, g->B, g->tB ? g->K : g->N, 0, g->C, g->N);
+    return omp_get_wtime() - t0;
+}
+
+static double gemm_gflops(const GemmCase *g, double t) { return 2.0 * g->M * g->N * g->K / t * 1e-9; }
+
+static double dmin(double a, double b) { return a < b ? a : b; }
+
 int main(int argc, char **argv) {
-    int n = argc > 1 ? atoi(argv[1]) : 65536, reps = argc > 2 ? atoi(argv[2]) : 3;
+    int n = argc > 1 ? atoi(argv[1]) : 65536, reps = argc > 2 ? atoi(argv[2]) : 5;
     if (n <= 0 || reps <= 0) {
         fprintf(stderr, "bench_mlp: usage: bench_mlp [n_rows] [reps]\n");
         return 1;
@@ -60,11 +69,18 @@ int main(int argc, char **argv) {
     double dx_first = 2.0 * in_ch * W;
     double bwd = 2 * fwd - dx_first;
 
+    GemmCase gc[3];
+    gemm_setup(&gc[0], 0, 1, n, W, W); /* forward-like Y = X W^T */
+    gemm_setup(&gc[1], 0, 0, n, W, W); /* dX = dY W */
+    gemm_setup(&gc[2], 1, 0, W, W, n); /* dW = dY^T X */
     /* warm-up (page faults of act/scratch) */
     nerf_mlp_forward(&m, ps.data, in, n, act, raw);
-    nerf_mlp_backward(&m, ps.data, ps.grad, in, n, act, draw, NULL, scratch);
+    nerf_mlp_backward(&m, ps.data, ps.grad, in, n, act, draw, din, scratch);
+    for (int g = 0; g < 3; g++) gemm_time(&gc[g]);
 
-    double tf = 0, tb = 0, tbd = 0;
+    /* MLP and reference GEMMs interleaved, best of reps each: the machine may be
+     * shared, and the minimum is the least disturbed run of both. */
+    double tf = 1e30, tb = 1e30, tbd = 1e30, tg[3] = {1e30, 1e30, 1e30};
     for (int r = 0; r < reps; r++) {
         double t0 = omp_get_wtime();
         nerf_mlp_forward(&m, ps.data, in, n, act, raw);
@@ -73,20 +89,21 @@ int main(int argc, char **argv) {
         double t2 = omp_get_wtime();
         nerf_mlp_backward(&m, ps.data, ps.grad, in, n, act, draw, din, scratch);
         double t3 = omp_get_wtime();
-        tf += t1 - t0, tb += t2 - t1, tbd += t3 - t2;
+        tf = dmin(tf, t1 - t0), tb = dmin(tb, t2 - t1), tbd = dmin(tbd, t3 - t2);
+        for (int g = 0; g < 3; g++) tg[g] = dmin(tg[g], gemm_time(&gc[g]));
     }
-    tf /= reps, tb /= reps, tbd /= reps;
-    printf("bench_mlp: n=%d rows, D=%d W=%d in=%d+%d, use_viewdirs, %d threads, float\n", n, D, W, in_ch, in_views,
-           omp_get_max_threads());
+    printf("bench_mlp: n=%d rows, D=%d W=%d in=%d+%d, use_viewdirs, %d threads, float, best of %d\n", n, D, W, in_ch,
+           in_views, omp_get_max_threads(), reps);
     printf("  forward            %8.1f ms  %10.0f samples/s  %7.1f GFLOP/s\n", tf * 1e3, n / tf, fwd * n / tf * 1e-9);
     printf("  backward           %8.1f ms  %10.0f samples/s  %7.1f GFLOP/s\n", tb * 1e3, n / tb, bwd * n / tb * 1e-9);
     printf("  forward+backward   %8.1f ms  %10.0f samples/s  %7.1f GFLOP/s\n", (tf + tb) * 1e3, n / (tf + tb),
            (fwd + bwd) * n / (tf + tb) * 1e-9);
     printf("  backward w/ dinput %8.1f ms  %10.0f samples/s  %7.1f GFLOP/s\n", tbd * 1e3, n / tbd,
            (bwd + dx_first) * n / tbd * 1e-9);
-    printf("  sgemm %dx256x256 Y=XW^T (fwd)   %7.1f GFLOP/s\n", n, bench_gemm(0, 1, n, W, W, reps));
-    printf("  sgemm %dx256x256 dX=dY W (bwd)  %7.1f GFLOP/s\n", n, bench_gemm(0, 0, n, W, W, reps));
-    printf("  sgemm 256x256x%d dW=dY^T X      %7.1f GFLOP/s\n", n, bench_gemm(1, 0, W, W, n, reps));
+    printf("  sgemm %dx256x256 Y=XW^T (fwd)   %7.1f GFLOP/s\n", n, gemm_gflops(&gc[0], tg[0]));
+    printf("  sgemm %dx256x256 dX=dY W (bwd)  %7.1f GFLOP/s\n", n, gemm_gflops(&gc[1], tg[1]));
+    printf("  sgemm 256x256x%d dW=dY^T X      %7.1f GFLOP/s\n", n, gemm_gflops(&gc[2], tg[2]));
+    for (int g = 0; g < 3; g++) free(gc[g].A), free(gc[g].B), free(gc[g].C);
     free(in), free(draw), free(raw), free(din), free(act), free(scratch);
     params_free(&ps);
     return 0;

@@ -56,7 +56,7 @@ static const Key KEYS[] = {
     {"lrate", K_DBL, F(lrate), "5e-4", NULL, NULL},
     {"lrate_decay", K_INT, F(lrate_decay), "250", NULL, NULL},
     {"chunk", K_INT, F(chunk), "32768", NULL, NULL},
-    {"netchunk", K_INT, F(netchunk), "65536", NULL, "is a PyTorch memory setting; stored but ignored"},
+    {"netchunk", K_INT, F(netchunk), "65536", NULL, NULL}, /* ours too: samples per rendering chunk */
     {"no_reload", K_FLAG, F(no_reload), "False", NULL, NULL},
     {"ft_path", K_STR, F(ft_path), "", NULL, NULL},           /* published: None */
     {"N_iters", K_INT, F(N_iters), "50000", NULL, NULL},

@@ -108,6 +108,9 @@ static int pat_view(const Dsk *d, int v) { return d->isglobal ? 0 : v; }
  * the double build rounds those intermediates to float to reproduce float64 golden values. */
 static int g_emulate_f32 = 0;
 void dsk_emulate_f32_params(int on) { g_emulate_f32 = on; }
+static DskInputHook g_hook = NULL;
+static void *g_hook_ctx = NULL;
+void dsk_set_input_hook(DskInputHook fn, void *ctx) { g_hook = fn; g_hook_ctx = ctx; }
 static real f32(double x) {
 #ifdef DN_REAL_IS_DOUBLE
     if (g_emulate_f32) return (real)(float)x;
@@ -165,6 +168,8 @@ void dsk_forward(const Dsk *d, const real *P, const DskBatch *b, const real *jit
         free(sp);
         free(spat);
     }
+
+    if (g_hook) g_hook(a.Z, ld, (int)R, g_hook_ctx);
 
     /* MLP */
     const real *x = a.Z;

@@ -4,7 +4,9 @@
  * "kernelsnet.pattern_pos" (num_img or 1, num_pt, 2), "kernelsnet.pattern_trans"
  * (if global_trans), "kernelsnet.img_embed" (num_img, img_embed),
  * "kernelsnet.linears.{0,2,4,..}.*", "kernelsnet.linears1.{0,2}.*".
- * The camera poses are data, not parameters. */
+ * The camera poses are data, not parameters. Not supported (unused by every published
+ * config): depth_embed, random_mode 'output'. global_trans (optim_trans) overrides the MLP's
+ * delta_trans outputs even when sv_trans is set. */
 #ifndef DN_DSK_H
 #define DN_DSK_H
 #include <stddef.h>
@@ -55,5 +57,9 @@ void dsk_backward(const Dsk *d, const real *P, real *G, const DskBatch *b, const
  * in_embed PE) to float as the published float64 model does; off by default. No effect in
  * the float build. */
 void dsk_emulate_f32_params(int on);
+/* Tests only: called by dsk_forward on the MLP input (rows x in_cnl, row stride ldx) before
+ * the MLP, e.g. to substitute the reference's float32 sin/cos values. NULL to remove. */
+typedef void (*DskInputHook)(real *x, int ldx, int rows, void *ctx);
+void dsk_set_input_hook(DskInputHook fn, void *ctx);
 
 #endif

@@ -206,8 +206,8 @@ static int read_file(const char *path, unsigned char **buf, size_t *size, DnErr 
 }
 
 int checkpoint_load(const char *path, ParamSet *ps, Adam *adam, CkptState *st, DnErr *err) {
-    unsigned char *buf;
-    size_t size;
+    unsigned char *buf = NULL;
+    size_t size = 0;
     if (read_file(path, &buf, &size, err) != 0) return -1;
     int rc = -1;
     Reader r = {buf, size, 0, 0};

@@ -128,7 +128,8 @@ int experiment_eval_test(Experiment *e, long long iter, const char *outdir, doub
         for (int i = 0; i < nt; i++) {
             const float *ref = s->images + (size_t)s->i_test[i] * 3 * H * W;
             ImageMetrics m;
-            image_metrics(ref, rgb + (size_t)i * 3 * H * W, W, H, &m);
+            /* published compute_img_metric(render, target): the render sets the PSNR range */
+            image_metrics(rgb + (size_t)i * 3 * H * W, ref, W, H, &m);
             sp += m.psnr;
             ss += m.ssim;
             sm += m.mse;

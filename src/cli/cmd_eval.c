@@ -1,0 +1,140 @@
+#include "cmd_eval.h"
+#include <dirent.h>
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include "../eval/metrics.h"
+#include "../io/image.h"
+
+typedef struct {
+    char **names;
+    int n;
+} NameList;
+
+static int is_image_name(const char *s) {
+    const char *dot = strrchr(s, '.');
+    if (!dot || dot == s) return 0;
+    return !strcasecmp(dot, ".png") || !strcasecmp(dot, ".jpg") || !strcasecmp(dot, ".jpeg");
+}
+
+static int cmp_str(const void *a, const void *b) {
+    return strcmp(*(char *const *)a, *(char *const *)b);
+}
+
+static void names_free(NameList *l) {
+    for (int i = 0; i < l->n; i++) free(l->names[i]);
+    free(l->names);
+    l->names = NULL;
+    l->n = 0;
+}
+
+/* The png/jpg files of dir, sorted by name (bytewise, as Python's sorted). */
+static int list_images(const char *dir, NameList *l) {
+    l->names = NULL;
+    l->n = 0;
+    DIR *d = opendir(dir);
+    if (!d) {
+        fprintf(stderr, "deblur-nerf eval: %s: cannot open directory (%s)\n", dir, strerror(errno));
+        return -1;
+    }
+    int cap = 0;
+    struct dirent *e;
+    while ((e = readdir(d))) {
+        if (!is_image_name(e->d_name)) continue;
+        if (l->n == cap) {
+            cap = cap ? 2 * cap : 64;
+            char **nn = realloc(l->names, sizeof(char *) * (size_t)cap);
+            if (!nn) break;
+            l->names = nn;
+        }
+        l->names[l->n] = strdup(e->d_name);
+        if (l->names[l->n]) l->n++;
+    }
+    closedir(d);
+    if (l->n) qsort(l->names, (size_t)l->n, sizeof(char *), cmp_str);
+    return 0;
+}
+
+static int load(const char *dir, const char *name, float **rgb, int *W, int *H) {
+    char path[4200];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    DnErr err;
+    if (image_load(path, 0, rgb, W, H, &err) != 0) {
+        fprintf(stderr, "deblur-nerf eval: %s\n", err.msg);
+        return -1;
+    }
+    return 0;
+}
+
+int cmd_eval(int argc, char **argv) {
+    int s = (argc > 1 && !strcmp(argv[1], "eval")) ? 2 : 1;
+    if (argc - s != 2) {
+        fprintf(stderr, "usage: deblur-nerf eval A_DIR B_DIR  (A: ground truth, B: rendered; png/jpg paired by "
+                        "sorted name)\n");
+        return 2;
+    }
+    const char *da = argv[s], *db = argv[s + 1];
+    NameList la, lb;
+    if (list_images(da, &la) != 0) return 2;
+    if (list_images(db, &lb) != 0) {
+        names_free(&la);
+        return 2;
+    }
+    int rc = 0;
+    if (la.n == 0) {
+        fprintf(stderr, "deblur-nerf eval: %s: no png/jpg images\n", da);
+        rc = 2;
+    } else if (la.n != lb.n) {
+        fprintf(stderr, "deblur-nerf eval: %s has %d png/jpg images but %s has %d\n", da, la.n, db, lb.n);
+        rc = 2;
+    }
+    /* Published means: Python sum of per-image values over their count, so the
+     * PSNR mean is a float64 sum and the SSIM mean a float32 one. */
+    double psnr_sum = 0, mse_sum = 0;
+    float ssim_sum = 0;
+    int header = 0;
+    for (int i = 0; rc == 0 && i < la.n; i++) {
+        float *a = NULL, *b = NULL;
+        int Wa, Ha, Wb, Hb;
+        if (load(da, la.names[i], &a, &Wa, &Ha) != 0 || load(db, lb.names[i], &b, &Wb, &Hb) != 0) {
+            rc = 2;
+        } else if (Wa != Wb || Ha != Hb) {
+            fprintf(stderr, "deblur-nerf eval: %s/%s is %dx%d but %s/%s is %dx%d\n", db, lb.names[i], Wb, Hb, da,
+                    la.names[i], Wa, Ha);
+            rc = 2;
+        } else if (Wa < 7 || Ha < 7) {
+            fprintf(stderr, "deblur-nerf eval: %s/%s is %dx%d, smaller than the 7x7 SSIM window\n", da,
+                    la.names[i], Wa, Ha);
+            rc = 2;
+        } else {
+            /* The published call is compute_img_metric(rendered, target): the
+             * rendered image is skimage's image_true, whose values fix the PSNR
+             * range (2 unless it has no value below 0.5). */
+            ImageMetrics m;
+            image_metrics(b, a, Wa, Ha, &m);
+            if (!header) {
+                printf("%-32s %10s %9s %6s\n", "image", "PSNR", "SSIM", "LPIPS");
+                header = 1;
+            }
+            char label[80];
+            if (strcmp(la.names[i], lb.names[i]) == 0) snprintf(label, sizeof label, "%s", la.names[i]);
+            else snprintf(label, sizeof label, "%s | %s", la.names[i], lb.names[i]);
+            printf("%-32s %10.5f %9.6f %6s\n", label, m.psnr, m.ssim, "n/a");
+            psnr_sum += m.psnr;
+            mse_sum += m.mse;
+            ssim_sum += (float)m.ssim;
+        }
+        free(a);
+        free(b);
+    }
+    if (rc == 0) {
+        printf("%-32s %10.5f %9.6f %6s\n", "mean", psnr_sum / la.n, (double)(ssim_sum / (float)la.n), "n/a");
+        printf("%d image pairs; MSE (in [-1,1]) mean %.8g\n", la.n, mse_sum / la.n);
+        printf("LPIPS: not computed (needs pretrained AlexNet weights, unavailable offline)\n");
+    }
+    names_free(&la);
+    names_free(&lb);
+    return rc;
+}

@@ -1,0 +1,28 @@
+#include <stdio.h>
+#include <stdlib.h>
+#include "../train/train_loop.h"
+#include "args.h"
+#include "commands.h"
+
+int cmd_train(int argc, char **argv) {
+    Config c;
+    DnErr err;
+    static const char *const opts[] = {"time_budget", NULL};
+    const char *vals[1] = {NULL};
+    if (parse_config_args(argc, argv, 2, &c, NULL, NULL, opts, vals, &err) != 0) {
+        fprintf(stderr, "deblur-nerf train: %s\n", err.msg);
+        return 2;
+    }
+    TrainOptions o = {0, 0};
+    if (vals[0]) {
+        char *end;
+        o.time_budget_min = strtod(vals[0], &end);
+        if (*end || !(o.time_budget_min > 0)) {
+            fprintf(stderr, "deblur-nerf train: --time_budget: expected minutes > 0, got '%s'\n", vals[0]);
+            return 2;
+        }
+    }
+    int rc = train_run(&c, &o, &err);
+    if (rc != 0) fprintf(stderr, "deblur-nerf train: %s\n", err.msg);
+    return rc;
+}

@@ -1,0 +1,39 @@
+/* deblur-nerf: Deblur-NeRF (Ma et al., CVPR 2022) in C. */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "cmd_eval.h"
+#include "commands.h"
+
+static void usage(FILE *f) {
+    fprintf(f,
+            "usage: deblur-nerf <command> [options]\n"
+            "\n"
+            "commands:\n"
+            "  train  --config FILE [--key value ...] [--time_budget MINUTES]\n"
+            "         train on the scene of the config; resumes from the latest checkpoint\n"
+            "  render --config FILE [--test | --path] [--key value ...]\n"
+            "         render the held-out views (--test, default) or the spiral path (--path)\n"
+            "         from the latest checkpoint\n"
+            "  eval   REF_DIR TEST_DIR\n"
+            "         PSNR and SSIM of each image of TEST_DIR against REF_DIR, and the mean\n"
+            "  info   --config FILE | DATADIR\n"
+            "         what the loader sees: views, size, focal, bounds, split\n"
+            "\n"
+            "Config keys are those of the published Deblur-NeRF (see README.md).\n");
+}
+
+int main(int argc, char **argv) {
+    if (argc < 2 || !strcmp(argv[1], "-h") || !strcmp(argv[1], "--help") || !strcmp(argv[1], "help")) {
+        usage(argc < 2 ? stderr : stdout);
+        return argc < 2 ? 2 : 0;
+    }
+    const char *cmd = argv[1];
+    if (!strcmp(cmd, "train")) return cmd_train(argc, argv);
+    if (!strcmp(cmd, "render")) return cmd_render(argc, argv);
+    if (!strcmp(cmd, "eval")) return cmd_eval(argc, argv);
+    if (!strcmp(cmd, "info")) return cmd_info(argc, argv);
+    fprintf(stderr, "deblur-nerf: unknown command '%s'\n", cmd);
+    usage(stderr);
+    return 2;
+}

@@ -1,0 +1,242 @@
+#include "train_loop.h"
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+#include "../core/rng.h"
+#include "adam.h"
+#include "checkpoint.h"
+#include "experiment.h"
+
+static double now_s(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
+/* The pool of training pixels, as (view, row, col) packed in one index. */
+typedef struct {
+    long long n;
+    long long *idx;   /* shuffled pool */
+    long long *base;  /* unshuffled */
+} PixelPool;
+
+static void pool_shuffle(PixelPool *p, uint64_t seed, uint64_t epoch) {
+    memcpy(p->idx, p->base, sizeof(long long) * p->n);
+    for (long long i = p->n - 1; i > 0; i--) {
+        long long j = (long long)(rng_bits(seed, RNG_STREAM_SHUFFLE, (epoch << 40) ^ (uint64_t)i) % (uint64_t)(i + 1));
+        long long t = p->idx[i];
+        p->idx[i] = p->idx[j];
+        p->idx[j] = t;
+    }
+}
+
+static void format_eta(double s, char *out, size_t n) {
+    if (!isfinite(s) || s < 0) s = 0;
+    long t = (long)s;
+    if (t >= 86400) snprintf(out, n, "%ldd%02ldh", t / 86400, (t % 86400) / 3600);
+    else if (t >= 3600) snprintf(out, n, "%ldh%02ldm", t / 3600, (t % 3600) / 60);
+    else snprintf(out, n, "%ldm%02lds", t / 60, t % 60);
+}
+
+static int save_ckpt(const Experiment *e, const Adam *opt, long long step, uint64_t epoch, long long ibatch,
+                     DnErr *err) {
+    char path[2600];
+    checkpoint_path(e->dir, step, path, sizeof path);
+    CkptState st = {0};
+    st.step = step;
+    st.seed = (uint64_t)e->cfg.seed;
+    st.epoch = epoch;
+    st.batch_pos = (uint64_t)ibatch;
+    if (checkpoint_save(path, &e->model.ps, opt, &st, err) != 0) return -1;
+    checkpoint_prune(e->dir, 2);
+    return 0;
+}
+
+int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
+    Experiment e;
+    if (experiment_open(&e, c, 1, err) != 0) return 2;
+    const Scene *s = &e.scene;
+    Model *m = &e.model;
+    const uint64_t seed = (uint64_t)c->seed;
+    if (make_dirs(e.dir, err) != 0) {
+        experiment_close(&e);
+        return 2;
+    }
+    {
+        char path[2600], tmp[2700];
+        snprintf(path, sizeof path, "%s/config.txt", e.dir);
+        snprintf(tmp, sizeof tmp, "%s.tmp", path);
+        FILE *f = fopen(tmp, "w");
+        if (!f) {
+            dn_fail(err, "%s: cannot write", tmp);
+            experiment_close(&e);
+            return 2;
+        }
+        config_write(c, f);
+        fclose(f);
+        rename(tmp, path);
+    }
+
+    Adam opt;
+    if (adam_init(&opt, m->ps.total) != 0) {
+        dn_fail(err, "out of memory for the optimiser");
+        experiment_close(&e);
+        return 1;
+    }
+    long long start = 0;
+    uint64_t epoch = 0;
+    long long ibatch = 0;
+    char ck[2600];
+    int resumed = 0;
+    if (!c->no_reload && checkpoint_latest(e.dir, ck, sizeof ck) == 0) {
+        CkptState st;
+        if (checkpoint_load(ck, &m->ps, &opt, &st, err) != 0) {
+            experiment_close(&e);
+            adam_free(&opt);
+            return 2;
+        }
+        start = st.step;
+        epoch = st.epoch;
+        ibatch = (long long)st.batch_pos;
+        resumed = 1;
+        printf("Resuming from %s (iteration %lld)\n", ck, start);
+    } else {
+        model_init_params(m, seed);
+    }
+
+    PixelPool pool;
+    const long long HW = (long long)s->H * s->W;
+    pool.n = HW * s->n_train;
+    pool.idx = malloc(sizeof(long long) * pool.n);
+    pool.base = malloc(sizeof(long long) * pool.n);
+    for (int t = 0; t < s->n_train; t++)
+        for (long long p = 0; p < HW; p++) pool.base[t * HW + p] = (long long)s->i_train[t] * HW + p;
+    pool_shuffle(&pool, seed, epoch);
+
+    const int B = c->N_rand;
+    StepWork w;
+    if (step_work_alloc(&w, m, B, c->netchunk > 0 ? c->netchunk : 65536) != 0) {
+        dn_fail(err, "out of memory for a batch of %d rays", B);
+        return 1;
+    }
+    int *img = malloc(sizeof(int) * B);
+    real *px = malloc(sizeof(real) * B), *py = malloc(sizeof(real) * B), *tg = malloc(sizeof(real) * 3 * B);
+    Cameras cam = experiment_cameras(&e);
+    const int tty = isatty(STDOUT_FILENO) && !o->quiet;
+
+    printf("Training %s: %d views (%d train, %d test), %dx%d, focal %.2f; %s, N_rand %d, %d+%d samples, W %d; "
+           "%lld iterations%s\n",
+           c->expname, s->n, s->n_train, s->n_test, s->W, s->H, s->focal,
+           m->has_dsk ? "DSK" : "no kernel", B, c->N_samples, c->N_importance, c->netwidth, (long long)c->N_iters,
+           resumed ? " (resumed)" : "");
+    fflush(stdout);
+
+    const double t_start = now_s();
+    double t_last = t_start, ema_dt = 0;
+    long long it;
+    int rc = 0;
+    StepStats st = {0};
+    for (it = start; it < c->N_iters; it++) {
+        /* published: iter_data = pool[i_batch : i_batch + N_rand]; reshuffle after an epoch */
+        int nb = (int)((pool.n - ibatch) < B ? (pool.n - ibatch) : B);
+        for (int q = 0; q < nb; q++) {
+            long long g = pool.idx[ibatch + q];
+            int v = (int)(g / HW);
+            long long p = g % HW;
+            img[q] = v;
+            px[q] = (real)(p % s->W) + (real)0.5;
+            py[q] = (real)(p / s->W) + (real)0.5;
+            const float *src = s->images + (size_t)g * 3;
+            for (int ch = 0; ch < 3; ch++) tg[3 * q + ch] = (real)src[ch];
+        }
+        ibatch += B;
+        if (ibatch >= pool.n) {
+            epoch++;
+            pool_shuffle(&pool, seed, epoch);
+            ibatch = 0;
+        }
+        PixelBatch pb = {nb, img, px, py, tg};
+        train_step_grad(m, &cam, &pb, it, seed, 1, &w, &st);
+        if (!isfinite(st.loss)) {
+            fprintf(stderr, "%s: iteration %lld: loss is not finite; step skipped\n", e.dir, it + 1);
+        } else {
+            double lr = it == 0 ? c->lrate : c->lrate * pow(0.1, (double)(it - 1) / (c->lrate_decay * 1000.0));
+            adam_step(&opt, m->ps.data, m->ps.grad, lr);
+        }
+        const long long iter = it + 1;
+        double t = now_s();
+        double dt = t - t_last;
+        t_last = t;
+        ema_dt = ema_dt == 0 ? dt : 0.9 * ema_dt + 0.1 * dt;
+        if (iter == start + 1 && c->N_iters - start > 1) {
+            char eta[32];
+            format_eta(dt * (c->N_iters - iter), eta, sizeof eta);
+            if (dt * (c->N_iters - iter) > 3600)
+                printf("Note: %lld iterations at %.3f it/s: about %s on this machine.\n",
+                       (long long)(c->N_iters - start), 1.0 / dt, eta);
+        }
+        if (tty) {
+            char eta[32];
+            format_eta(ema_dt * (c->N_iters - iter), eta, sizeof eta);
+            int bar = (int)(30.0 * iter / c->N_iters);
+            char b[31];
+            for (int k = 0; k < 30; k++) b[k] = k < bar ? '#' : '.';
+            b[30] = 0;
+            printf("\r[%s] %lld/%lld %.2f it/s ETA %s loss %.4f PSNR %.2f%s", b, iter, (long long)c->N_iters,
+                   1.0 / ema_dt, eta, st.loss, st.psnr, st.used_kernel ? " (DSK)" : "      ");
+            fflush(stdout);
+        } else if (c->i_print > 0 && iter % c->i_print == 0) {
+            printf("[TRAIN] Iter: %lld Loss: %.4f PSNR: %.5f align: %.4f %.2f it/s%s\n", iter, st.loss, st.psnr,
+                   st.align, 1.0 / ema_dt, st.used_kernel ? " DSK" : "");
+            fflush(stdout);
+        }
+        int out_of_time = o->time_budget_min > 0 && (t - t_start) > 60.0 * o->time_budget_min;
+        int last = iter == c->N_iters || out_of_time;
+        if ((c->i_weights > 0 && iter % c->i_weights == 0) || last) {
+            if (save_ckpt(&e, &opt, iter, epoch, ibatch, err) != 0) {
+                rc = 1;
+                break;
+            }
+        }
+        if ((c->i_testset > 0 && iter % c->i_testset == 0) || last) {
+            if (tty) printf("\n");
+            char dir[2600];
+            snprintf(dir, sizeof dir, "%s/testset_%06lld", e.dir, iter);
+            printf("Test views at iteration %lld -> %s\n", iter, dir);
+            if (experiment_eval_test(&e, iter, dir, NULL, NULL, err) != 0) {
+                rc = 1;
+                break;
+            }
+            fflush(stdout);
+        }
+        if (c->i_video > 0 && iter % c->i_video == 0) {
+            if (tty) printf("\n");
+            char dir[2600];
+            snprintf(dir, sizeof dir, "%s/spiral_%06lld", e.dir, iter);
+            printf("Spiral path (%d frames) -> %s\n", s->n_render, dir);
+            if (experiment_render_views(&e, s->render_poses, s->n_render, dir, 1, NULL, 1, err) != 0) {
+                rc = 1;
+                break;
+            }
+        }
+        if (out_of_time) {
+            printf("Time budget of %.1f minutes reached at iteration %lld.\n", o->time_budget_min, iter);
+            break;
+        }
+    }
+    if (tty) printf("\n");
+    printf("Done: %.1f s of training.\n", now_s() - t_start);
+    free(img);
+    free(px);
+    free(py);
+    free(tg);
+    free(pool.idx);
+    free(pool.base);
+    step_work_free(&w);
+    adam_free(&opt);
+    experiment_close(&e);
+    return rc;
+}
