@@ -7,18 +7,26 @@
 int cmd_train(int argc, char **argv) {
     Config c;
     DnErr err;
-    static const char *const opts[] = {"time_budget", NULL};
-    const char *vals[1] = {NULL};
+    static const char *const opts[] = {"time_budget", "eval_minutes", NULL};
+    const char *vals[2] = {NULL, NULL};
     if (parse_config_args(argc, argv, 2, &c, NULL, NULL, opts, vals, &err) != 0) {
         fprintf(stderr, "deblur-nerf train: %s\n", err.msg);
         return 2;
     }
-    TrainOptions o = {0, 0};
+    TrainOptions o = {0, 0, 0};
     if (vals[0]) {
         char *end;
         o.time_budget_min = strtod(vals[0], &end);
         if (*end || !(o.time_budget_min > 0)) {
             fprintf(stderr, "deblur-nerf train: --time_budget: expected minutes > 0, got '%s'\n", vals[0]);
+            return 2;
+        }
+    }
+    if (vals[1]) {
+        char *end;
+        o.eval_minutes = strtod(vals[1], &end);
+        if (*end || !(o.eval_minutes > 0)) {
+            fprintf(stderr, "deblur-nerf train: --eval_minutes: expected minutes > 0, got '%s'\n", vals[1]);
             return 2;
         }
     }

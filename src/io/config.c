@@ -135,6 +135,31 @@ static const Key KEYS[] = {
     {"seed", K_LL, F(seed), "0", NULL, NULL},
     {"backbone", K_STR, F(backbone), "mlp", E_BACKBONE, NULL},
     {"threads", K_INT, F(threads), "0", NULL, NULL},
+    /* The hash backbone (instant-ngp defaults). */
+    {"hash_levels", K_INT, F(hash_levels), "16", NULL, NULL},
+    {"hash_features", K_INT, F(hash_features), "2", NULL, NULL},
+    {"hash_log2_size", K_INT, F(hash_log2_size), "19", NULL, NULL},
+    {"hash_base_res", K_DBL, F(hash_base_res), "16", NULL, NULL},
+    {"hash_finest_res", K_DBL, F(hash_finest_res), "2048", NULL, NULL},
+    {"density_hidden", K_INT, F(density_hidden), "64", NULL, NULL},
+    {"density_layers", K_INT, F(density_layers), "1", NULL, NULL},
+    {"geo_features", K_INT, F(geo_features), "15", NULL, NULL},
+    {"color_hidden", K_INT, F(color_hidden), "64", NULL, NULL},
+    {"color_layers", K_INT, F(color_layers), "2", NULL, NULL},
+    {"sh_degree", K_INT, F(sh_degree), "4", NULL, NULL},
+    {"march_step", K_DBL, F(march_step), "0.00390625", NULL, NULL},
+    {"occ_res", K_INT, F(occ_res), "128", NULL, NULL},
+    {"occ_update_every", K_INT, F(occ_update_every), "16", NULL, NULL},
+    {"occ_warmup", K_INT, F(occ_warmup), "256", NULL, NULL},
+    {"occ_threshold", K_DBL, F(occ_threshold), "0.01", NULL, NULL},
+    {"occ_decay", K_DBL, F(occ_decay), "0.95", NULL, NULL},
+    {"lr_tables", K_DBL, F(lr_tables), "1e-2", NULL, NULL},
+    {"eps_tables", K_DBL, F(eps_tables), "1e-15", NULL, NULL},
+    {"lr_mlp", K_DBL, F(lr_mlp), "1e-2", NULL, NULL},
+    {"eps_mlp", K_DBL, F(eps_mlp), "1e-15", NULL, NULL},
+    {"weight_decay_mlp", K_DBL, F(weight_decay_mlp), "1e-6", NULL, NULL},
+    {"box_min", K_DBL, F(box_min), "-1.5", NULL, NULL},
+    {"box_max", K_DBL, F(box_max), "1.5", NULL, NULL},
 };
 #define NKEYS (sizeof KEYS / sizeof KEYS[0])
 
@@ -436,6 +461,31 @@ int config_validate(const Config *c, DnErr *err) {
          "%s: i_print, i_weights, i_testset and i_video must be positive", src);
     NEED(c->seed >= 0, "%s: seed must be >= 0 (got %lld)", src, c->seed);
     NEED(c->threads >= 0, "%s: threads must be >= 0 (0 = all cores) (got %d)", src, c->threads);
+    if (strcmp(c->backbone, "hash") == 0) {
+        NEED(c->hash_levels >= 1 && c->hash_levels <= 32, "%s: hash_levels must be in [1, 32] (got %d)", src,
+             c->hash_levels);
+        NEED(c->hash_features >= 1 && c->hash_features <= 8, "%s: hash_features must be in [1, 8] (got %d)", src,
+             c->hash_features);
+        NEED(c->hash_log2_size >= 8 && c->hash_log2_size <= 24, "%s: hash_log2_size must be in [8, 24] (got %d)", src,
+             c->hash_log2_size);
+        NEED(c->hash_base_res >= 2 && c->hash_finest_res >= c->hash_base_res,
+             "%s: need 2 <= hash_base_res <= hash_finest_res (got %g, %g)", src, c->hash_base_res, c->hash_finest_res);
+        NEED(c->density_hidden > 0 && c->color_hidden > 0 && c->density_layers >= 1 && c->color_layers >= 1 &&
+                 c->density_layers < 8 && c->color_layers < 8,
+             "%s: density/colour MLP sizes must be positive (layers 1..7)", src);
+        NEED(c->geo_features >= 0, "%s: geo_features must be >= 0 (got %d)", src, c->geo_features);
+        NEED(c->sh_degree >= 1 && c->sh_degree <= 4, "%s: sh_degree must be in [1, 4] (got %d)", src, c->sh_degree);
+        NEED(c->march_step > 0 && c->march_step <= 0.5, "%s: march_step must be in (0, 0.5] (got %g)", src,
+             c->march_step);
+        NEED(c->occ_res >= 8 && c->occ_res <= 512, "%s: occ_res must be in [8, 512] (got %d)", src, c->occ_res);
+        NEED(c->occ_update_every >= 1 && c->occ_warmup >= 0, "%s: occ_update_every must be >= 1, occ_warmup >= 0",
+             src);
+        NEED(c->occ_threshold >= 0 && c->occ_decay > 0 && c->occ_decay < 1,
+             "%s: need occ_threshold >= 0 and 0 < occ_decay < 1", src);
+        NEED(c->lr_tables > 0 && c->lr_mlp > 0 && c->eps_tables > 0 && c->eps_mlp > 0 && c->weight_decay_mlp >= 0,
+             "%s: lr_tables, lr_mlp, eps_tables, eps_mlp must be positive, weight_decay_mlp >= 0", src);
+        NEED(c->box_max > c->box_min, "%s: box_max must exceed box_min", src);
+    }
     if (strcmp(c->kernel_type, "deformablesparsekernel") == 0) {
         NEED(c->kernel_ptnum >= 1, "%s: kernel_ptnum must be >= 1 (got %d)", src, c->kernel_ptnum);
         NEED(c->kernel_hwindow > 0, "%s: kernel_hwindow must be positive (got %d)", src, c->kernel_hwindow);

@@ -40,8 +40,17 @@ typedef struct {
     int i_print, i_weights, i_testset, i_video;
     long long seed;
     /* ours */
-    char backbone[CFG_STR];               /* mlp (published) */
+    char backbone[CFG_STR];               /* mlp (published) | hash (fast) */
     int threads;                          /* 0 = all cores */
+    /* hash backbone (issue 3) */
+    int hash_levels, hash_features, hash_log2_size;
+    double hash_base_res, hash_finest_res;
+    int density_hidden, density_layers, geo_features, color_hidden, color_layers, sh_degree;
+    double march_step;
+    int occ_res, occ_update_every, occ_warmup;
+    double occ_threshold, occ_decay;
+    double lr_tables, eps_tables, lr_mlp, eps_mlp, weight_decay_mlp;
+    double box_min, box_max;              /* scene box for no_ndc scenes (a cube) */
 } Config;
 
 /* The published defaults (option_deblurnerf.py), plus ours. */

@@ -3,6 +3,9 @@
 #include <string.h>
 #include "../core/rng.h"
 #include "../model/embed.h"
+#ifdef DN_WITH_HASH
+#include "hash_render.h"
+#endif
 #include "rays.h"
 #include "sample.h"
 
@@ -15,6 +18,9 @@ static real *alloc_real(size_t n) {
 static int pass_samples(const RenderSetup *s) { return s->fine ? s->N_samples + s->N_importance : s->N_samples; }
 
 int render_work_alloc(RenderWork *w, const RenderSetup *s, int R, int for_training) {
+#ifdef DN_WITH_HASH
+    if (s->hash) return hash_render_alloc(w, s, R, for_training);
+#endif
     memset(w, 0, sizeof *w);
     int S = s->N_samples, Nf = pass_samples(s);
     int in_ch = embed_dim(3, s->multires);
@@ -70,6 +76,12 @@ fail:
 }
 
 void render_work_free(RenderWork *w) {
+#ifdef DN_WITH_HASH
+    if (w->hw) {
+        hash_render_free(w);
+        return;
+    }
+#endif
     real **f[] = {&w->v, &w->on, &w->dn, &w->vemb, &w->zc, &w->zf, &w->zs, &w->pts, &w->inp_c, &w->inp_f,
                   &w->act_c, &w->act_f, &w->raw_c, &w->raw_f, &w->cache_c, &w->cache_f, &w->w_c, &w->w_f,
                   &w->noise_c, &w->noise_f, &w->u, &w->rgb_c, &w->rgb_f, &w->depth_c, &w->depth_f,
@@ -113,6 +125,12 @@ void render_forward(const RenderSetup *s, const real *P, RenderWork *w, int nr, 
                     const RenderRng *rng) {
     const int S = s->N_samples, Nf = w->Nf, NI = s->N_importance;
     const int umax = S > NI ? S : NI;
+#ifdef DN_WITH_HASH
+    if (s->hash) {
+        hash_render_forward(s, P, w, nr, o, d, rng);
+        return;
+    }
+#endif
     w->noise_used = rng && s->raw_noise_std > 0;
 
 #pragma omp parallel for schedule(static)
@@ -223,6 +241,12 @@ void render_backward(const RenderSetup *s, const real *P, real *G, RenderWork *w
                      const real *d, const real *drgb_final, const real *drgb_c, real *d_o, real *d_d) {
     const int S = s->N_samples, Nf = w->Nf;
     const int noisy = w->noise_used;
+#ifdef DN_WITH_HASH
+    if (s->hash) {
+        hash_render_backward(s, P, G, w, nr, o, d, drgb_final, d_o, d_d);
+        return;
+    }
+#endif
     memset(w->don, 0, (size_t)nr * 3 * sizeof(real));
     memset(w->ddn, 0, (size_t)nr * 3 * sizeof(real));
     if (w->vdim) memset(w->dvemb_acc, 0, (size_t)nr * w->vdim * sizeof(real));

@@ -11,8 +11,16 @@
 #include "../model/nerf_mlp.h"
 #include "volume.h"
 
+struct HashField;
+struct OccGrid;
+struct HashRenderWork;
+
 typedef struct {
     const NerfMlp *coarse, *fine; /* fine NULL when N_importance == 0 */
+    /* hash backbone (non-NULL field): one marched rendering, no coarse/fine */
+    const struct HashField *hash;
+    const struct OccGrid *occ;    /* empty-space skipping; NULL: none */
+    double march_step;            /* step in t (NDC t in [0,1], or scene units) */
     int N_samples, N_importance;
     int multires, multires_views, use_viewdirs;
     int ndc;                      /* map rays to NDC (near plane 1) */
@@ -43,6 +51,7 @@ typedef struct {
     real *draw, *dinp, *scratch;     /* backward, sized for the fine pass */
     real *dpts, *dvemb_acc, *don, *ddn, *dv; /* backward per ray */
     int noise_used;                  /* the last forward drew density noise */
+    struct HashRenderWork *hw;       /* hash backbone buffers */
 } RenderWork;
 
 int render_work_alloc(RenderWork *w, const RenderSetup *s, int R, int for_training);

@@ -42,6 +42,28 @@ void adam_step(Adam *a, real *params, const real *grads, double lr) {
     }
 }
 
+void adam_tick(Adam *a) { a->t++; }
+
+void adam_step_range(Adam *a, real *params, const real *grads, size_t begin, size_t end, double lr, double eps,
+                     double weight_decay) {
+    const double bc1 = 1.0 - pow(a->beta1, (double)a->t);
+    const double bc2 = 1.0 - pow(a->beta2, (double)a->t);
+    const real b1 = (real)a->beta1, omb1 = (real)(1.0 - a->beta1);
+    const real b2 = (real)a->beta2, omb2 = (real)(1.0 - a->beta2);
+    const real neg_step = (real)(-(lr / bc1));
+    const real bc2_sqrt = (real)sqrt(bc2);
+    const real e = (real)eps, wd = (real)weight_decay;
+    real *m = a->m, *v = a->v;
+#pragma omp parallel for simd schedule(static) if (end - begin > 65536)
+    for (size_t i = begin; i < end; i++) {
+        const real g = grads[i] + wd * params[i]; /* L2 weight decay, as torch's Adam weight_decay */
+        m[i] = m[i] * b1 + g * omb1;
+        v[i] = v[i] * b2 + (g * g) * omb2;
+        const real denom = (real)sqrt(v[i]) / bc2_sqrt + e;
+        params[i] += neg_step * (m[i] / denom);
+    }
+}
+
 void adam_free(Adam *a) {
     free(a->m);
     free(a->v);

@@ -20,6 +20,12 @@ int adam_init(Adam *a, size_t n);
  *   p -= lr / (1 - b1^t) * m / (sqrt(v) / sqrt(1 - b2^t) + eps). */
 void adam_step(Adam *a, real *params, const real *grads, double lr);
 void adam_free(Adam *a);
+/* Parameter groups (the hash backbone's tables and MLPs have their own rates):
+ * adam_tick once per step, then adam_step_range for each range [begin, end)
+ * with its learning rate, epsilon and L2 weight decay. */
+void adam_tick(Adam *a);
+void adam_step_range(Adam *a, real *params, const real *grads, size_t begin, size_t end, double lr, double eps,
+                     double weight_decay);
 
 /* run_nerf.py: lrate * 0.1^(step / (lrate_decay * 1000)), a float (true)
  * division, so the rate decays smoothly. The published loop sets it after the

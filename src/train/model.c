@@ -45,13 +45,36 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
                            c->config[0] ? c->config : "config");
         dsk_register(d, &m->ps, "kernelsnet");
     }
-    int in_ch = embed_dim(3, c->multires);
-    int in_ch_views = c->use_viewdirs ? embed_dim(3, c->multires_views) : 0;
-    nerf_mlp_register(&m->coarse, &m->ps, "mlp_coarse", c->netdepth, c->netwidth, in_ch, in_ch_views,
-                      c->use_viewdirs);
-    if (m->has_fine)
-        nerf_mlp_register(&m->fine, &m->ps, "mlp_fine", c->netdepth_fine, c->netwidth_fine, in_ch, in_ch_views,
+    m->has_hash = strcmp(c->backbone, "hash") == 0;
+#ifndef DN_WITH_HASH
+    if (m->has_hash) return dn_fail(err, "backbone = hash: not built in");
+#else
+    if (m->has_hash) {
+        m->has_fine = 0;
+        HashFieldOptions o = {c->hash_levels, c->hash_features, c->hash_log2_size, c->hash_base_res,
+                              c->hash_finest_res, c->density_hidden, c->density_layers, c->geo_features,
+                              c->color_hidden, c->color_layers, c->sh_degree, {0}, {0}};
+        for (int k = 0; k < 3; k++) {
+            o.lo[k] = c->no_ndc ? c->box_min : -1.0;
+            o.hi[k] = c->no_ndc ? c->box_max : 1.0;
+        }
+        hash_field_register(&m->field, &m->ps, &o);
+        if (occgrid_alloc(&m->occ, c->occ_res, c->occ_threshold, c->occ_decay) != 0)
+            return dn_fail(err, "out of memory for the occupancy grid");
+        occgrid_fill(&m->occ);
+        m->occ_update_every = c->occ_update_every;
+        m->occ_warmup = c->occ_warmup;
+    } else
+#endif
+    {
+        int in_ch = embed_dim(3, c->multires);
+        int in_ch_views = c->use_viewdirs ? embed_dim(3, c->multires_views) : 0;
+        nerf_mlp_register(&m->coarse, &m->ps, "mlp_coarse", c->netdepth, c->netwidth, in_ch, in_ch_views,
                           c->use_viewdirs);
+        if (m->has_fine)
+            nerf_mlp_register(&m->fine, &m->ps, "mlp_fine", c->netdepth_fine, c->netwidth_fine, in_ch, in_ch_views,
+                              c->use_viewdirs);
+    }
     TonemapType tt = !strcmp(c->tone_mapping_type, "gamma") ? TONEMAP_GAMMA
                      : !strcmp(c->tone_mapping_type, "learn") ? TONEMAP_LEARN
                                                               : TONEMAP_NONE;
@@ -59,8 +82,11 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
     if (params_alloc(&m->ps) != 0) return dn_fail(err, "out of memory allocating %zu parameters", m->ps.total);
 
     RenderSetup *r = &m->rs;
-    r->coarse = &m->coarse;
+    r->coarse = m->has_hash ? NULL : &m->coarse;
     r->fine = m->has_fine ? &m->fine : NULL;
+    r->hash = m->has_hash ? &m->field : NULL;
+    r->occ = m->has_hash ? &m->occ : NULL;
+    r->march_step = c->march_step;
     r->N_samples = c->N_samples;
     r->N_importance = m->has_fine ? c->N_importance : 0;
     r->multires = c->multires;
@@ -90,12 +116,46 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
 void model_init_params(Model *m, uint64_t seed) {
     real *P = m->ps.data;
     if (m->has_dsk) dsk_init(&m->dsk, P, seed, RNG_STREAM_INIT * 1000 + 300);
+#ifdef DN_WITH_HASH
+    if (m->has_hash) hash_field_init(&m->field, P, seed, RNG_STREAM_INIT * 1000 + 500);
+    else
+#endif
     nerf_mlp_init(&m->coarse, P, seed, RNG_STREAM_INIT * 1000 + 100);
     if (m->has_fine) nerf_mlp_init(&m->fine, P, seed, RNG_STREAM_INIT * 1000 + 200);
     tonemap_init(&m->tm, P, seed, RNG_STREAM_INIT * 1000 + 400);
 }
 
-void model_free(Model *m) { params_free(&m->ps); }
+void model_free(Model *m) {
+    params_free(&m->ps);
+#ifdef DN_WITH_HASH
+    if (m->has_hash) occgrid_free(&m->occ);
+#endif
+}
+
+int model_param_groups(const Model *m, const Config *c, ParamGroup *g, int max) {
+    int n = 0;
+    for (int i = 0; i < m->ps.ntensors; i++) {
+        const ParamTensor *t = &m->ps.t[i];
+        double lr = c->lrate, eps = 1e-8, wd = 0;
+        const char *name = "default";
+        if (m->has_hash && !strncmp(t->name, "field.encoding", 14)) {
+            lr = c->lr_tables;
+            eps = c->eps_tables;
+            name = "tables";
+        } else if (m->has_hash && !strncmp(t->name, "field.", 6)) {
+            lr = c->lr_mlp;
+            eps = c->eps_mlp;
+            wd = c->weight_decay_mlp;
+            name = "mlp";
+        }
+        if (n > 0 && strcmp(g[n - 1].name, name) == 0) {
+            g[n - 1].end = t->offset + t->count;
+        } else if (n < max) {
+            g[n++] = (ParamGroup){t->offset, t->offset + t->count, lr, eps, wd, name};
+        }
+    }
+    return n;
+}
 
 RenderSetup model_test_setup(const Model *m) {
     RenderSetup r = m->rs;

@@ -7,8 +7,10 @@
 #include "../core/params.h"
 #include "../io/config.h"
 #include "../model/dsk.h"
+#include "../model/hash_field.h"
 #include "../model/nerf_mlp.h"
 #include "../model/tonemap.h"
+#include "../render/occgrid.h"
 #include "../render/render_rays.h"
 
 typedef struct {
@@ -18,6 +20,10 @@ typedef struct {
     Dsk dsk;
     int has_dsk;
     Tonemap tm;
+    int has_hash;          /* backbone = hash */
+    HashField field;
+    OccGrid occ;
+    int occ_update_every, occ_warmup;
     RenderSetup rs;        /* training settings; rs.coarse/fine point into this struct: do not copy */
     int kernel_start_iter; /* iteration (1-based, as published) from which the DSK is used */
     double align_weight;
@@ -33,6 +39,16 @@ typedef struct {
 } ModelScene;
 
 int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err);
+/* Optimiser settings of a contiguous range of the parameter buffer. */
+typedef struct {
+    size_t begin, end;
+    double lr, eps, weight_decay;
+    const char *name;
+} ParamGroup;
+/* The Adam groups of the model: one (lrate, 1e-8) for the mlp backbone; for the
+ * hash backbone the tables and the MLPs get their own rates. Returns the count. */
+int model_param_groups(const Model *m, const Config *c, ParamGroup *g, int max);
+
 /* Initialises every parameter from the seed (PyTorch's init rules, our RNG). */
 void model_init_params(Model *m, uint64_t seed);
 void model_free(Model *m);

@@ -9,6 +9,7 @@
 #include "adam.h"
 #include "checkpoint.h"
 #include "experiment.h"
+#include "optim.h"
 
 static double now_s(void) {
     struct timespec t;
@@ -135,7 +136,19 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     fflush(stdout);
 
     const double t_start = now_s();
-    double t_last = t_start, ema_dt = 0;
+    double ema_dt = 0, train_time = 0; /* seconds spent in steps only (not in evaluation or saving) */
+    double next_eval = o->eval_minutes > 0 ? 60.0 * o->eval_minutes : INFINITY;
+    FILE *quality = NULL;
+    if (o->eval_minutes > 0) {
+        char qpath[2600];
+        snprintf(qpath, sizeof qpath, "%s/quality.csv", e.dir);
+        quality = fopen(qpath, resumed ? "a" : "w");
+        if (!quality) {
+            dn_fail(err, "%s: cannot write", qpath);
+            return 1;
+        }
+        if (!resumed) fprintf(quality, "train_minutes,iteration,test_psnr,test_ssim\n");
+    }
     long long it;
     int rc = 0;
     StepStats st = {0};
@@ -159,17 +172,17 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             ibatch = 0;
         }
         PixelBatch pb = {nb, img, px, py, tg};
+        const double t_step = now_s();
         train_step_grad(m, &cam, &pb, it, seed, 1, &w, &st);
         if (!isfinite(st.loss)) {
             fprintf(stderr, "%s: iteration %lld: loss is not finite; step skipped\n", e.dir, it + 1);
         } else {
-            double lr = it == 0 ? c->lrate : c->lrate * pow(0.1, (double)(it - 1) / (c->lrate_decay * 1000.0));
-            adam_step(&opt, m->ps.data, m->ps.grad, lr);
+            model_optimizer_step(m, c, &opt, it);
         }
+        model_update_occupancy(m, it, seed);
         const long long iter = it + 1;
-        double t = now_s();
-        double dt = t - t_last;
-        t_last = t;
+        double dt = now_s() - t_step;
+        train_time += dt;
         ema_dt = ema_dt == 0 ? dt : 0.9 * ema_dt + 0.1 * dt;
         if (iter == start + 1 && c->N_iters - start > 1) {
             char eta[32];
@@ -193,7 +206,19 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
                    st.align, 1.0 / ema_dt, st.used_kernel ? " DSK" : "");
             fflush(stdout);
         }
-        int out_of_time = o->time_budget_min > 0 && (t - t_start) > 60.0 * o->time_budget_min;
+        int out_of_time = o->time_budget_min > 0 && train_time > 60.0 * o->time_budget_min;
+        if (train_time >= next_eval && !out_of_time && iter != c->N_iters) {
+            if (tty) printf("\n");
+            double ps, ss;
+            printf("Test views after %.1f minutes of training (iteration %lld)\n", train_time / 60.0, iter);
+            if (experiment_eval_test(&e, iter, NULL, &ps, &ss, err) != 0) {
+                rc = 1;
+                break;
+            }
+            fprintf(quality, "%.3f,%lld,%.4f,%.5f\n", train_time / 60.0, iter, ps, ss);
+            fflush(quality);
+            next_eval += 60.0 * o->eval_minutes;
+        }
         int last = iter == c->N_iters || out_of_time;
         if ((c->i_weights > 0 && iter % c->i_weights == 0) || last) {
             if (save_ckpt(&e, &opt, iter, epoch, ibatch, err) != 0) {
@@ -206,10 +231,12 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             char dir[2600];
             snprintf(dir, sizeof dir, "%s/testset_%06lld", e.dir, iter);
             printf("Test views at iteration %lld -> %s\n", iter, dir);
-            if (experiment_eval_test(&e, iter, dir, NULL, NULL, err) != 0) {
+            double ps, ss;
+            if (experiment_eval_test(&e, iter, dir, &ps, &ss, err) != 0) {
                 rc = 1;
                 break;
             }
+            if (quality && last) fprintf(quality, "%.3f,%lld,%.4f,%.5f\n", train_time / 60.0, iter, ps, ss);
             fflush(stdout);
         }
         if (c->i_video > 0 && iter % c->i_video == 0) {
@@ -228,7 +255,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         }
     }
     if (tty) printf("\n");
-    printf("Done: %.1f s of training.\n", now_s() - t_start);
+    printf("Done: %.1f s of training (%.1f s in all).\n", train_time, now_s() - t_start);
+    if (quality) fclose(quality);
     free(img);
     free(px);
     free(py);

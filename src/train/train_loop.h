@@ -7,6 +7,7 @@
 
 typedef struct {
     double time_budget_min; /* > 0: stop after this many minutes (then save, render, evaluate) */
+    double eval_minutes;    /* > 0: evaluate the test views every this many minutes of training, into quality.csv */
     int quiet;
 } TrainOptions;
 

@@ -1,0 +1,143 @@
+#ifdef DN_WITH_HASH /* until the hash modules land */
+#include "hash_field.h"
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "sh.h"
+
+/* instant-ngp's trunc_exp: exp forward, gradient with the argument clamped at 15 */
+#define TRUNC_EXP_CLAMP 15.0
+
+void hash_field_register(HashField *f, ParamSet *ps, const HashFieldOptions *o) {
+    memset(f, 0, sizeof *f);
+    f->grid.L = o->levels;
+    f->grid.F = o->features;
+    f->grid.log2T = o->log2_size;
+    f->grid.base_res = o->base_res;
+    f->grid.finest_res = o->finest_res;
+    hashgrid_register(&f->grid, ps, "field.encoding");
+    f->geo_dim = 1 + o->geo_features;
+    tiny_mlp_register(&f->density, ps, "field.density", f->grid.out_dim, o->density_hidden, o->density_layers,
+                      f->geo_dim);
+    f->sh_degree = o->sh_degree;
+    f->sh_dim = sh_dim(o->sh_degree);
+    tiny_mlp_register(&f->color, ps, "field.color", f->sh_dim + o->geo_features, o->color_hidden, o->color_layers, 3);
+    memcpy(f->lo, o->lo, sizeof f->lo);
+    memcpy(f->hi, o->hi, sizeof f->hi);
+}
+
+void hash_field_init(const HashField *f, real *P, uint64_t seed, uint64_t stream) {
+    hashgrid_init(&f->grid, P, seed, stream);
+    tiny_mlp_init(&f->density, P, seed, stream + 1);
+    tiny_mlp_init(&f->color, P, seed, stream + 2);
+}
+
+static real *alloc_real(size_t n) {
+    real *p = aligned_alloc(64, ((n ? n : 1) * sizeof(real) + 63) & ~(size_t)63);
+    if (p) memset(p, 0, (n ? n : 1) * sizeof(real));
+    return p;
+}
+
+int hash_field_work_alloc(HashFieldWork *w, const HashField *f, int cap, int for_training) {
+    memset(w, 0, sizeof *w);
+    w->cap = cap;
+    size_t n = (size_t)cap, E = f->grid.out_dim, cin = f->color.in;
+#define A(fl, k) if (!(w->fl = alloc_real(k))) goto fail
+    A(x01, n * 3); A(enc, n * E);
+    A(act_d, tiny_mlp_act_floats(&f->density, cap));
+    A(geo, n * f->geo_dim); A(cin, n * cin);
+    A(act_c, tiny_mlp_act_floats(&f->color, cap));
+    A(craw, n * 3);
+    if (for_training) {
+        A(dfdx, n * E * 3);
+        A(denc, n * E); A(dgeo, n * f->geo_dim); A(dcin, n * cin); A(dx01, n * 3);
+        size_t s1 = tiny_mlp_scratch_floats(&f->density, cap), s2 = tiny_mlp_scratch_floats(&f->color, cap);
+        A(scratch, s1 > s2 ? s1 : s2);
+    }
+#undef A
+    return 0;
+fail:
+    hash_field_work_free(w);
+    return -1;
+}
+
+void hash_field_work_free(HashFieldWork *w) {
+    real **p[] = {&w->x01, &w->enc, &w->dfdx, &w->act_d, &w->geo, &w->cin, &w->act_c, &w->craw,
+                  &w->denc, &w->dgeo, &w->dcin, &w->scratch, &w->dx01};
+    for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) {
+        free(*p[i]);
+        *p[i] = NULL;
+    }
+}
+
+static void density_from_geo(const real *geo, int ld, int n, real *sigma) {
+    for (int i = 0; i < n; i++) sigma[i] = (real)exp((double)geo[(size_t)i * ld]);
+}
+
+void hash_field_density01(const HashField *f, const real *P, HashFieldWork *w, const real *p01, int n, real *sigma) {
+    hashgrid_forward(&f->grid, P, p01, n, w->enc, f->grid.out_dim, NULL);
+    tiny_mlp_forward(&f->density, P, w->enc, f->grid.out_dim, n, w->act_d, w->geo, f->geo_dim);
+    density_from_geo(w->geo, f->geo_dim, n, sigma);
+}
+
+void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n, const real *sh,
+                        int ldsh, real *sigma, real *rgb, int need_dx) {
+    const int E = f->grid.out_dim, G = f->geo_dim, C = f->color.in, S = f->sh_dim;
+    real scale[3], lo[3];
+    for (int c = 0; c < 3; c++) {
+        lo[c] = (real)f->lo[c];
+        scale[c] = (real)(1.0 / (f->hi[c] - f->lo[c]));
+    }
+#pragma omp parallel for schedule(static)
+    for (int i = 0; i < n; i++)
+        for (int c = 0; c < 3; c++) w->x01[3 * i + c] = (pts[3 * i + c] - lo[c]) * scale[c];
+    hashgrid_forward(&f->grid, P, w->x01, n, w->enc, E, need_dx ? w->dfdx : NULL);
+    tiny_mlp_forward(&f->density, P, w->enc, E, n, w->act_d, w->geo, G);
+#pragma omp parallel for schedule(static)
+    for (int i = 0; i < n; i++) {
+        real *ci = w->cin + (size_t)i * C;
+        memcpy(ci, sh + (size_t)i * ldsh, sizeof(real) * S);
+        memcpy(ci + S, w->geo + (size_t)i * G + 1, sizeof(real) * (G - 1));
+        sigma[i] = (real)exp((double)w->geo[(size_t)i * G]);
+    }
+    tiny_mlp_forward(&f->color, P, w->cin, C, n, w->act_c, w->craw, 3);
+#pragma omp parallel for schedule(static)
+    for (int i = 0; i < 3 * n; i++) rgb[i] = (real)(1.0 / (1.0 + exp(-(double)w->craw[i])));
+}
+
+void hash_field_backward(const HashField *f, const real *P, real *Gr, HashFieldWork *w, const real *pts, int n,
+                         const real *sh, int ldsh, const real *sigma, const real *rgb, const real *dsigma,
+                         const real *drgb, real *dpts, real *dsh, int lddsh) {
+    const int E = f->grid.out_dim, G = f->geo_dim, C = f->color.in, S = f->sh_dim;
+    /* d craw = d rgb * s (1 - s), kept in craw's buffer (forward values no longer needed) */
+#pragma omp parallel for schedule(static)
+    for (int i = 0; i < 3 * n; i++) w->craw[i] = drgb[i] * rgb[i] * (1 - rgb[i]);
+    tiny_mlp_backward(&f->color, P, Gr, w->cin, C, n, w->act_c, w->craw, 3, w->dcin, C, w->scratch);
+#pragma omp parallel for schedule(static)
+    for (int i = 0; i < n; i++) {
+        const real *dci = w->dcin + (size_t)i * C;
+        real *dg = w->dgeo + (size_t)i * G;
+        double g0 = w->geo[(size_t)i * G];
+        /* trunc_exp: d sigma / d g0 = exp(clamp(g0, -15, 15)) */
+        double gc = g0 > TRUNC_EXP_CLAMP ? TRUNC_EXP_CLAMP : g0 < -TRUNC_EXP_CLAMP ? -TRUNC_EXP_CLAMP : g0;
+        dg[0] = dsigma[i] * (real)exp(gc);
+        memcpy(dg + 1, dci + S, sizeof(real) * (G - 1));
+        if (dsh) memcpy(dsh + (size_t)i * lddsh, dci, sizeof(real) * S);
+    }
+    tiny_mlp_backward(&f->density, P, Gr, w->enc, E, n, w->act_d, w->dgeo, G, w->denc, E, w->scratch);
+    if (dpts) memset(w->dx01, 0, sizeof(real) * 3 * (size_t)n);
+    hashgrid_backward(&f->grid, P, Gr, w->x01, n, w->denc, E, dpts ? w->dfdx : NULL, dpts ? w->dx01 : NULL);
+    if (dpts) {
+        real scale[3];
+        for (int c = 0; c < 3; c++) scale[c] = (real)(1.0 / (f->hi[c] - f->lo[c]));
+#pragma omp parallel for schedule(static)
+        for (int i = 0; i < n; i++)
+            for (int c = 0; c < 3; c++) dpts[3 * i + c] = w->dx01[3 * i + c] * scale[c];
+    }
+    (void)pts;
+    (void)sh;
+    (void)ldsh;
+}
+
+#endif

@@ -1,0 +1,51 @@
+/* The fast backbone's radiance field (instant-ngp NeRF network): position ->
+ * hash encoding -> density MLP (16 outputs; density = trunc_exp(first)) and
+ * [SH(view dir), other 15 outputs] -> colour MLP -> sigmoid (linear colour).
+ * Positions are mapped from the box [lo, hi] (the NDC cube, or a scene box)
+ * to [0,1]^3. Backward reaches positions and view directions (for the DSK). */
+#ifndef DN_HASH_FIELD_H
+#define DN_HASH_FIELD_H
+#include <stddef.h>
+#include "hashgrid.h"
+#include "tiny_mlp.h"
+
+typedef struct HashField {
+    HashGrid grid;
+    TinyMlp density, color;
+    int sh_degree, sh_dim, geo_dim; /* geo_dim: density outputs (first is density) */
+    double lo[3], hi[3];
+} HashField;
+
+typedef struct {
+    int levels, features, log2_size;
+    double base_res, finest_res;
+    int density_hidden, density_layers, geo_features; /* geo_features outputs besides density */
+    int color_hidden, color_layers, sh_degree;
+    double lo[3], hi[3];
+} HashFieldOptions;
+
+void hash_field_register(HashField *f, ParamSet *ps, const HashFieldOptions *o);
+void hash_field_init(const HashField *f, real *P, uint64_t seed, uint64_t stream);
+
+/* Per-sample work buffers for n samples. */
+typedef struct {
+    int cap;
+    real *x01, *enc, *dfdx, *act_d, *geo, *cin, *act_c, *craw;
+    real *denc, *dgeo, *dcin, *scratch, *dx01;
+} HashFieldWork;
+int hash_field_work_alloc(HashFieldWork *w, const HashField *f, int cap, int for_training);
+void hash_field_work_free(HashFieldWork *w);
+
+/* pts: n x 3 (box coordinates); sh: per-sample SH rows (n x sh_dim, stride ldsh) of the
+ * view directions (the caller encodes once per ray). Outputs sigma (n), rgb (n x 3). */
+void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n, const real *sh,
+                        int ldsh, real *sigma, real *rgb, int need_dx);
+/* Only the density (for the occupancy grid): pts in [0,1]^3 already. */
+void hash_field_density01(const HashField *f, const real *P, HashFieldWork *w, const real *p01, int n, real *sigma);
+/* From d sigma (n), d rgb (n x 3): parameter gradients into G; d pts (n x 3, overwritten)
+ * if dpts is non-NULL; d sh (n x sh_dim, stride lddsh, overwritten) if dsh is non-NULL. */
+void hash_field_backward(const HashField *f, const real *P, real *G, HashFieldWork *w, const real *pts, int n,
+                         const real *sh, int ldsh, const real *sigma, const real *rgb, const real *dsigma,
+                         const real *drgb, real *dpts, real *dsh, int lddsh);
+
+#endif

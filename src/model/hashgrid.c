@@ -1,0 +1,259 @@
+#include "hashgrid.h"
+#include <math.h>
+#include <stdio.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+#include "../core/rng.h"
+
+/* Conventions (documented for the integrator and the tests):
+ * - Level l has resolution N_l = floor(base * b^l + 1e-6) (the epsilon keeps the
+ *   finest level at finest_res when b^(L-1) rounds just below it) and vertices
+ *   0..N_l on each axis, i.e. (N_l+1)^3 of them.
+ * - A point x in [0,1] maps to p = x * N_l (no half-cell offset, as in the paper
+ *   and the header; tcnn uses x * (N_l' - 1) + 0.5). Cell c = floor(p) clamped to
+ *   N_l - 1 (so x = 1 uses the last cell with fraction 1), fraction f = p - c.
+ *   p is computed in double in both builds: x * N_l is then exact, and the float
+ *   build loses no accuracy in the fraction at fine levels.
+ * - Coordinates outside [0,1] (and NaN) are clamped; d out / d x on a clamped
+ *   axis is 0. At exactly 0 or 1 the one-sided derivative is used.
+ * - Dense level: index = ix + iy R + iz R^2 with R = N_l + 1. Hashed level:
+ *   (ix ^ iy * 2654435761 ^ iz * 805459861) mod 2^log2T in uint32 arithmetic.
+ * - Table layout: level after level; entry e of level l holds F features at
+ *   level_off[l] + e * F.
+ * - dfdx layout: dfdx[((i * out_dim) + l * F + f) * 3 + axis]. */
+
+#define PRIME_Y 2654435761u
+#define PRIME_Z 805459861u
+
+/* Points per block: out/dfdx rows of a block stay in L2 while the levels are
+ * visited one after another, so one level's table is hot at a time. */
+#define HG_BLOCK 64
+
+void hashgrid_register(HashGrid *g, ParamSet *ps, const char *prefix) {
+    if (g->L < 1) g->L = 1;
+    if (g->L > HASH_MAX_LEVELS) g->L = HASH_MAX_LEVELS;
+    if (g->F < 1) g->F = 1;
+    if (g->log2T < 1) g->log2T = 1;
+    if (g->log2T > 30) g->log2T = 30;
+    if (!(g->base_res >= 1)) g->base_res = 1;
+    if (!(g->finest_res >= g->base_res)) g->finest_res = g->base_res;
+    double lb = g->L > 1 ? (log(g->finest_res) - log(g->base_res)) / (g->L - 1) : 0.0;
+    uint64_t T = 1ull << g->log2T;
+    size_t off = 0;
+    for (int l = 0; l < g->L; l++) {
+        double r = floor(g->base_res * exp(lb * l) + 1e-6);
+        if (r < 1) r = 1;
+        if (r > 1 << 30) r = 1 << 30;
+        int N = (int)r;
+        uint64_t R = (uint64_t)N + 1, dense = R * R * R;
+        g->res[l] = N;
+        g->dense[l] = dense <= T;
+        g->size[l] = (uint32_t)(g->dense[l] ? dense : T);
+        g->level_off[l] = off;
+        off += (size_t)g->size[l] * g->F;
+    }
+    g->table_floats = off;
+    g->out_dim = g->L * g->F;
+    char name[PARAM_NAME_LEN];
+    snprintf(name, sizeof name, "%s.table", prefix);
+    int shape[1] = {(int)off};
+    g->table = params_add(ps, name, 1, shape);
+}
+
+void hashgrid_init(const HashGrid *g, real *P, uint64_t seed, uint64_t stream) {
+    real *t = P + g->table;
+    long long n = (long long)g->table_floats;
+#pragma omp parallel for schedule(static) if (n > 65536)
+    for (long long i = 0; i < n; i++) t[i] = (real)((2 * rng_uniform(seed, stream, (uint64_t)i) - 1) * 1e-4);
+}
+
+/* Per-block scratch of one level, structure of arrays so the first pass
+ * vectorises: corner indices (bit 0 = x+1, bit 1 = y+1, bit 2 = z+1),
+ * fractions, and d p / d x (N, or 0 on a clamped axis). */
+typedef struct {
+    uint32_t idx[8][HG_BLOCK];
+    real f[3][HG_BLOCK], s[3][HG_BLOCK];
+} LevelBlock;
+
+/* One axis of a block of points (x with row stride 3). The selects below only
+ * vectorise when GCC may assume comparisons do not trap. */
+#if defined(__GNUC__) && !defined(__clang__)
+__attribute__((optimize("no-trapping-math")))
+#endif
+static void axis_prep(const real *restrict xa, int cnt, double Nd, double top, uint32_t *restrict c,
+                             real *restrict f, real *restrict s) {
+    for (int b = 0; b < cnt; b++) {
+        double v = (double)xa[b * 3];
+        int inside = (v >= 0.0) & (v <= 1.0);
+        v = v > 0.0 ? v : 0.0; /* NaN -> 0 */
+        v = v < 1.0 ? v : 1.0;
+        double p = v * Nd, fl = floor(p);
+        fl = fl < top ? fl : top; /* x = 1: last cell, fraction 1 */
+        c[b] = (uint32_t)(int32_t)fl;
+        f[b] = (real)(p - fl);
+        s[b] = (real)Nd * (real)inside;
+    }
+}
+
+/* First pass over a block: cells, fractions and corner indices; then the
+ * corners' cache lines are prefetched so that the second pass finds them in
+ * cache (the gathers are otherwise latency bound on hashed levels). */
+static inline void level_prep(const HashGrid *g, int l, const real *tab, const real *x, int i0, int cnt,
+                              LevelBlock *restrict lb, int write) {
+    const int N = g->res[l], F = g->F;
+    const double Nd = (double)N, top = (double)(N - 1);
+    const uint32_t R = (uint32_t)N + 1, RR = R * R, mask = g->size[l] - 1;
+    const real *xb = x + (size_t)i0 * 3;
+    uint32_t cx[HG_BLOCK], cy[HG_BLOCK], cz[HG_BLOCK];
+    axis_prep(xb + 0, cnt, Nd, top, cx, lb->f[0], lb->s[0]);
+    axis_prep(xb + 1, cnt, Nd, top, cy, lb->f[1], lb->s[1]);
+    axis_prep(xb + 2, cnt, Nd, top, cz, lb->f[2], lb->s[2]);
+    if (g->dense[l]) {
+        for (int b = 0; b < cnt; b++) {
+            uint32_t i = cx[b] + R * cy[b] + RR * cz[b];
+            lb->idx[0][b] = i, lb->idx[1][b] = i + 1, lb->idx[2][b] = i + R, lb->idx[3][b] = i + R + 1;
+            lb->idx[4][b] = i + RR, lb->idx[5][b] = i + RR + 1, lb->idx[6][b] = i + RR + R;
+            lb->idx[7][b] = i + RR + R + 1;
+        }
+    } else {
+        for (int b = 0; b < cnt; b++) {
+            uint32_t x0 = cx[b], x1 = cx[b] + 1;
+            uint32_t y0 = cy[b] * PRIME_Y, y1 = y0 + PRIME_Y;
+            uint32_t z0 = cz[b] * PRIME_Z, z1 = z0 + PRIME_Z;
+            lb->idx[0][b] = (x0 ^ y0 ^ z0) & mask, lb->idx[1][b] = (x1 ^ y0 ^ z0) & mask;
+            lb->idx[2][b] = (x0 ^ y1 ^ z0) & mask, lb->idx[3][b] = (x1 ^ y1 ^ z0) & mask;
+            lb->idx[4][b] = (x0 ^ y0 ^ z1) & mask, lb->idx[5][b] = (x1 ^ y0 ^ z1) & mask;
+            lb->idx[6][b] = (x0 ^ y1 ^ z1) & mask, lb->idx[7][b] = (x1 ^ y1 ^ z1) & mask;
+        }
+    }
+    for (int b = 0; b < cnt; b++)
+        for (int j = 0; j < 8; j++) {
+            if (write)
+                __builtin_prefetch(tab + (size_t)lb->idx[j][b] * F, 1, 3);
+            else
+                __builtin_prefetch(tab + (size_t)lb->idx[j][b] * F, 0, 3);
+        }
+}
+
+/* Second pass. F is a literal at the call sites that matter so the feature
+ * loops unroll. Interpolation by successive lerps: the value and the three
+ * partial derivatives share the x- and y-lerps. */
+static inline void level_forward(const HashGrid *g, int l, const real *tab, int i0, int i1, const LevelBlock *lb,
+                                 real *out, int ldo, real *dfdx, const int F) {
+    const int od = g->out_dim;
+    for (int i = i0; i < i1; i++) {
+        const int b = i - i0;
+        const real f[3] = {lb->f[0][b], lb->f[1][b], lb->f[2][b]}, s[3] = {lb->s[0][b], lb->s[1][b], lb->s[2][b]};
+        real *o = out + (size_t)i * ldo + l * F;
+        real *d = dfdx ? dfdx + ((size_t)i * od + (size_t)l * F) * 3 : NULL;
+        for (int k = 0; k < F; k++) {
+            real v[8];
+            for (int j = 0; j < 8; j++) v[j] = tab[(size_t)lb->idx[j][b] * F + k];
+            /* lerp along x for the 4 (y, z) edges */
+            real e0 = v[1] - v[0], e1 = v[3] - v[2], e2 = v[5] - v[4], e3 = v[7] - v[6];
+            real a0 = v[0] + f[0] * e0, a1 = v[2] + f[0] * e1, a2 = v[4] + f[0] * e2, a3 = v[6] + f[0] * e3;
+            /* along y */
+            real ey0 = a1 - a0, ey1 = a3 - a2;
+            real b0 = a0 + f[1] * ey0, b1 = a2 + f[1] * ey1;
+            real ez = b1 - b0;
+            o[k] = b0 + f[2] * ez;
+            if (d) {
+                real dx0 = e0 + f[1] * (e1 - e0), dx1 = e2 + f[1] * (e3 - e2);
+                d[k * 3 + 0] = s[0] * (dx0 + f[2] * (dx1 - dx0));
+                d[k * 3 + 1] = s[1] * (ey0 + f[2] * (ey1 - ey0));
+                d[k * 3 + 2] = s[2] * ez;
+            }
+        }
+    }
+}
+
+static inline void level_backward(const HashGrid *g, int l, real *gt, int i0, int i1, const LevelBlock *lb,
+                                  const real *dout, int ldo, const int F) {
+    for (int i = i0; i < i1; i++) {
+        const int b = i - i0;
+        const real f[3] = {lb->f[0][b], lb->f[1][b], lb->f[2][b]};
+        real w[8];
+        real gx = 1 - f[0], gy = 1 - f[1], gz = 1 - f[2];
+        real w00 = gy * gz, w10 = f[1] * gz, w01 = gy * f[2], w11 = f[1] * f[2];
+        w[0] = gx * w00, w[1] = f[0] * w00, w[2] = gx * w10, w[3] = f[0] * w10;
+        w[4] = gx * w01, w[5] = f[0] * w01, w[6] = gx * w11, w[7] = f[0] * w11;
+        const real *go = dout + (size_t)i * ldo + l * F;
+        for (int j = 0; j < 8; j++) {
+            real *t = gt + (size_t)lb->idx[j][b] * F;
+            for (int k = 0; k < F; k++) t[k] += w[j] * go[k];
+        }
+    }
+}
+
+static void forward_range(const HashGrid *g, const real *P, const real *x, int i0, int i1, real *out, int ldo,
+                          real *dfdx) {
+    LevelBlock lb;
+    for (int l = 0; l < g->L; l++) {
+        const real *tab = P + g->table + g->level_off[l];
+        level_prep(g, l, tab, x, i0, i1 - i0, &lb, 0);
+        switch (g->F) {
+        case 1: level_forward(g, l, tab, i0, i1, &lb, out, ldo, dfdx, 1); break;
+        case 2: level_forward(g, l, tab, i0, i1, &lb, out, ldo, dfdx, 2); break;
+        case 4: level_forward(g, l, tab, i0, i1, &lb, out, ldo, dfdx, 4); break;
+        default: level_forward(g, l, tab, i0, i1, &lb, out, ldo, dfdx, g->F); break;
+        }
+    }
+}
+
+void hashgrid_forward(const HashGrid *g, const real *P, const real *x, int n, real *out, int ldo, real *dfdx) {
+    int nb = (n + HG_BLOCK - 1) / HG_BLOCK;
+    /* Each point's outputs depend only on that point: any thread count gives the same bits. */
+#pragma omp parallel for schedule(static) if (nb > 1)
+    for (int b = 0; b < nb; b++) {
+        int i0 = b * HG_BLOCK, i1 = i0 + HG_BLOCK < n ? i0 + HG_BLOCK : n;
+        forward_range(g, P, x, i0, i1, out, ldo, dfdx);
+    }
+}
+
+void hashgrid_backward(const HashGrid *g, const real *P, real *G, const real *x, int n, const real *dout, int ldo,
+                       const real *dfdx, real *dx) {
+    /* Table gradient: thread t owns levels t, t+T, ...; within a level the points
+     * are visited in index order, so every entry sums its terms in the same order
+     * whatever the thread count: no atomics, bit-identical results. Points go in
+     * blocks so a block's dout rows are reused from cache across the thread's levels. */
+#pragma omp parallel
+    {
+#ifdef _OPENMP
+        int T = omp_get_num_threads(), t = omp_get_thread_num();
+#else
+        int T = 1, t = 0;
+#endif
+        LevelBlock lb;
+        for (int i0 = 0; i0 < n; i0 += HG_BLOCK) {
+            int i1 = i0 + HG_BLOCK < n ? i0 + HG_BLOCK : n;
+            for (int l = t; l < g->L; l += T) {
+                real *gt = G + g->table + g->level_off[l];
+                level_prep(g, l, gt, x, i0, i1 - i0, &lb, 1);
+                switch (g->F) {
+                case 1: level_backward(g, l, gt, i0, i1, &lb, dout, ldo, 1); break;
+                case 2: level_backward(g, l, gt, i0, i1, &lb, dout, ldo, 2); break;
+                case 4: level_backward(g, l, gt, i0, i1, &lb, dout, ldo, 4); break;
+                default: level_backward(g, l, gt, i0, i1, &lb, dout, ldo, g->F); break;
+                }
+            }
+        }
+    }
+    if (dx && dfdx) {
+        const int od = g->out_dim;
+        /* Per point, outputs summed in index order: independent of the thread count. */
+#pragma omp parallel for schedule(static) if (n > 4096)
+        for (int i = 0; i < n; i++) {
+            const real *go = dout + (size_t)i * ldo, *d = dfdx + (size_t)i * od * 3;
+            real s0 = 0, s1 = 0, s2 = 0;
+            for (int k = 0; k < od; k++) {
+                s0 += go[k] * d[k * 3 + 0];
+                s1 += go[k] * d[k * 3 + 1];
+                s2 += go[k] * d[k * 3 + 2];
+            }
+            dx[(size_t)i * 3 + 0] += s0;
+            dx[(size_t)i * 3 + 1] += s1;
+            dx[(size_t)i * 3 + 2] += s2;
+        }
+    }
+}

@@ -1,0 +1,431 @@
+/* Small fully connected networks (width 64) over many rows, fused per row block.
+ *
+ * Rows are processed in blocks of TINY_RB; a block goes through every layer while
+ * its activations are still in cache. Every layer is one register-tiled kernel
+ *   C[i][:] (=|+=) sum_j A(i, j) M[j][:]      (A(i, j) at A[i*sai + j*saj])
+ * with vectors along the columns of C: RI rows x NV vectors of accumulators, one
+ * broadcast of A and NV loads of M per j, FMA. Its three uses:
+ *   forward      Y = X W^T + b     A = X (rows),    M = W^T (K x Npad)
+ *   d input      dX = dY W         A = dY (rows),   M = W   (N x K)
+ *   d weight     dW^T += X^T dY    A = X^T,         M = dY  (rows x Npad)
+ * Output widths that are not a multiple of the vector (3, 31) are padded with zero
+ * columns in the copied weights/gradients and trimmed when stored.
+ *
+ * Parameter gradients: the rows are cut into min(TINY_NPART, blocks) partitions
+ * that depend only on n; each partition accumulates its own dW^T, db in scratch,
+ * and the partitions are summed in index order into G. So gradients are
+ * bit-identical across runs AND across thread counts.
+ *
+ * The vector path exists for AVX-512F and AVX2+FMA (intrinsics); otherwise, with
+ * -DDN_SCALAR_KERNELS, or for shapes outside its limits (width not a multiple of
+ * the vector or > 64, in/out > 64, too many layers) the plain-loop path runs.
+ *
+ * act layout: hidden layer h (post-ReLU) is n x width, at act + h*n*width. */
+#include "tiny_mlp.h"
+#include <omp.h>
+#include <stdio.h>
+#include <string.h>
+#include "../core/rng.h"
+
+#if !defined(DN_SCALAR_KERNELS) && (defined(__AVX512F__) || (defined(__AVX2__) && defined(__FMA__)))
+#define TINY_VEC 1
+#include <immintrin.h>
+#endif
+
+#define TINY_RB 48     /* rows per block (multiple of every row tile below) */
+#define TINY_NPART 32  /* gradient partitions (upper bound) */
+#define TINY_FAST_W 64 /* widest layer the vector path keeps on the stack */
+#define TINY_FWD_MAX (4 * 64 * 64 + 4 * 64) /* transposed weights + biases on the stack */
+#define PAD_UNIT ((int)(64 / sizeof(real)))  /* column padding: one 64-byte line */
+
+static int pad_cols(int n) { return (n + PAD_UNIT - 1) / PAD_UNIT * PAD_UNIT; }
+
+void tiny_mlp_register(TinyMlp *m, ParamSet *ps, const char *prefix, int in, int width, int n_hidden, int out) {
+    char name[PARAM_NAME_LEN];
+    memset(m, 0, sizeof *m);
+    if (n_hidden < 0) n_hidden = 0;
+    if (n_hidden > TINY_MAX_LAYERS - 1) n_hidden = TINY_MAX_LAYERS - 1;
+    m->in = in, m->width = width, m->n_hidden = n_hidden, m->out = out, m->nl = n_hidden + 1;
+    for (int i = 0; i < m->nl; i++) {
+        snprintf(name, sizeof name, "%s.layers.%d", prefix, i);
+        linear_register(&m->l[i], ps, name, i == 0 ? in : width, i == m->nl - 1 ? out : width);
+    }
+}
+
+void tiny_mlp_init(const TinyMlp *m, real *P, uint64_t seed, uint64_t stream) {
+    for (int i = 0; i < m->nl; i++) linear_init_default(&m->l[i], P, seed, rng_bits(seed, stream, (uint64_t)i));
+}
+
+size_t tiny_mlp_act_floats(const TinyMlp *m, int n) { return (size_t)(n > 0 ? n : 0) * m->width * m->n_hidden; }
+
+/* One partition's gradients: per layer dW^T (in x pad(out)) then db (pad(out)). */
+static size_t part_floats(const TinyMlp *m) {
+    size_t s = 0;
+    for (int l = 0; l < m->nl; l++) s += (size_t)(m->l[l].in + 1) * pad_cols(m->l[l].out);
+    return s;
+}
+
+/* Scratch: [W0 with padded rows: width x pad(in)] [TINY_NPART partitions]. */
+size_t tiny_mlp_scratch_floats(const TinyMlp *m, int n) {
+    (void)n;
+    return (size_t)m->width * pad_cols(m->in) + (size_t)TINY_NPART * part_floats(m) + PAD_UNIT;
+}
+
+static int nblocks_of(int n) { return (n + TINY_RB - 1) / TINY_RB; }
+static int nparts_of(int n) {
+    int nb = nblocks_of(n);
+    return nb < TINY_NPART ? nb : TINY_NPART;
+}
+
+/* Partition sums into G, partition 0 first. */
+static void reduce_parts(const TinyMlp *m, real *G, const real *part, int np) {
+    const size_t pf = part_floats(m);
+    size_t off = 0;
+    for (int l = 0; l < m->nl; l++) {
+        const Linear *L = &m->l[l];
+        const int K = L->in, N = L->out, Np = pad_cols(N);
+#pragma omp parallel for schedule(static) if ((size_t)K * N * np >= 65536)
+        for (int o = 0; o < N; o++) {
+            for (int k = 0; k < K; k++) {
+                real s = 0;
+                for (int p = 0; p < np; p++) s += part[p * pf + off + (size_t)k * Np + o];
+                G[L->w + (size_t)o * K + k] += s;
+            }
+            real s = 0;
+            for (int p = 0; p < np; p++) s += part[p * pf + off + (size_t)K * Np + o];
+            G[L->b + o] += s;
+        }
+        off += (size_t)(K + 1) * Np;
+    }
+}
+
+/* ------------------------------------------------------------------ scalar path */
+
+void tiny_mlp_forward_scalar(const TinyMlp *m, const real *P, const real *in, int ldi, int n, real *act, real *out,
+                             int ldo) {
+    const int W = m->width;
+#pragma omp parallel for schedule(static) if (n >= 4 * TINY_RB)
+    for (int r = 0; r < n; r++) {
+        const real *x = in + (size_t)r * ldi;
+        for (int l = 0; l < m->nl; l++) {
+            const Linear *L = &m->l[l];
+            const int last = l == m->nl - 1;
+            real *y = last ? out + (size_t)r * ldo : act + (size_t)l * n * W + (size_t)r * W;
+            for (int o = 0; o < L->out; o++) {
+                const real *w = P + L->w + (size_t)o * L->in;
+                real s = P[L->b + o];
+                for (int k = 0; k < L->in; k++) s += w[k] * x[k];
+                y[o] = last || s > 0 ? s : 0;
+            }
+            x = y;
+        }
+    }
+}
+
+void tiny_mlp_backward_scalar(const TinyMlp *m, const real *P, real *G, const real *in, int ldi, int n,
+                              const real *act, const real *dout, int ldo, real *din, int lddin, real *scratch) {
+    if (n <= 0) return;
+    const int W = m->width, nb = nblocks_of(n), np = nparts_of(n);
+    const size_t pf = part_floats(m);
+    real *part = scratch + (size_t)W * pad_cols(m->in);
+#pragma omp parallel for schedule(static) if (np > 1 && n >= 4 * TINY_RB)
+    for (int p = 0; p < np; p++) {
+        real *acc = part + p * pf;
+        real dz[2][TINY_MAX_WIDTH];
+        memset(acc, 0, sizeof(real) * pf);
+        const int r0 = (int)((long long)p * nb / np) * TINY_RB;
+        int r1 = (int)((long long)(p + 1) * nb / np) * TINY_RB;
+        if (r1 > n) r1 = n;
+        for (int r = r0; r < r1; r++) {
+            const real *g = dout + (size_t)r * ldo;
+            int cur = 0;
+            size_t off = pf;
+            for (int l = m->nl - 1; l >= 0; l--) {
+                const Linear *L = &m->l[l];
+                const int K = L->in, N = L->out, Np = pad_cols(N);
+                const real *x = l == 0 ? in + (size_t)r * ldi : act + (size_t)(l - 1) * n * W + (size_t)r * W;
+                off -= (size_t)(K + 1) * Np;
+                real *dwt = acc + off, *db = dwt + (size_t)K * Np;
+                for (int k = 0; k < K; k++)
+                    for (int o = 0; o < N; o++) dwt[(size_t)k * Np + o] += x[k] * g[o];
+                for (int o = 0; o < N; o++) db[o] += g[o];
+                if (l == 0 && !din) break;
+                real *dx = l == 0 ? din + (size_t)r * lddin : dz[cur];
+                for (int k = 0; k < K; k++) {
+                    real s = 0;
+                    for (int o = 0; o < N; o++) s += g[o] * P[L->w + (size_t)o * K + k];
+                    dx[k] = l == 0 || x[k] > 0 ? s : 0;
+                }
+                g = dx;
+                cur ^= 1;
+            }
+        }
+    }
+    reduce_parts(m, G, part, np);
+}
+
+/* ------------------------------------------------------------------ vector path */
+#ifdef TINY_VEC
+
+#if defined(__AVX512F__)
+#if defined(DN_REAL_IS_DOUBLE)
+typedef __m512d vr;
+#define VL 8
+#define VLOAD _mm512_loadu_pd
+#define VSTORE _mm512_storeu_pd
+#define VSET1 _mm512_set1_pd
+#define VFMA _mm512_fmadd_pd
+#define VZERO _mm512_setzero_pd
+#define VRELU(x) _mm512_max_pd(x, _mm512_setzero_pd())
+#define VMASKPOS(x, a) _mm512_maskz_mov_pd(_mm512_cmp_pd_mask(a, _mm512_setzero_pd(), _CMP_GT_OQ), x)
+#else
+typedef __m512 vr;
+#define VL 16
+#define VLOAD _mm512_loadu_ps
+#define VSTORE _mm512_storeu_ps
+#define VSET1 _mm512_set1_ps
+#define VFMA _mm512_fmadd_ps
+#define VZERO _mm512_setzero_ps
+#define VRELU(x) _mm512_max_ps(x, _mm512_setzero_ps())
+#define VMASKPOS(x, a) _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(a, _mm512_setzero_ps(), _CMP_GT_OQ), x)
+#endif
+#define NVT 4 /* column vectors per tile (32 registers: 6 x 4 accumulators) */
+#define RI_BIG(nv) ((nv) == 1 ? 12 : (nv) == 2 ? 8 : 6)
+#else /* AVX2 + FMA: 16 registers */
+#if defined(DN_REAL_IS_DOUBLE)
+typedef __m256d vr;
+#define VL 4
+#define VLOAD _mm256_loadu_pd
+#define VSTORE _mm256_storeu_pd
+#define VSET1 _mm256_set1_pd
+#define VFMA _mm256_fmadd_pd
+#define VZERO _mm256_setzero_pd
+#define VRELU(x) _mm256_max_pd(x, _mm256_setzero_pd())
+#define VMASKPOS(x, a) _mm256_and_pd(x, _mm256_cmp_pd(a, _mm256_setzero_pd(), _CMP_GT_OQ))
+#else
+typedef __m256 vr;
+#define VL 8
+#define VLOAD _mm256_loadu_ps
+#define VSTORE _mm256_storeu_ps
+#define VSET1 _mm256_set1_ps
+#define VFMA _mm256_fmadd_ps
+#define VZERO _mm256_setzero_ps
+#define VRELU(x) _mm256_max_ps(x, _mm256_setzero_ps())
+#define VMASKPOS(x, a) _mm256_and_ps(x, _mm256_cmp_ps(a, _mm256_setzero_ps(), _CMP_GT_OQ))
+#endif
+#define NVT 2
+#define RI_BIG(nv) ((nv) == 1 ? 6 : 4)
+#endif
+
+enum { K_ZERO = 0, K_BIAS = 1, K_LOAD = 2, K_RELU = 4, K_MASK = 8 };
+
+typedef struct {
+    const real *A;
+    ptrdiff_t sai, saj;
+    const real *M;
+    ptrdiff_t ldm;
+    real *C;
+    ptrdiff_t ldc;
+    const real *bias;
+    const real *mask;
+    ptrdiff_t ldmask;
+    int J, mode;
+} KArgs;
+
+/* RI x NV register tile; the compiler unrolls the constant loops and keeps acc in registers. */
+static inline __attribute__((always_inline)) void ktile(const int RI, const int NV, const KArgs *a, const real *A,
+                                                        const real *M, real *C, const real *bias,
+                                                        const real *mask) {
+    vr acc[12][NVT];
+    const ptrdiff_t sai = a->sai, saj = a->saj, ldm = a->ldm;
+#pragma GCC unroll 12
+    for (int i = 0; i < RI; i++)
+#pragma GCC unroll 4
+        for (int v = 0; v < NV; v++)
+            acc[i][v] = (a->mode & K_LOAD)   ? VLOAD(C + i * a->ldc + v * VL)
+                        : (a->mode & K_BIAS) ? VLOAD(bias + v * VL)
+                                             : VZERO();
+    for (int j = 0; j < a->J; j++) {
+        vr mv[NVT];
+        const real *Mj = M + j * ldm, *Aj = A + j * saj;
+#pragma GCC unroll 4
+        for (int v = 0; v < NV; v++) mv[v] = VLOAD(Mj + v * VL);
+#pragma GCC unroll 12
+        for (int i = 0; i < RI; i++) {
+            vr b = VSET1(Aj[i * sai]);
+#pragma GCC unroll 4
+            for (int v = 0; v < NV; v++) acc[i][v] = VFMA(b, mv[v], acc[i][v]);
+        }
+    }
+#pragma GCC unroll 12
+    for (int i = 0; i < RI; i++)
+#pragma GCC unroll 4
+        for (int v = 0; v < NV; v++) {
+            vr x = acc[i][v];
+            if (a->mode & K_RELU) x = VRELU(x);
+            if (a->mode & K_MASK) x = VMASKPOS(x, VLOAD(mask + i * a->ldmask + v * VL));
+            VSTORE(C + i * a->ldc + v * VL, x);
+        }
+}
+
+#define KT(RI, NV)                                                                                          \
+    static void kt_##RI##_##NV(const KArgs *a, const real *A, const real *M, real *C, const real *bias,   \
+                               const real *mask) {                                                         \
+        ktile(RI, NV, a, A, M, C, bias, mask);                                                             \
+    }
+typedef void (*KtFn)(const KArgs *, const real *, const real *, real *, const real *, const real *);
+#if NVT == 4
+KT(12, 1) KT(8, 2) KT(6, 3) KT(6, 4)
+KT(4, 1) KT(4, 2) KT(4, 3) KT(4, 4) KT(2, 1) KT(2, 2) KT(2, 3) KT(2, 4) KT(1, 1) KT(1, 2) KT(1, 3) KT(1, 4)
+static const KtFn kt_big[NVT + 1] = {0, kt_12_1, kt_8_2, kt_6_3, kt_6_4};
+static const KtFn kt_4[NVT + 1] = {0, kt_4_1, kt_4_2, kt_4_3, kt_4_4};
+static const KtFn kt_2[NVT + 1] = {0, kt_2_1, kt_2_2, kt_2_3, kt_2_4};
+static const KtFn kt_1[NVT + 1] = {0, kt_1_1, kt_1_2, kt_1_3, kt_1_4};
+#else
+KT(6, 1) KT(4, 2) KT(4, 1) KT(2, 1) KT(2, 2) KT(1, 1) KT(1, 2)
+static const KtFn kt_big[NVT + 1] = {0, kt_6_1, kt_4_2};
+static const KtFn kt_4[NVT + 1] = {0, kt_4_1, kt_4_2};
+static const KtFn kt_2[NVT + 1] = {0, kt_2_1, kt_2_2};
+static const KtFn kt_1[NVT + 1] = {0, kt_1_1, kt_1_2};
+#endif
+
+/* C (I x N, N a multiple of VL) over all row tiles and column chunks; leftover rows
+ * go through smaller tiles (4, 2, 1) rather than one at a time. */
+static void kgemm(const KArgs *a, int I, int N) {
+    for (int c0 = 0; c0 < N; c0 += NVT * VL) {
+        const int nv = (N - c0) / VL < NVT ? (N - c0) / VL : NVT, big = RI_BIG(nv);
+        const real *M = a->M + c0, *bias = a->bias ? a->bias + c0 : NULL;
+        for (int i = 0; i < I;) {
+            const int left = I - i, ri = left >= big ? big : left >= 4 ? 4 : left >= 2 ? 2 : 1;
+            const KtFn f = ri == big ? kt_big[nv] : ri == 4 ? kt_4[nv] : ri == 2 ? kt_2[nv] : kt_1[nv];
+            f(a, a->A + i * a->sai, M, a->C + i * a->ldc + c0, bias, a->mask ? a->mask + i * a->ldmask + c0 : NULL);
+            i += ri;
+        }
+    }
+}
+
+static int fast_ok(const TinyMlp *m) {
+    if (m->width % VL || m->width > TINY_FAST_W || m->in > TINY_FAST_W || m->out > TINY_FAST_W) return 0;
+    size_t s = 0;
+    for (int l = 0; l < m->nl; l++) s += (size_t)(m->l[l].in + 1) * pad_cols(m->l[l].out);
+    return s <= TINY_FWD_MAX;
+}
+
+static void forward_vec(const TinyMlp *m, const real *P, const real *in, int ldi, int n, real *act, real *out,
+                        int ldo) {
+    const int W = m->width, nl = m->nl;
+    /* W^T with zero-padded columns, then the padded bias, per layer */
+    real wt[TINY_FWD_MAX];
+    size_t off[TINY_MAX_LAYERS], o = 0;
+    for (int l = 0; l < nl; l++) {
+        const Linear *L = &m->l[l];
+        const int K = L->in, N = L->out, Np = pad_cols(N);
+        off[l] = o;
+        for (int k = 0; k < K; k++)
+            for (int c = 0; c < Np; c++) wt[o + (size_t)k * Np + c] = c < N ? P[L->w + (size_t)c * K + k] : 0;
+        for (int c = 0; c < Np; c++) wt[o + (size_t)K * Np + c] = c < N ? P[L->b + c] : 0;
+        o += (size_t)(K + 1) * Np;
+    }
+    const int nb = nblocks_of(n), No = m->out, Npo = pad_cols(No);
+#pragma omp parallel for schedule(static) if (nb >= 4)
+    for (int blk = 0; blk < nb; blk++) {
+        real tmp[TINY_RB * TINY_FAST_W];
+        const int r0 = blk * TINY_RB, R = n - r0 < TINY_RB ? n - r0 : TINY_RB;
+        const real *x = in + (size_t)r0 * ldi;
+        ptrdiff_t ldx = ldi;
+        for (int l = 0; l < nl; l++) {
+            const Linear *L = &m->l[l];
+            const int Np = pad_cols(L->out), last = l == nl - 1;
+            real *y = !last ? act + (size_t)l * n * W + (size_t)r0 * W : No == Npo ? out + (size_t)r0 * ldo : tmp;
+            KArgs a = {x, ldx, 1, wt + off[l], Np, y, !last ? W : No == Npo ? ldo : Npo,
+                       wt + off[l] + (size_t)L->in * Np, NULL, 0, L->in, K_BIAS | (last ? 0 : K_RELU)};
+            kgemm(&a, R, Np);
+            x = y, ldx = W;
+        }
+        if (No != Npo)
+            for (int r = 0; r < R; r++) memcpy(out + (size_t)(r0 + r) * ldo, tmp + (size_t)r * Npo, sizeof(real) * No);
+    }
+}
+
+static void backward_vec(const TinyMlp *m, const real *P, real *G, const real *in, int ldi, int n, const real *act,
+                         const real *dout, int ldo, real *din, int lddin, real *scratch) {
+    const int W = m->width, nl = m->nl, nb = nblocks_of(n), np = nparts_of(n);
+    const int K0 = m->in, K0p = pad_cols(K0), No = m->out, Npo = pad_cols(No);
+    const size_t pf = part_floats(m);
+    real *w0 = scratch, *part = scratch + (size_t)W * K0p;
+    /* layer 0's W (W x K0) with rows padded to K0p: d input tiles are whole vectors */
+    if (din)
+        for (int o = 0; o < W; o++)
+            for (int k = 0; k < K0p; k++) w0[(size_t)o * K0p + k] = k < K0 ? P[m->l[0].w + (size_t)o * K0 + k] : 0;
+#pragma omp parallel for schedule(static) if (np > 1 && nb >= 4)
+    for (int p = 0; p < np; p++) {
+        real dz[2][TINY_RB * TINY_FAST_W], dl[TINY_RB * TINY_FAST_W];
+        real *acc = part + p * pf;
+        memset(acc, 0, sizeof(real) * pf);
+        const int b0 = (int)((long long)p * nb / np), b1 = (int)((long long)(p + 1) * nb / np);
+        for (int blk = b0; blk < b1; blk++) {
+            const int r0 = blk * TINY_RB, R = n - r0 < TINY_RB ? n - r0 : TINY_RB;
+            /* d out block with zero-padded columns */
+            for (int r = 0; r < R; r++) {
+                const real *g = dout + (size_t)(r0 + r) * ldo;
+                for (int c = 0; c < Npo; c++) dl[(size_t)r * Npo + c] = c < No ? g[c] : 0;
+            }
+            const real *g = dl;
+            ptrdiff_t ldg = Npo;
+            int cur = 0;
+            size_t off = pf;
+            for (int l = nl - 1; l >= 0; l--) {
+                const Linear *L = &m->l[l];
+                const int K = L->in, N = L->out, Np = pad_cols(N);
+                const real *x = l == 0 ? in + (size_t)r0 * ldi : act + (size_t)(l - 1) * n * W + (size_t)r0 * W;
+                const ptrdiff_t ldx = l == 0 ? ldi : W;
+                off -= (size_t)(K + 1) * Np;
+                real *dwt = acc + off, *db = dwt + (size_t)K * Np;
+                KArgs aw = {x, 1, ldx, g, ldg, dwt, Np, NULL, NULL, 0, R, K_LOAD};
+                kgemm(&aw, K, Np);
+                for (int r = 0; r < R; r++)
+#pragma omp simd
+                    for (int c = 0; c < Np; c++) db[c] += g[(size_t)r * ldg + c];
+                if (l > 0) {
+                    KArgs ad = {g, ldg, 1, P + L->w, K, dz[cur], W, NULL, x, W, N, K_ZERO | K_MASK};
+                    kgemm(&ad, R, W);
+                    g = dz[cur], ldg = W, cur ^= 1;
+                } else if (din) {
+                    const int direct = K0 == K0p;
+                    real *dx = direct ? din + (size_t)r0 * lddin : dz[cur];
+                    KArgs ad = {g, ldg, 1, w0, K0p, dx, direct ? lddin : K0p, NULL, NULL, 0, N, K_ZERO};
+                    kgemm(&ad, R, K0p);
+                    if (!direct)
+                        for (int r = 0; r < R; r++)
+                            memcpy(din + (size_t)(r0 + r) * lddin, dx + (size_t)r * K0p, sizeof(real) * K0);
+                }
+            }
+        }
+    }
+    reduce_parts(m, G, part, np);
+}
+#endif /* TINY_VEC */
+
+void tiny_mlp_forward(const TinyMlp *m, const real *P, const real *in, int ldi, int n, real *act, real *out,
+                      int ldo) {
+    if (n <= 0) return;
+#ifdef TINY_VEC
+    if (fast_ok(m)) {
+        forward_vec(m, P, in, ldi, n, act, out, ldo);
+        return;
+    }
+#endif
+    tiny_mlp_forward_scalar(m, P, in, ldi, n, act, out, ldo);
+}
+
+void tiny_mlp_backward(const TinyMlp *m, const real *P, real *G, const real *in, int ldi, int n, const real *act,
+                       const real *dout, int ldo, real *din, int lddin, real *scratch) {
+    if (n <= 0) return;
+#ifdef TINY_VEC
+    if (fast_ok(m)) {
+        backward_vec(m, P, G, in, ldi, n, act, dout, ldo, din, lddin, scratch);
+        return;
+    }
+#endif
+    tiny_mlp_backward_scalar(m, P, G, in, ldi, n, act, dout, ldo, din, lddin, scratch);
+}

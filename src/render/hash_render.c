@@ -1,0 +1,235 @@
+#ifdef DN_WITH_HASH /* until the hash modules land */
+#include "hash_render.h"
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include "../core/rng.h"
+#include "../model/sh.h"
+#include "occgrid.h"
+#include "rays.h"
+
+#define T_STOP 1e-4
+
+static real *alloc_real(size_t n) {
+    real *p = aligned_alloc(64, ((n ? n : 1) * sizeof(real) + 63) & ~(size_t)63);
+    if (p) memset(p, 0, (n ? n : 1) * sizeof(real));
+    return p;
+}
+
+int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_training) {
+    memset(w, 0, sizeof *w);
+    HashRenderWork *h = calloc(1, sizeof *h);
+    if (!h) return -1;
+    w->hw = h;
+    w->R = R;
+    const HashField *f = s->hash;
+    double span = s->far - s->near;
+    h->R = R;
+    h->per_ray = (int)ceil(span / s->march_step) + 2;
+    h->N = R * h->per_ray;
+    size_t N = (size_t)h->N, SD = (size_t)f->sh_dim;
+    h->count = calloc(R, sizeof(int));
+    h->used = calloc(R, sizeof(int));
+    h->off = calloc(R + 1, sizeof(int));
+    if (!h->count || !h->used || !h->off) goto fail;
+#define A(fl, k) if (!(fl = alloc_real(k))) goto fail
+    A(w->v, (size_t)R * 3); A(w->on, (size_t)R * 3); A(w->dn, (size_t)R * 3);
+    A(w->rgb_c, (size_t)R * 3); A(w->depth_c, R); A(w->acc_c, R);
+    A(h->t, N); A(h->pts, N * 3); A(h->sh_s, N * SD); A(h->sigma, N); A(h->rgb, N * 3);
+    A(h->sh, (size_t)R * SD); A(h->ray_T, R);
+    if (for_training) {
+        A(h->dsigma, N); A(h->drgb, N * 3); A(h->dpts, N * 3); A(h->dsh_s, N * SD); A(h->dsh, (size_t)R * SD);
+        A(w->don, (size_t)R * 3); A(w->ddn, (size_t)R * 3);
+    }
+#undef A
+    if (hash_field_work_alloc(&h->fw, f, h->N, for_training) != 0) goto fail;
+    return 0;
+fail:
+    hash_render_free(w);
+    return -1;
+}
+
+void hash_render_free(RenderWork *w) {
+    HashRenderWork *h = w->hw;
+    if (h) {
+        free(h->count);
+        free(h->used);
+        free(h->off);
+        real *p[] = {h->t, h->pts, h->sh_s, h->sigma, h->rgb, h->dsigma, h->drgb, h->dpts, h->dsh_s, h->sh, h->dsh,
+                     h->ray_T};
+        for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) free(p[i]);
+        hash_field_work_free(&h->fw);
+        free(h);
+    }
+    real *q[] = {w->v, w->on, w->dn, w->rgb_c, w->depth_c, w->acc_c, w->don, w->ddn};
+    for (size_t i = 0; i < sizeof q / sizeof q[0]; i++) free(q[i]);
+    memset(w, 0, sizeof *w);
+}
+
+void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int nr, const real *o, const real *d,
+                         const RenderRng *rng) {
+    HashRenderWork *h = w->hw;
+    const HashField *f = s->hash;
+    const int SD = f->sh_dim, K = h->per_ray;
+    const real dt = (real)s->march_step, t0 = (real)s->near, t1 = (real)s->far;
+    real lo[3], hi[3];
+    for (int c = 0; c < 3; c++) {
+        lo[c] = (real)f->lo[c];
+        hi[c] = (real)f->hi[c];
+    }
+    /* 1: per ray: view direction, NDC, marching (kept depths into a per-ray slot) */
+#pragma omp parallel for schedule(dynamic, 16)
+    for (int r = 0; r < nr; r++) {
+        const real *or_ = o + 3 * r, *dr = d + 3 * r;
+        normalize3_forward(dr, w->v + 3 * r);
+        sh_forward(w->v + 3 * r, 1, f->sh_degree, h->sh + (size_t)r * SD, SD);
+        if (s->ndc) {
+            ndc_forward(s->H, s->W, s->focal, 1.0, or_, dr, w->on + 3 * r, w->dn + 3 * r);
+        } else {
+            memcpy(w->on + 3 * r, or_, 3 * sizeof(real));
+            memcpy(w->dn + 3 * r, dr, 3 * sizeof(real));
+        }
+        real jit = (rng && s->perturb) ? (real)rng_uniform(rng->seed, RNG_STREAM_PERTURB + rng->step,
+                                                           (uint64_t)(rng->ray_base + r))
+                                       : (real)0.5;
+        real *tr = h->t + (size_t)r * K;
+        int c = occgrid_march(s->occ, w->on + 3 * r, w->dn + 3 * r, lo, hi, t0, t1 - dt, dt, jit, tr, K - 1);
+        tr[c++] = t1; /* the far end: alpha 1 */
+        h->count[r] = c;
+    }
+    /* 2: compact the per-ray slots into one batch */
+    h->off[0] = 0;
+    for (int r = 0; r < nr; r++) h->off[r + 1] = h->off[r] + h->count[r];
+    const int n = h->off[nr];
+    h->total = n;
+    for (int r = nr - 1; r >= 0; r--) /* moving right to left never overwrites an unread slot */
+        if (h->off[r] != r * K) memmove(h->t + h->off[r], h->t + (size_t)r * K, sizeof(real) * h->count[r]);
+#pragma omp parallel for schedule(dynamic, 16)
+    for (int r = 0; r < nr; r++) {
+        const real *on = w->on + 3 * r, *dn = w->dn + 3 * r;
+        for (int k = h->off[r]; k < h->off[r + 1]; k++) {
+            for (int c = 0; c < 3; c++) h->pts[3 * (size_t)k + c] = on[c] + h->t[k] * dn[c];
+            memcpy(h->sh_s + (size_t)k * SD, h->sh + (size_t)r * SD, sizeof(real) * SD);
+        }
+    }
+    /* 3: the field on every kept sample */
+    hash_field_forward(f, P, &h->fw, h->pts, n, h->sh_s, SD, h->sigma, h->rgb, h->dsigma != NULL);
+    /* 4: composite front to back */
+#pragma omp parallel for schedule(dynamic, 16)
+    for (int r = 0; r < nr; r++) {
+        const real *dn = w->dn + 3 * r;
+        const real len = (real)sqrt((double)dn[0] * dn[0] + (double)dn[1] * dn[1] + (double)dn[2] * dn[2]);
+        real T = 1, acc = 0, rgb[3] = {0, 0, 0}, depth = 0;
+        int k = h->off[r], end = h->off[r + 1];
+        for (; k < end; k++) {
+            real alpha = k == end - 1 ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[k] * dt * len));
+            real wk = alpha * T;
+            for (int c = 0; c < 3; c++) rgb[c] += wk * h->rgb[3 * (size_t)k + c];
+            depth += wk * h->t[k];
+            acc += wk;
+            T *= 1 - alpha;
+            if (T < (real)T_STOP) {
+                k++;
+                break;
+            }
+        }
+        h->used[r] = k - h->off[r];
+        h->ray_T[r] = T;
+        for (int c = 0; c < 3; c++) w->rgb_c[3 * r + c] = rgb[c] + (s->vol.white_bkgd ? 1 - acc : 0);
+        w->depth_c[r] = depth;
+        w->acc_c[r] = acc;
+    }
+}
+
+void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
+                          const real *d, const real *drgb, real *d_o, real *d_d) {
+    HashRenderWork *h = w->hw;
+    const HashField *f = s->hash;
+    const int SD = f->sh_dim, n = h->total;
+    const real dt = (real)s->march_step;
+    /* 1: compositing backward per ray, without divisions:
+     * rgb = sum_k T_k a_k c_k; d rgb / d a_k = T_k (c_k - A_k), A_k = colour of the
+     * samples after k as seen with unit transmittance (A_k = a_{k+1} c_{k+1} + (1 - a_{k+1}) A_{k+1}). */
+#pragma omp parallel for schedule(dynamic, 16)
+    for (int r = 0; r < nr; r++) {
+        const real *dn = w->dn + 3 * r;
+        const real len = (real)sqrt((double)dn[0] * dn[0] + (double)dn[1] * dn[1] + (double)dn[2] * dn[2]);
+        const int k0 = h->off[r], end = h->off[r + 1], ku = k0 + h->used[r];
+        const real *g = drgb + 3 * r;
+        real dlen = 0;
+        const real wb = s->vol.white_bkgd ? (real)1 : (real)0; /* white: rgb += 1 - sum w */
+        /* forward transmittances again, then a reverse sweep */
+        real A[3] = {0, 0, 0}, Aacc = 0;
+        /* T_k for k in [k0, ku): recompute from the front, store in dsigma temporarily */
+        real T = 1;
+        for (int k = k0; k < ku; k++) {
+            h->dsigma[k] = T;
+            real alpha = k == end - 1 ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[k] * dt * len));
+            T *= 1 - alpha;
+        }
+        for (int k = ku - 1; k >= k0; k--) {
+            real Tk = h->dsigma[k];
+            int last = k == end - 1;
+            real alpha = last ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[k] * dt * len));
+            const real *ck = h->rgb + 3 * (size_t)k;
+            real da = 0;
+            for (int c = 0; c < 3; c++) {
+                da += g[c] * Tk * (ck[c] - A[c]);
+                h->drgb[3 * (size_t)k + c] = g[c] * Tk * alpha;
+            }
+            da -= wb * (g[0] + g[1] + g[2]) * Tk * (1 - Aacc); /* d(1 - acc) / d a_k */
+            for (int c = 0; c < 3; c++) A[c] = alpha * ck[c] + (1 - alpha) * A[c];
+            Aacc = alpha + (1 - alpha) * Aacc;
+            if (last) {
+                h->dsigma[k] = 0;
+            } else {
+                real e = 1 - alpha; /* d a / d(sigma dt len) = exp(-x) */
+                h->dsigma[k] = da * e * dt * len;
+                dlen += da * e * h->sigma[k] * dt;
+            }
+        }
+        for (int k = ku; k < end; k++) {
+            h->dsigma[k] = 0;
+            h->drgb[3 * (size_t)k] = h->drgb[3 * (size_t)k + 1] = h->drgb[3 * (size_t)k + 2] = 0;
+        }
+        real *ddn = w->ddn + 3 * r;
+        for (int c = 0; c < 3; c++) ddn[c] = len > 0 ? dlen * dn[c] / len : 0;
+    }
+    /* 2: the field */
+    hash_field_backward(f, P, G, &h->fw, h->pts, n, h->sh_s, SD, h->sigma, h->rgb, h->dsigma, h->drgb,
+                        d_o ? h->dpts : NULL, d_o ? h->dsh_s : NULL, SD);
+    if (!d_o && !d_d) return;
+    /* 3: per ray: positions -> NDC origin/direction; SH -> view direction */
+#pragma omp parallel for schedule(dynamic, 16)
+    for (int r = 0; r < nr; r++) {
+        real don[3] = {0, 0, 0}, *ddn = w->ddn + 3 * r;
+        real dshr[64];
+        for (int j = 0; j < SD; j++) dshr[j] = 0;
+        for (int k = h->off[r]; k < h->off[r + 1]; k++) {
+            for (int c = 0; c < 3; c++) {
+                real gp = h->dpts[3 * (size_t)k + c];
+                don[c] += gp;
+                ddn[c] += h->t[k] * gp;
+            }
+            for (int j = 0; j < SD; j++) dshr[j] += h->dsh_s[(size_t)k * SD + j];
+        }
+        real go[3] = {0, 0, 0}, gd[3] = {0, 0, 0};
+        if (s->ndc) {
+            ndc_backward(s->H, s->W, s->focal, 1.0, o + 3 * r, d + 3 * r, don, ddn, go, gd);
+        } else {
+            for (int c = 0; c < 3; c++) {
+                go[c] = don[c];
+                gd[c] = ddn[c];
+            }
+        }
+        real dv[3] = {0, 0, 0};
+        sh_backward(w->v + 3 * r, 1, f->sh_degree, dshr, SD, dv);
+        normalize3_backward(d + 3 * r, dv, gd);
+        for (int c = 0; c < 3; c++) {
+            if (d_o) d_o[3 * r + c] = go[c];
+            if (d_d) d_d[3 * r + c] = gd[c];
+        }
+    }
+}
+
+#endif

@@ -1,0 +1,47 @@
+#include "optim.h"
+#include <math.h>
+
+void model_optimizer_step(Model *m, const Config *c, Adam *opt, long long it) {
+    ParamGroup g[8];
+    int n = model_param_groups(m, c, g, 8);
+    double decay = it == 0 ? 1.0 : pow(0.1, (double)(it - 1) / (c->lrate_decay * 1000.0));
+    adam_tick(opt);
+    for (int i = 0; i < n; i++)
+        adam_step_range(opt, m->ps.data, m->ps.grad, g[i].begin, g[i].end, g[i].lr * decay, g[i].eps,
+                        g[i].weight_decay);
+}
+
+#ifdef DN_WITH_HASH
+typedef struct {
+    Model *m;
+    HashFieldWork *w;
+} OccCtx;
+
+static void occ_density(void *ctx, const real *pts, int n, real *sigma) {
+    OccCtx *o = ctx;
+    /* the occupancy grid calls in batches no larger than the work's capacity */
+    for (int i0 = 0; i0 < n; i0 += o->w->cap) {
+        int k = n - i0 < o->w->cap ? n - i0 : o->w->cap;
+        hash_field_density01(&o->m->field, o->m->ps.data, o->w, pts + 3 * (size_t)i0, k, sigma + i0);
+    }
+}
+
+#endif
+
+int model_update_occupancy(Model *m, long long it, uint64_t seed) {
+    if (!m->has_hash) return 0;
+#ifndef DN_WITH_HASH
+    (void)it;
+    (void)seed;
+    return 0;
+#else
+    const long long iter = it + 1;
+    if (iter < m->occ_warmup || iter % m->occ_update_every != 0) return 0;
+    HashFieldWork w;
+    if (hash_field_work_alloc(&w, &m->field, 65536, 0) != 0) return 0;
+    OccCtx ctx = {m, &w};
+    occgrid_update(&m->occ, occ_density, &ctx, seed, (uint64_t)it);
+    hash_field_work_free(&w);
+    return 1;
+#endif
+}

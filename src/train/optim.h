@@ -1,0 +1,16 @@
+/* The optimiser step of a training iteration (Adam per parameter group with the
+ * published exponential decay) and the hash backbone's occupancy-grid upkeep. */
+#ifndef DN_OPTIM_H
+#define DN_OPTIM_H
+#include "adam.h"
+#include "model.h"
+
+/* Update after the gradients of 0-based step `it`: the published loop sets the
+ * rate after each update, so step it uses decay(it - 1) (and lrate at it = 0). */
+void model_optimizer_step(Model *m, const Config *c, Adam *opt, long long it);
+/* Hash backbone: before occ_warmup steps every cell is occupied; afterwards the
+ * grid is refreshed every occ_update_every steps from the current densities.
+ * Returns 1 if it updated. No-op for the mlp backbone. */
+int model_update_occupancy(Model *m, long long it, uint64_t seed);
+
+#endif

@@ -1,0 +1,93 @@
+/* Tiny MLPs in the float build (the program's): the vectorised kernels against the
+ * plain-loop path, and determinism, for the field's two networks and an odd shape.
+ * Tolerance 1e-5 relative norm-wise: float sums of <= 64 terms in other orders and
+ * with FMA differ by ~K * 6e-8 ~ 4e-6 of the term scale in the worst entries; a
+ * wrong term (index, padding, mask) is O(1) of the scale. Gradients sum over all
+ * rows, so they are compared on n = 2000 (round-off grows ~sqrt(n) * eps).
+ * Determinism is exact: two runs, and 1 vs 2 threads, bit-identical for outputs,
+ * activations, d input and parameter gradients. */
+#include <math.h>
+#include <omp.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "../src/core/rng.h"
+#include "../src/model/tiny_mlp.h"
+#include "testutil.h"
+
+typedef struct {
+    const char *name;
+    int in, width, n_hidden, out;
+} Shape;
+
+typedef struct {
+    real *out, *act, *G, *din;
+} Result;
+
+static void check_shape(const Shape *s, int n) {
+    ParamSet ps;
+    TinyMlp m;
+    params_init(&ps);
+    tiny_mlp_register(&m, &ps, s->name, s->in, s->width, s->n_hidden, s->out);
+    if (params_alloc(&ps) != 0) exit(1);
+    tiny_mlp_init(&m, ps.data, 8, RNG_STREAM_INIT);
+    const int ldi = s->in + 1, ldo = s->out + 3, lddin = s->in + 2;
+    const size_t no = (size_t)n * ldo, na = tiny_mlp_act_floats(&m, n), nd = (size_t)n * lddin, np = ps.total;
+    real *in = malloc(sizeof(real) * n * ldi), *g = malloc(sizeof(real) * no);
+    real *scratch = malloc(sizeof(real) * tiny_mlp_scratch_floats(&m, n));
+    for (size_t i = 0; i < (size_t)n * ldi; i++) in[i] = (real)(2 * rng_uniform(7, 1, i) - 1);
+    for (size_t i = 0; i < no; i++) g[i] = (real)rng_normal(7, 2, i);
+    Result res[4];
+    for (int k = 0; k < 4; k++) {
+        const int threads = k == 2 ? 1 : 2, scalar = k == 3;
+        Result *r = &res[k];
+        r->out = calloc(no, sizeof(real)), r->act = calloc(na + 1, sizeof(real));
+        r->G = malloc(sizeof(real) * np), r->din = calloc(nd, sizeof(real));
+        omp_set_num_threads(threads);
+        params_zero_grad(&ps);
+        if (scalar) {
+            tiny_mlp_forward_scalar(&m, ps.data, in, ldi, n, r->act, r->out, ldo);
+            tiny_mlp_backward_scalar(&m, ps.data, ps.grad, in, ldi, n, r->act, g, ldo, r->din, lddin, scratch);
+        } else {
+            tiny_mlp_forward(&m, ps.data, in, ldi, n, r->act, r->out, ldo);
+            tiny_mlp_backward(&m, ps.data, ps.grad, in, ldi, n, r->act, g, ldo, r->din, lddin, scratch);
+        }
+        memcpy(r->G, ps.grad, sizeof(real) * np);
+    }
+    for (int k = 1; k <= 2; k++) {
+        int same = !memcmp(res[0].out, res[k].out, no * sizeof(real)) &&
+                   !memcmp(res[0].act, res[k].act, na * sizeof(real)) &&
+                   !memcmp(res[0].G, res[k].G, np * sizeof(real)) &&
+                   !memcmp(res[0].din, res[k].din, nd * sizeof(real));
+        printf("%s n=%d: %s bit-identical %s\n", s->name, n, k == 1 ? "two runs" : "1 vs 2 threads",
+               same ? "ok" : "FAIL");
+        CHECK(same);
+    }
+    size_t big = no > na ? no : na;
+    big = big > nd ? big : nd, big = big > np ? big : np;
+    double *ref = malloc(sizeof(double) * (big + 1));
+    char label[96];
+#define CMP(field, count, what)                                                   \
+    for (size_t i = 0; i < (count); i++) ref[i] = res[3].field[i];                \
+    snprintf(label, sizeof label, "%s n=%d vec vs scalar %s", s->name, n, what); \
+    tu_close_norm(label, res[0].field, ref, (count), 1e-5);
+    CMP(out, no, "out")
+    CMP(act, na, "act")
+    CMP(G, np, "grads")
+    CMP(din, nd, "d input")
+#undef CMP
+    free(ref);
+    for (int k = 0; k < 4; k++) free(res[k].out), free(res[k].act), free(res[k].G), free(res[k].din);
+    free(in), free(g), free(scratch);
+    params_free(&ps);
+}
+
+int main(void) {
+    const Shape shapes[3] = {
+        {"density", 32, 64, 1, 16}, {"color", 31, 64, 2, 3}, {"odd", 7, 48, 3, 21}};
+    for (int k = 0; k < 3; k++) {
+        check_shape(&shapes[k], 2000);
+        check_shape(&shapes[k], 47); /* one partial block */
+    }
+    return tu_finish("test32_tiny_mlp");
+}
