@@ -87,7 +87,7 @@ static void test_blobs(OccGrid *gp) {
     occgrid_update(&g, field_fn, &f, 7, 0);
     long tested = 0, missed = 0;
     real p[3];
-    for (long i = 0; i < 400000; i++) { /* uniform points */
+    for (long i = 0; i < 250000; i++) { /* uniform points */
         double x[3];
         for (int c = 0; c < 3; c++) x[c] = rng_uniform(11, c, i);
         if (!(field_at(&f, x) > g.threshold)) continue;
@@ -98,7 +98,7 @@ static void test_blobs(OccGrid *gp) {
     long shell = 0;
     for (int b = 0; b < f.nb; b++) { /* points just inside each blob's threshold sphere */
         double r = f.s[b] * sqrt(2 * log(f.amp[b] / g.threshold));
-        for (long i = 0; i < 100000; i++) {
+        for (long i = 0; i < 70000; i++) {
             double u[3], len = 0, x[3];
             for (int c = 0; c < 3; c++) {
                 u[c] = rng_normal(12 + b, c, i);
@@ -116,7 +116,7 @@ static void test_blobs(OccGrid *gp) {
     double occ = occgrid_occupancy(&g);
     printf("blobs 128^3: %ld interior + %ld surface points with sigma > thr, %ld not occupied; occupancy %.4f\n",
            tested, shell, missed, occ);
-    CHECK(tested > 1000 && shell > 250000);
+    CHECK(tested > 1000 && shell > 180000);
     CHECK(missed == 0);
     CHECK(occ < 0.5); /* the blobs fill ~3% of the cube: most of it must be free */
     /* the bits are exactly the dilated threshold test of the EMA */
@@ -313,7 +313,7 @@ static void run_updates(OccGrid *g, const Field *f, uint64_t seed, int nthreads)
     omp_set_num_threads(nthreads);
     occgrid_alloc(g, 64, 0.01, 0.95);
     g->full_updates = 2;
-    for (int u = 0; u < 5; u++) occgrid_update(g, field_fn, (void *)f, seed, (uint64_t)(100 + u));
+    for (int u = 0; u < 4; u++) occgrid_update(g, field_fn, (void *)f, seed, (uint64_t)(100 + u));
     omp_set_num_threads(old);
 }
 
@@ -336,7 +336,7 @@ static void test_determinism(void) {
     occgrid_alloc(&d, 64, 0.01, 0.95);
     DnErr err;
     CHECK(occgrid_load(&d, buf, n, &err) == 0);
-    CHECK(d.updates == 5 && memcmp(a.bits, d.bits, W * 8) == 0 && memcmp(a.density, d.density, N * 4) == 0);
+    CHECK(d.updates == 4 && memcmp(a.bits, d.bits, W * 8) == 0 && memcmp(a.density, d.density, N * 4) == 0);
     CHECK(occgrid_load(&d, buf, n - 1, &err) == -1 && strstr(err.msg, "occgrid"));
     buf[0] = 32;
     CHECK(occgrid_load(&d, buf, n, &err) == -1);

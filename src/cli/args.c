@@ -10,20 +10,25 @@ static int find(const char *const *list, const char *name) {
 int parse_config_args(int argc, char **argv, int start, Config *c, const char *const *extra_flags, int *extra_set,
                       const char *const *extra_opts, const char **extra_val, DnErr *err) {
     config_defaults(c);
-    /* the config file first, wherever --config appears */
+    /* the config file first, wherever --config appears; a second one would
+     * otherwise be skipped silently (and a trailing one train on defaults) */
+    const char *cfg = NULL;
     for (int i = start; i < argc; i++) {
-        if (!strcmp(argv[i], "--config")) {
-            if (i + 1 >= argc) return dn_fail(err, "--config needs a file name");
-            if (config_load_file(c, argv[i + 1], stdout, err) != 0) return -1;
-            break;
+        if (!strcmp(argv[i], "--config") || !strncmp(argv[i], "--config=", 9)) {
+            const char *v = argv[i][8] == '=' ? argv[i] + 9 : (i + 1 < argc ? argv[++i] : NULL);
+            if (!v || !*v) return dn_fail(err, "--config needs a file name");
+            if (cfg) return dn_fail(err, "--config given twice ('%s' and '%s')", cfg, v);
+            cfg = v;
         }
     }
+    if (cfg && config_load_file(c, cfg, stdout, err) != 0) return -1;
     for (int i = start; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--config")) {
             i++;
             continue;
         }
+        if (!strncmp(a, "--config=", 9)) continue;
         if (strncmp(a, "--", 2) != 0) return dn_fail(err, "unexpected argument '%s' (options are --key value)", a);
         char key[256];
         const char *val = NULL;

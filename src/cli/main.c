@@ -33,7 +33,7 @@ int main(int argc, char **argv) {
     if (!strcmp(cmd, "render")) return cmd_render(argc, argv);
     if (!strcmp(cmd, "eval")) return cmd_eval(argc, argv);
     if (!strcmp(cmd, "info")) return cmd_info(argc, argv);
-    fprintf(stderr, "deblur-nerf: unknown command '%s'\n", cmd);
-    usage(stderr);
+    /* one line, like every other bad-input message */
+    fprintf(stderr, "deblur-nerf: unknown command '%s' (commands: train, render, eval, info; see --help)\n", cmd);
     return 2;
 }

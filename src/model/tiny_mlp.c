@@ -304,6 +304,13 @@ static void kgemm(const KArgs *a, int I, int N) {
     }
 }
 
+/* Brings a block's rows towards L2 one block ahead: the kernels walk them column-wise
+ * (the d weight products), which the hardware prefetcher serves poorly from DRAM. */
+static inline void prefetch_rows(const real *p, size_t nfloats) {
+    const char *c = (const char *)p, *e = c + nfloats * sizeof(real);
+    for (; c < e; c += 64) __builtin_prefetch(c, 0, 2);
+}
+
 static int fast_ok(const TinyMlp *m) {
     if (m->width % VL || m->width > TINY_FAST_W || m->in > TINY_FAST_W || m->out > TINY_FAST_W) return 0;
     size_t s = 0;
@@ -331,6 +338,7 @@ static void forward_vec(const TinyMlp *m, const real *P, const real *in, int ldi
     for (int blk = 0; blk < nb; blk++) {
         real tmp[TINY_RB * TINY_FAST_W];
         const int r0 = blk * TINY_RB, R = n - r0 < TINY_RB ? n - r0 : TINY_RB;
+        if (blk + 1 < nb) prefetch_rows(in + (size_t)(r0 + TINY_RB) * ldi, (size_t)(n - r0 - TINY_RB < TINY_RB ? n - r0 - TINY_RB : TINY_RB) * ldi);
         const real *x = in + (size_t)r0 * ldi;
         ptrdiff_t ldx = ldi;
         for (int l = 0; l < nl; l++) {
@@ -365,6 +373,12 @@ static void backward_vec(const TinyMlp *m, const real *P, real *G, const real *i
         const int b0 = (int)((long long)p * nb / np), b1 = (int)((long long)(p + 1) * nb / np);
         for (int blk = b0; blk < b1; blk++) {
             const int r0 = blk * TINY_RB, R = n - r0 < TINY_RB ? n - r0 : TINY_RB;
+            if (blk + 1 < b1) {
+                const int rn = r0 + TINY_RB, Rn = n - rn < TINY_RB ? n - rn : TINY_RB;
+                prefetch_rows(in + (size_t)rn * ldi, (size_t)Rn * ldi);
+                prefetch_rows(dout + (size_t)rn * ldo, (size_t)Rn * ldo);
+                for (int h = 0; h < nl - 1; h++) prefetch_rows(act + (size_t)h * n * W + (size_t)rn * W, (size_t)Rn * W);
+            }
             /* d out block with zero-padded columns */
             for (int r = 0; r < R; r++) {
                 const real *g = dout + (size_t)(r0 + r) * ldo;

@@ -43,12 +43,12 @@ int occgrid_alloc(OccGrid *g, int res, double threshold, double decay) {
     g->full_updates = 16;
     g->uniform_frac = 0.25;
     size_t N = n_cells(g);
-    g->batch = N < DEF_BATCH ? (int)N : DEF_BATCH;
+    g->batch = g->batch_cap = N < DEF_BATCH ? (int)N : DEF_BATCH;
     g->density = calloc(N, sizeof(float));
     g->bits = calloc(n_words(g), sizeof(uint64_t));
-    g->pts = malloc((size_t)g->batch * 3 * sizeof(real));
-    g->sigma = malloc((size_t)g->batch * sizeof(real));
-    g->cell = malloc((size_t)g->batch * sizeof(uint32_t));
+    g->pts = malloc((size_t)g->batch_cap * 3 * sizeof(real));
+    g->sigma = malloc((size_t)g->batch_cap * sizeof(real));
+    g->cell = malloc((size_t)g->batch_cap * sizeof(uint32_t));
     g->m0 = malloc(N);
     g->m1 = malloc(N);
     if (!g->density || !g->bits || !g->pts || !g->sigma || !g->cell || !g->m0 || !g->m1) {
@@ -149,10 +149,11 @@ void occgrid_update(OccGrid *g, OccDensityFn fn, void *ctx, uint64_t seed, uint6
     }
     const real inv = (real)1 / (real)R;
     const double u21 = 1.0 / 2097152.0;
+    const int B = g->batch > 0 && g->batch < g->batch_cap ? g->batch : g->batch_cap;
     size_t i = 0;
     while (i < N) {
         int n = 0;
-        for (; i < N && n < g->batch; i++)
+        for (; i < N && n < B; i++)
             if (sel[i]) g->cell[n++] = (uint32_t)i;
         if (n == 0) break;
 #pragma omp parallel for schedule(static)

@@ -28,7 +28,8 @@ typedef struct OccGrid {
     int full_updates;   /* the first full_updates updates sample every cell (16) */
     double uniform_frac; /* afterwards: this fraction of cells at random, plus the occupied ones (0.25) */
     /* work buffers, allocated once */
-    int batch;          /* points per density_fn call (65536) */
+    int batch;          /* points per density_fn call (65536; may be lowered, not raised) */
+    int batch_cap;      /* allocated batch */
     real *pts, *sigma;  /* batch x 3, batch */
     uint32_t *cell;     /* batch: cell of each point */
     uint8_t *m0, *m1;   /* res^3: sample mask / dilation scratch */

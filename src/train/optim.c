@@ -28,6 +28,21 @@ static void occ_density(void *ctx, const real *pts, int n, real *sigma) {
 
 #endif
 
+void model_rebuild_occupancy(Model *m, uint64_t seed, long long it) {
+#ifdef DN_WITH_HASH
+    if (!m->has_hash) return;
+    HashFieldWork w;
+    if (hash_field_work_alloc(&w, &m->field, 65536, 0) != 0) return;
+    OccCtx ctx = {m, &w};
+    for (int k = 0; k < 4; k++) occgrid_update(&m->occ, occ_density, &ctx, seed, (uint64_t)it + 1000003u * k);
+    hash_field_work_free(&w);
+#else
+    (void)m;
+    (void)seed;
+    (void)it;
+#endif
+}
+
 int model_update_occupancy(Model *m, long long it, uint64_t seed) {
     if (!m->has_hash) return 0;
 #ifndef DN_WITH_HASH

@@ -12,5 +12,8 @@ void model_optimizer_step(Model *m, const Config *c, Adam *opt, long long it);
  * grid is refreshed every occ_update_every steps from the current densities.
  * Returns 1 if it updated. No-op for the mlp backbone. */
 int model_update_occupancy(Model *m, long long it, uint64_t seed);
+/* Rebuilds the grid from the current densities (after loading a checkpoint,
+ * which does not store it). No-op for the mlp backbone. */
+void model_rebuild_occupancy(Model *m, uint64_t seed, long long it);
 
 #endif

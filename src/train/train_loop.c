@@ -104,6 +104,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         ibatch = (long long)st.batch_pos;
         resumed = 1;
         printf("Resuming from %s (iteration %lld)\n", ck, start);
+        if (start >= c->occ_warmup) model_rebuild_occupancy(m, seed, start);
     } else {
         model_init_params(m, seed);
     }

@@ -1,0 +1,134 @@
+/* The hash backbone's rendering of whole rays, differentiated with respect to
+ * each ray's world origin and direction (the path by which the DSK learns:
+ * sample positions through the hash grid's spatial derivative, the NDC map,
+ * the interval lengths |d| and the SH of the view direction), and with respect
+ * to parameters, against central finite differences in double.
+ * Tolerance: 1e-6 relative to max(|fd|, the largest gradient of the check) +
+ * 1e-10 (eps 1e-6 on smooth functions: truncation ~1e-12, round-off ~1e-10). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "../src/core/rng.h"
+#include "../src/render/render_rays.h"
+#include "../src/train/model.h"
+#include "testutil.h"
+
+#define NR 6
+
+static double loss_of(Model *m, RenderWork *w, const real *o, const real *d, const real *G) {
+    render_forward(&m->rs, m->ps.data, w, NR, o, d, NULL);
+    const real *rgb = render_final_rgb(&m->rs, w);
+    double L = 0;
+    for (int i = 0; i < NR * 3; i++) L += rgb[i] * G[i];
+    return L;
+}
+
+static int check(const char *what, double g, double fd, double scale) {
+    double e = fabs(g - fd), lim = 1e-6 * fmax(fabs(fd), scale) + 1e-10;
+    if (!(e <= lim)) {
+        printf("  %-28s FAIL grad %.10g fd %.10g\n", what, g, fd);
+        tu_failures++;
+        return 0;
+    }
+    return 1;
+}
+
+static void run(int ndc, int white) {
+    Config c;
+    config_defaults(&c);
+    snprintf(c.backbone, sizeof c.backbone, "hash");
+    c.no_ndc = !ndc;
+    c.white_bkgd = white;
+    c.hash_levels = 4;
+    c.hash_log2_size = 10; /* small: the finer levels are hashed */
+    c.hash_base_res = 4;
+    c.hash_finest_res = 64;
+    c.density_hidden = 16;
+    c.color_hidden = 16;
+    c.march_step = 1.0 / 24;
+    c.box_min = -2;
+    c.box_max = 2;
+    ModelScene sc = {1, 40, 60, 50, 0.5, 3.5};
+    Model m;
+    DnErr err;
+    if (model_build(&m, &c, &sc, &err) != 0) {
+        fprintf(stderr, "%s\n", err.msg);
+        exit(1);
+    }
+    model_init_params(&m, 3);
+    /* features large enough that densities and colours vary along the rays */
+    const HashField *f = &m.field;
+    for (size_t i = 0; i < f->grid.table_floats; i++)
+        m.ps.data[f->grid.table + i] = (real)(0.5 * rng_normal(1, 2, i));
+    m.rs.occ = NULL; /* no skipping: every marched sample is evaluated */
+    RenderWork w;
+    if (render_work_alloc(&w, &m.rs, NR, 1) != 0) exit(1);
+    real o[NR * 3], d[NR * 3], G[NR * 3];
+    for (int r = 0; r < NR; r++) {
+        for (int k = 0; k < 3; k++) {
+            o[3 * r + k] = (real)(0.1 * rng_normal(4, 0, 3 * r + k));
+            d[3 * r + k] = (real)(0.25 * rng_normal(4, 1, 3 * r + k));
+        }
+        d[3 * r + 2] = (real)(-1.0 - 0.1 * rng_uniform(4, 2, r)); /* forward-facing: towards -z */
+    }
+    for (int i = 0; i < NR * 3; i++) G[i] = (real)rng_normal(4, 3, i);
+    loss_of(&m, &w, o, d, G);
+    params_zero_grad(&m.ps);
+    real d_o[NR * 3], d_d[NR * 3];
+    render_backward(&m.rs, m.ps.data, m.ps.grad, &w, NR, o, d, G, NULL, d_o, d_d);
+    double scale = 0;
+    for (int i = 0; i < NR * 3; i++) scale = fmax(scale, fmax(fabs(d_o[i]), fabs(d_d[i])));
+    CHECK(scale > 1e-6); /* the check must see a real gradient */
+    const double eps = 1e-6;
+    int ok = 1;
+    for (int i = 0; i < NR * 3; i++) {
+        real keep = o[i];
+        o[i] = keep + eps;
+        double lp = loss_of(&m, &w, o, d, G);
+        o[i] = keep - eps;
+        double lm = loss_of(&m, &w, o, d, G);
+        o[i] = keep;
+        ok &= check("d origin", d_o[i], (lp - lm) / (2 * eps), scale);
+        keep = d[i];
+        d[i] = keep + eps;
+        lp = loss_of(&m, &w, o, d, G);
+        d[i] = keep - eps;
+        lm = loss_of(&m, &w, o, d, G);
+        d[i] = keep;
+        ok &= check("d direction", d_d[i], (lp - lm) / (2 * eps), scale);
+    }
+    /* parameters: a few entries of every tensor */
+    real *g = malloc(sizeof(real) * m.ps.total);
+    memcpy(g, m.ps.grad, sizeof(real) * m.ps.total);
+    int np = 0;
+    for (int t = 0; t < m.ps.ntensors; t++) {
+        const ParamTensor *T = &m.ps.t[t];
+        if (!strncmp(T->name, "tonemapping", 11)) continue;
+        double sc2 = 0;
+        for (size_t i = 0; i < T->count; i++) sc2 = fmax(sc2, fabs(g[T->offset + i]));
+        for (int k = 0; k < 5; k++) {
+            size_t i = T->offset + (size_t)(rng_uniform(9, t, k) * T->count);
+            real keep = m.ps.data[i];
+            m.ps.data[i] = keep + eps;
+            double lp = loss_of(&m, &w, o, d, G);
+            m.ps.data[i] = keep - eps;
+            double lm = loss_of(&m, &w, o, d, G);
+            m.ps.data[i] = keep;
+            ok &= check(T->name, g[i], (lp - lm) / (2 * eps), sc2);
+            np++;
+        }
+    }
+    printf("  ndc=%d white=%d: rays d origin/d direction (%d values) and %d parameter entries: %s\n", ndc, white,
+           NR * 6, np, ok ? "ok" : "FAIL");
+    free(g);
+    render_work_free(&w);
+    model_free(&m);
+}
+
+int main(void) {
+    run(1, 0);
+    run(0, 0);
+    run(0, 1);
+    return tu_finish("test64_hash_render_fd");
+}
