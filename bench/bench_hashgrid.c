@@ -3,14 +3,34 @@
  * points (the worst case for the caches: real ray samples are coherent).
  * Usage: bench_hashgrid [n (262144)] [reps (5)] [threads (2)]
  * Reports the best of reps for forward (with and without dfdx), backward to the
- * table, and backward to the table and x. */
+ * table, and backward to the table and x: wall-clock Mpoints/s, and in brackets
+ * Mpoints per CPU-second of the process (on a machine shared with other jobs the
+ * wall figure mostly measures the share of the cores this process got; threads x
+ * the bracketed figure is what the cores would give if not shared). */
 #include <omp.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <time.h>
 #include "../src/core/rng.h"
 #include "../src/model/hashgrid.h"
 
 static double best(double a, double b) { return a < b ? a : b; }
+
+static double cpu_now(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
+typedef struct {
+    double wall, cpu;
+} Best;
+
+static void timed_start(double *w, double *c) { *w = omp_get_wtime(), *c = cpu_now(); }
+
+static void timed_end(Best *b, double w, double c) {
+    b->wall = best(b->wall, omp_get_wtime() - w), b->cpu = best(b->cpu, cpu_now() - c);
+}
 
 int main(int argc, char **argv) {
     int n = argc > 1 ? atoi(argv[1]) : 262144, reps = argc > 2 ? atoi(argv[2]) : 5;
@@ -31,7 +51,7 @@ int main(int argc, char **argv) {
     for (size_t i = 0; i < (size_t)n * 3; i++) x[i] = (real)rng_uniform(3, 1, i), dx[i] = 0;
     for (size_t i = 0; i < (size_t)n * od; i++) dout[i] = (real)rng_normal(3, 2, i);
     printf("hashgrid: n=%d, %d threads, best of %d; L=%d F=%d base 16 finest 2048; Mpoints/s\n", n, threads, reps, L, F);
-    printf("log2T  dense  table MB   fwd    fwd+dfdx   bwd(G)   bwd(G+dx)   fwd+dfdx+bwd(G+dx)\n");
+    printf("log2T dense tableMB |  fwd          fwd+dfdx     bwd(G)       bwd(G+dx)    | fwd+dfdx+bwd(G+dx)\n");
     for (int log2T = 14; log2T <= 19; log2T++) {
         HashGrid g = {0};
         ParamSet ps;
@@ -45,24 +65,27 @@ int main(int argc, char **argv) {
         hashgrid_init(&g, ps.data, 1, RNG_STREAM_INIT);
         int nd = 0;
         for (int l = 0; l < L; l++) nd += g.dense[l];
-        double tf = 1e30, tfd = 1e30, tb = 1e30, tbx = 1e30;
+        Best b[4] = {{1e30, 1e30}, {1e30, 1e30}, {1e30, 1e30}, {1e30, 1e30}};
         hashgrid_forward(&g, ps.data, x, n, out, od, dfdx); /* page faults */
         hashgrid_backward(&g, ps.data, ps.grad, x, n, dout, od, dfdx, dx);
         for (int r = 0; r < reps; r++) {
-            double t0 = omp_get_wtime();
+            double w, c;
+            timed_start(&w, &c);
             hashgrid_forward(&g, ps.data, x, n, out, od, NULL);
-            double t1 = omp_get_wtime();
+            timed_end(&b[0], w, c);
+            timed_start(&w, &c);
             hashgrid_forward(&g, ps.data, x, n, out, od, dfdx);
-            double t2 = omp_get_wtime();
+            timed_end(&b[1], w, c);
+            timed_start(&w, &c);
             hashgrid_backward(&g, ps.data, ps.grad, x, n, dout, od, NULL, NULL);
-            double t3 = omp_get_wtime();
+            timed_end(&b[2], w, c);
+            timed_start(&w, &c);
             hashgrid_backward(&g, ps.data, ps.grad, x, n, dout, od, dfdx, dx);
-            double t4 = omp_get_wtime();
-            tf = best(tf, t1 - t0), tfd = best(tfd, t2 - t1), tb = best(tb, t3 - t2), tbx = best(tbx, t4 - t3);
+            timed_end(&b[3], w, c);
         }
-        printf("%5d  %5d  %8.1f  %6.2f  %8.2f  %8.2f  %9.2f  %12.2f\n", log2T, nd,
-               g.table_floats * sizeof(real) / 1048576.0, n / tf * 1e-6, n / tfd * 1e-6, n / tb * 1e-6,
-               n / tbx * 1e-6, n / (tfd + tbx) * 1e-6);
+        printf("%5d %5d %7.1f |", log2T, nd, g.table_floats * sizeof(real) / 1048576.0);
+        for (int k = 0; k < 4; k++) printf(" %5.2f (%4.2f)", n / b[k].wall * 1e-6, n / b[k].cpu * 1e-6);
+        printf(" | %5.2f (%4.2f)\n", n / (b[1].wall + b[3].wall) * 1e-6, n / (b[1].cpu + b[3].cpu) * 1e-6);
         params_free(&ps);
     }
     free(x), free(out), free(dfdx), free(dout), free(dx);

@@ -2,8 +2,10 @@
  * forward + backward, next to plain OpenBLAS sgemm on the same shapes, so the gap
  * between the network and the GEMM roofline of this machine is visible.
  * Usage: bench_mlp [n_rows (65536)] [reps (5)]
- * FLOPs: 2*in*out per linear per row forward; backward 2x that (dW and dX), minus dX
- * of the first layer; the "with dinput" line also counts that dX. */
+ * FLOPs: 2*in*out per linear per row forward; backward 2x that (dW and dX), minus the
+ * dX blocks that only feed d input (layer 0, the input part of the skip layer, the
+ * view-encoding part of views_linears[0]); the "w/ dinput" line counts those too
+ * (the training step always asks for d input). */
 #include <omp.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -66,8 +68,8 @@ int main(int argc, char **argv) {
     double fwd = 0;
     for (int i = 0; i < D; i++) fwd += lin_flops(&m.pts[i]);
     fwd += lin_flops(&m.feature) + lin_flops(&m.alpha) + lin_flops(&m.views) + lin_flops(&m.rgb);
-    double dx_first = 2.0 * in_ch * W;
-    double bwd = 2 * fwd - dx_first;
+    double dx_in = 2.0 * in_ch * W * (m.skip + 1 < D ? 2 : 1) + 2.0 * in_views * (W / 2);
+    double bwd = 2 * fwd - dx_in;
 
     GemmCase gc[3];
     gemm_setup(&gc[0], 0, 1, n, W, W); /* forward-like Y = X W^T */
@@ -99,7 +101,7 @@ int main(int argc, char **argv) {
     printf("  forward+backward   %8.1f ms  %10.0f samples/s  %7.1f GFLOP/s\n", (tf + tb) * 1e3, n / (tf + tb),
            (fwd + bwd) * n / (tf + tb) * 1e-9);
     printf("  backward w/ dinput %8.1f ms  %10.0f samples/s  %7.1f GFLOP/s\n", tbd * 1e3, n / tbd,
-           (bwd + dx_first) * n / tbd * 1e-9);
+           (bwd + dx_in) * n / tbd * 1e-9);
     printf("  sgemm %dx256x256 Y=XW^T (fwd)   %7.1f GFLOP/s\n", n, gemm_gflops(&gc[0], tg[0]));
     printf("  sgemm %dx256x256 dX=dY W (bwd)  %7.1f GFLOP/s\n", n, gemm_gflops(&gc[1], tg[1]));
     printf("  sgemm 256x256x%d dW=dY^T X      %7.1f GFLOP/s\n", n, gemm_gflops(&gc[2], tg[2]));

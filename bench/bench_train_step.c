@@ -1,10 +1,9 @@
 /* One published-size Deblur-NeRF training iteration (tx_blurball_full: N_rand 1024,
  * 64 + 64 samples, D=8 W=256 coarse and fine, DSK with 5 points, gamma tone mapping,
  * perturb, raw_noise_std 1) on synthetic cameras and pixels, timed end to end, then
- * split into its pieces by timing each piece on its own with the same buffers:
- * DSK forward+backward, one chunk's render forward+backward, and that chunk's coarse
- * and fine MLP forward/backward; "volume/embed/sampling" is the chunk's render time
- * minus its MLP time, "other" is the step minus DSK and all chunks. Next to it,
+ * split into coarse/fine MLP forward/backward (timed inside the step through
+ * nerf_mlp_set_timing), the DSK (forward+backward timed alone right after) and the
+ * rest (rays, embedding, sampling, volume rendering, blend, tone mapping). Next to it,
  * OpenBLAS sgemm on the MLP's shapes (n x 256 x 256, n = rows of a chunk).
  * Usage: bench_train_step [steps (2)] [netchunk (65536)]
  * FLOPs counted: the linears only, 2*in*out per row forward, twice that backward
@@ -168,101 +167,89 @@ int main(int argc, char **argv) {
     const long long step0 = 2000; /* past kernel_start_iter: the DSK is on, as in most of training */
     StepStats st;
 
-    /* ---- whole steps ---- */
-    double t_best = 1e30, t_sum = 0;
+    /* ---- whole steps; the MLP calls inside them timed through nerf_mlp_set_timing ---- */
+    const int R = w.px_chunk * Pk;            /* rays of a full chunk */
+    const double chunks = (double)B * Pk / R; /* full-chunk equivalents per step */
+    DskBatch db = {B, img, px, py, H, Wd, {0}, poses};
+    memcpy(db.K, cam.K, sizeof db.K);
+    /* the machine may be shared: every figure is kept from the fastest step, and the
+     * sgemm reference and the DSK alone are timed right after each step */
+    double best_t = 1e30, best_mlp[4] = {0}, best_sg[2] = {0}, best_sg3[2][3] = {{0}}, best_dsk = 0, t_sum = 0;
     for (int s = 0; s <= nsteps; s++) { /* s = 0: warm-up */
+        NerfMlpTiming tm[2] = {{&m.coarse, 0, 0, 0, 0}, {&m.fine, 0, 0, 0, 0}};
         make_batch(step0 + s, B, H, Wd, img, px, py, target);
+        nerf_mlp_set_timing(tm, 2);
         double t0 = omp_get_wtime();
         train_step_grad(&m, &cam, &pb, step0 + s, SEED, 1, &w, &st);
         double t = omp_get_wtime() - t0;
+        nerf_mlp_set_timing(NULL, 0);
+        if (!st.used_kernel) {
+            fprintf(stderr, "bench_train_step: the DSK was not used\n");
+            return 1;
+        }
+        if (tm[0].fwd_rows != (long long)B * Pk * S || tm[1].fwd_rows != (long long)B * Pk * Nf) {
+            fprintf(stderr, "bench_train_step: unexpected MLP rows %lld, %lld\n", tm[0].fwd_rows, tm[1].fwd_rows);
+            return 1;
+        }
         if (s == 0) {
             printf("warm-up step: %.2f s (loss %.4f, kernel %d, align %d)\n", t, st.loss, st.used_kernel,
                    st.used_align);
             continue;
         }
-        printf("step %d: %.2f s (loss %.4f)\n", s, t, st.loss);
-        t_best = dmin(t_best, t);
-        t_sum += t;
-    }
-    if (!st.used_kernel) {
-        fprintf(stderr, "bench_train_step: the DSK was not used\n");
-        return 1;
-    }
-
-    /* ---- pieces, each on its own, best of nsteps ---- */
-    const int R = w.px_chunk * Pk;           /* rays of a full chunk */
-    const double chunks = (double)B * Pk / R; /* full-chunk equivalents per step */
-    DskBatch db = {B, img, px, py, H, Wd, {0}, poses};
-    memcpy(db.K, cam.K, sizeof db.K);
-    real align;
-    double t_dsk = 1e30, t_chunk = 1e30, t_cf = 1e30, t_cb = 1e30, t_ff = 1e30, t_fb = 1e30;
-    RenderRng rr = {SEED, (uint64_t)step0, 0};
-    real *drgb = malloc(sizeof(real) * 3 * R), *drgb0 = malloc(sizeof(real) * 3 * R);
-    for (int i = 0; i < 3 * R; i++) drgb[i] = (real)(1e-3 * rng_normal(SEED, 77, i)), drgb0[i] = drgb[i];
-    for (int s = 0; s < nsteps; s++) {
-        double t0 = omp_get_wtime();
+        real align;
+        double d0 = omp_get_wtime();
         dsk_forward(&m.dsk, m.ps.data, &db, w.jitter, w.dsk_act, w.rays, w.kw, &align);
         dsk_backward(&m.dsk, m.ps.data, m.ps.grad, &db, w.dsk_act, w.drays, w.dkw, (real)m.align_weight);
-        t_dsk = dmin(t_dsk, omp_get_wtime() - t0);
-        for (int r = 0; r < R; r++)
-            for (int k = 0; k < 3; k++) w.o[3 * r + k] = w.rays[6 * r + 2 * k], w.d[3 * r + k] = w.rays[6 * r + 2 * k + 1];
-        t0 = omp_get_wtime();
-        render_forward(&m.rs, m.ps.data, &w.rw, R, w.o, w.d, &rr);
-        render_backward(&m.rs, m.ps.data, m.ps.grad, &w.rw, R, w.o, w.d, drgb, drgb0, w.d_o, w.d_d);
-        t_chunk = dmin(t_chunk, omp_get_wtime() - t0);
-        /* the chunk's MLP calls again, on the inputs it just rendered */
-        t0 = omp_get_wtime();
-        nerf_mlp_forward(&m.coarse, m.ps.data, w.rw.inp_c, R * S, w.rw.act_c, w.rw.raw_c);
-        double t1 = omp_get_wtime();
-        nerf_mlp_backward(&m.coarse, m.ps.data, m.ps.grad, w.rw.inp_c, R * S, w.rw.act_c, w.rw.draw, w.rw.dinp,
-                          w.rw.scratch);
-        double t2 = omp_get_wtime();
-        nerf_mlp_forward(&m.fine, m.ps.data, w.rw.inp_f, R * Nf, w.rw.act_f, w.rw.raw_f);
-        double t3 = omp_get_wtime();
-        nerf_mlp_backward(&m.fine, m.ps.data, m.ps.grad, w.rw.inp_f, R * Nf, w.rw.act_f, w.rw.draw, w.rw.dinp,
-                          w.rw.scratch);
-        double t4 = omp_get_wtime();
-        t_cf = dmin(t_cf, t1 - t0), t_cb = dmin(t_cb, t2 - t1), t_ff = dmin(t_ff, t3 - t2), t_fb = dmin(t_fb, t4 - t3);
+        double t_dsk = omp_get_wtime() - d0;
+        double g3c[3], g3f[3];
+        double sgc = sgemm_mix(R * S, 2, g3c), sgf = sgemm_mix(R * Nf, 2, g3f);
+        double mlp = tm[0].fwd_s + tm[0].bwd_s + tm[1].fwd_s + tm[1].bwd_s;
+        printf("step %d: %.2f s (loss %.4f), MLP %.2f s, sgemm mix %.1f / %.1f GFLOP/s\n", s, t, st.loss, mlp, sgc,
+               sgf);
+        t_sum += t;
+        if (t < best_t) {
+            best_t = t, best_dsk = t_dsk, best_sg[0] = sgc, best_sg[1] = sgf;
+            best_mlp[0] = tm[0].fwd_s, best_mlp[1] = tm[0].bwd_s, best_mlp[2] = tm[1].fwd_s, best_mlp[3] = tm[1].bwd_s;
+            memcpy(best_sg3[0], g3c, sizeof g3c), memcpy(best_sg3[1], g3f, sizeof g3f);
+        }
     }
-    free(drgb), free(drgb0);
-
-    double gc3[3], gf3[3];
-    const double sg_c = sgemm_mix(R * S, 3, gc3), sg_f = sgemm_mix(R * Nf, 3, gf3);
 
     /* ---- report ---- */
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
     const double rows = (double)B * Pk * (S + Nf);
     const double fl_c = 3 * mlp_fwd_flops(&m.coarse) * B * Pk * S, fl_f = 3 * mlp_fwd_flops(&m.fine) * B * Pk * Nf;
-    const double mlp_c = chunks * (t_cf + t_cb), mlp_f = chunks * (t_ff + t_fb), mlp = mlp_c + mlp_f;
-    const double vol = chunks * t_chunk - mlp, other = t_best - t_dsk - chunks * t_chunk;
+    const double mlp_c = best_mlp[0] + best_mlp[1], mlp_f = best_mlp[2] + best_mlp[3], mlp = mlp_c + mlp_f;
+    const double rest = best_t - mlp - best_dsk;
     /* sgemm rate of the step's mix: coarse and fine GEMM work at their own chunk sizes */
-    const double sg = (fl_c + fl_f) / (fl_c / sg_c + fl_f / sg_f);
+    const double sg = (fl_c + fl_f) / (fl_c / best_sg[0] + fl_f / best_sg[1]);
     const double mlp_rate = (fl_c + fl_f) / mlp * 1e-9;
 
     printf("\nbench_train_step: N_rand %d, %d+%d samples, D=%d W=%d (coarse, fine), DSK %d points, gamma, perturb, "
            "raw_noise_std %g\n", B, S, c.N_importance, c.netdepth, c.netwidth, Pk, c.raw_noise_std);
-    printf("  %d threads, float, netchunk %d (%d pixels = %d rays per chunk, %.2f chunks), best of %d steps\n",
+    printf("  %d threads, float, netchunk %d (%d pixels = %d rays per chunk, %.2f chunks), fastest of %d steps\n",
            omp_get_max_threads(), netchunk, w.px_chunk, R, chunks, nsteps);
-    printf("  seconds per step        %8.2f s (mean %.2f)\n", t_best, t_sum / nsteps);
-    printf("  samples per second      %8.0f (MLP rows: %.0f per step)\n", rows / t_best, rows);
+    printf("  seconds per step        %8.2f s (mean %.2f)\n", best_t, t_sum / nsteps);
+    printf("  samples per second      %8.0f (MLP rows: %.0f per step)\n", rows / best_t, rows);
     printf("  MLP GFLOP per step      %8.1f (coarse %.1f, fine %.1f)\n", (fl_c + fl_f) * 1e-9, fl_c * 1e-9,
            fl_f * 1e-9);
     printf("  MLP GFLOP/s in MLP time %8.1f   (coarse %.1f, fine %.1f)\n", mlp_rate, fl_c / mlp_c * 1e-9,
            fl_f / mlp_f * 1e-9);
-    printf("  MLP GFLOP/s whole step  %8.1f   (MLP FLOPs / step time)\n", (fl_c + fl_f) / t_best * 1e-9);
-    printf("  sgemm GFLOP/s, n=%d    fwd %.1f  dX %.1f  dW %.1f  mix %.1f\n", R * S, gc3[0], gc3[1], gc3[2], sg_c);
-    printf("  sgemm GFLOP/s, n=%d    fwd %.1f  dX %.1f  dW %.1f  mix %.1f\n", R * Nf, gf3[0], gf3[1], gf3[2], sg_f);
+    printf("  MLP GFLOP/s whole step  %8.1f   (MLP FLOPs / step time)\n", (fl_c + fl_f) / best_t * 1e-9);
+    printf("  sgemm GFLOP/s, n=%d    fwd %.1f  dX %.1f  dW %.1f  mix %.1f\n", R * S, best_sg3[0][0], best_sg3[0][1],
+           best_sg3[0][2], best_sg[0]);
+    printf("  sgemm GFLOP/s, n=%d    fwd %.1f  dX %.1f  dW %.1f  mix %.1f\n", R * Nf, best_sg3[1][0], best_sg3[1][1],
+           best_sg3[1][2], best_sg[1]);
     printf("  MLP / sgemm             %8.2f   (in MLP time; whole step %.2f)\n", mlp_rate / sg,
-           (fl_c + fl_f) / t_best * 1e-9 / sg);
+           (fl_c + fl_f) / best_t * 1e-9 / sg);
     printf("  peak memory (maxrss)    %8.0f MiB\n", ru.ru_maxrss / 1024.0);
-    printf("  200000 iterations       %8.1f h = %.1f days\n", t_best * 200000 / 3600, t_best * 200000 / 86400);
-    printf("  breakdown (pieces timed alone, scaled to %.2f chunks):\n", chunks);
-    printf("    DSK fwd+bwd           %8.3f s  %5.1f%%\n", t_dsk, 100 * t_dsk / t_best);
-    printf("    coarse MLP fwd / bwd  %8.3f / %.3f s  %5.1f%%\n", chunks * t_cf, chunks * t_cb, 100 * mlp_c / t_best);
-    printf("    fine MLP fwd / bwd    %8.3f / %.3f s  %5.1f%%\n", chunks * t_ff, chunks * t_fb, 100 * mlp_f / t_best);
-    printf("    volume/embed/sampling %8.3f s  %5.1f%%  (render fwd+bwd minus MLP)\n", vol, 100 * vol / t_best);
-    printf("    other (blend, tone)   %8.3f s  %5.1f%%  (step minus the above)\n", other, 100 * other / t_best);
+    printf("  200000 iterations       %8.1f h = %.1f days\n", best_t * 200000 / 3600, best_t * 200000 / 86400);
+    printf("  breakdown of that step (MLP timed inside it, DSK alone right after):\n");
+    printf("    coarse MLP fwd / bwd  %8.2f / %.2f s  %5.1f%%\n", best_mlp[0], best_mlp[1], 100 * mlp_c / best_t);
+    printf("    fine MLP fwd / bwd    %8.2f / %.2f s  %5.1f%%\n", best_mlp[2], best_mlp[3], 100 * mlp_f / best_t);
+    printf("    DSK fwd+bwd           %8.2f s  %5.1f%%\n", best_dsk, 100 * best_dsk / best_t);
+    printf("    rest                  %8.2f s  %5.1f%%  (rays, NDC, embed, sampling, volume, blend, tone)\n", rest,
+           100 * rest / best_t);
 
     step_work_free(&w);
     model_free(&m);

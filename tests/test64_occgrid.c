@@ -151,6 +151,14 @@ static void test_blobs(OccGrid *gp) {
     occgrid_fill(&h);
     CHECK(occgrid_occupied(&h, one) && occgrid_occupancy(&h) == 1.0);
     occgrid_free(&h);
+    /* threshold 0: any positive density; negative: the default */
+    CHECK(occgrid_alloc(&h, 8, 0, 0.95) == 0 && h.threshold == 0);
+    h.density[0] = 1e-30f;
+    occgrid_rebuild_bits(&h);
+    CHECK(occgrid_occupancy(&h) == 8.0 / 512);
+    occgrid_free(&h);
+    CHECK(occgrid_alloc(&h, 8, -1, 2) == 0 && h.threshold == 0.01 && h.decay == 0.95);
+    occgrid_free(&h);
 }
 
 /* A slab 0.3 cells thick (oblique), amplitude 1: one jittered sample rarely

@@ -54,7 +54,8 @@ static double loss_rows(const Net *t, const real *in, int r0, int nr, real *act,
     tiny_mlp_forward(&t->m, t->ps.data, in, t->ldi, nr, act, out, t->ldo);
     double s = 0;
     for (int r = 0; r < nr; r++)
-        for (int o = 0; o < t->m.out; o++) s += (double)out[(size_t)r * t->ldo + o] * t->g[(size_t)(r0 + r) * t->ldo + o];
+        for (int o = 0; o < t->m.out; o++)
+            s += (double)out[(size_t)r * t->ldo + o] * t->g[(size_t)(r0 + r) * t->ldo + o];
     return s;
 }
 

@@ -1,3 +1,4 @@
+#include <omp.h>
 #include <stdio.h>
 #include <string.h>
 #include "../train/checkpoint.h"
@@ -19,6 +20,7 @@ int cmd_render(int argc, char **argv) {
         fprintf(stderr, "deblur-nerf render: --test and --path exclude each other\n");
         return 2;
     }
+    if (c.threads > 0) omp_set_num_threads(c.threads);
     Experiment e;
     if (experiment_open(&e, &c, 1, &err) != 0) {
         fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
@@ -61,6 +63,8 @@ int cmd_render(int argc, char **argv) {
         e.scene.W = W0;
         memcpy(e.K, K0, sizeof K0);
     } else {
+        if (c.render_factor > 1)
+            printf("Note: render_factor applies to --path only (test views are scored at full size)\n");
         snprintf(dir, sizeof dir, "%s/renderonly_test_%06lld", e.dir, (long long)st.step);
         printf("Rendering the %d held-out views from %s -> %s\n", e.scene.n_test, ck, dir);
         rc = experiment_eval_test(&e, st.step, dir, NULL, NULL, &err);

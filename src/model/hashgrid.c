@@ -26,8 +26,10 @@
 #define PRIME_Y 2654435761u
 #define PRIME_Z 805459861u
 
-/* Points per block: out/dfdx rows of a block stay in L2 while the levels are
- * visited one after another, so one level's table is hot at a time. */
+/* Points per block. Levels are visited one after another for a block, so one
+ * level's table is hot at a time; 64 points keep the scratch in L1 and let the
+ * prefetches of a block's 512 corners land before the second pass (measured:
+ * 64 beat 32, 128 and 256 on random points). */
 #define HG_BLOCK 64
 
 void hashgrid_register(HashGrid *g, ParamSet *ps, const char *prefix) {

@@ -226,9 +226,44 @@ static void relu_mask(const real *Y, real *dY, size_t count) {
     for (size_t i = 0; i < count; i++) dY[i] = Y[i] > 0 ? dY[i] : 0;
 }
 
-/* ---- forward ---- */
+/* ---- optional timing (benchmarks) ---- */
+
+static NerfMlpTiming *g_timing;
+static int g_ntiming;
+
+void nerf_mlp_set_timing(NerfMlpTiming *slots, int nslots) {
+    g_timing = slots;
+    g_ntiming = slots ? nslots : 0;
+}
+
+static NerfMlpTiming *timing_slot(const NerfMlp *m) {
+    for (int i = 0; i < g_ntiming; i++)
+        if (g_timing[i].m == m) return &g_timing[i];
+    return NULL;
+}
+
+static void forward_impl(const NerfMlp *m, const real *P, const real *input, int n, real *act, real *raw);
+static void backward_impl(const NerfMlp *m, const real *P, real *G, const real *input, int n, const real *act,
+                          const real *draw, real *dinput, real *scratch);
 
 void nerf_mlp_forward(const NerfMlp *m, const real *P, const real *input, int n, real *act, real *raw) {
+    NerfMlpTiming *t = timing_slot(m);
+    double t0 = t ? omp_get_wtime() : 0;
+    forward_impl(m, P, input, n, act, raw);
+    if (t) t->fwd_s += omp_get_wtime() - t0, t->fwd_rows += n;
+}
+
+void nerf_mlp_backward(const NerfMlp *m, const real *P, real *G, const real *input, int n, const real *act,
+                       const real *draw, real *dinput, real *scratch) {
+    NerfMlpTiming *t = timing_slot(m);
+    double t0 = t ? omp_get_wtime() : 0;
+    backward_impl(m, P, G, input, n, act, draw, dinput, scratch);
+    if (t) t->bwd_s += omp_get_wtime() - t0, t->bwd_rows += n;
+}
+
+/* ---- forward ---- */
+
+static void forward_impl(const NerfMlp *m, const real *P, const real *input, int n, real *act, real *raw) {
     const int W = m->W, D = m->D, ldin = in_total(m);
     const size_t nW = (size_t)n * W;
     if (n <= 0) return;
@@ -266,8 +301,8 @@ void nerf_mlp_forward(const NerfMlp *m, const real *P, const real *input, int n,
 
 /* ---- backward ---- */
 
-void nerf_mlp_backward(const NerfMlp *m, const real *P, real *G, const real *input, int n, const real *act,
-                       const real *draw, real *dinput, real *scratch) {
+static void backward_impl(const NerfMlp *m, const real *P, real *G, const real *input, int n, const real *act,
+                          const real *draw, real *dinput, real *scratch) {
     const int W = m->W, D = m->D, ldin = in_total(m);
     const size_t nW = (size_t)n * W;
     if (n <= 0) return;

@@ -34,4 +34,14 @@ void nerf_mlp_forward(const NerfMlp *m, const real *P, const real *input, int n,
 void nerf_mlp_backward(const NerfMlp *m, const real *P, real *G, const real *input, int n,
                        const real *act, const real *draw, real *dinput, real *scratch);
 
+/* Benchmarking: while slots is set, each forward/backward of an MLP listed in
+ * slots[i].m adds its wall time and rows there (calls from one thread at a time).
+ * NULL (the default) turns it off. */
+typedef struct {
+    const NerfMlp *m;
+    double fwd_s, bwd_s;
+    long long fwd_rows, bwd_rows;
+} NerfMlpTiming;
+void nerf_mlp_set_timing(NerfMlpTiming *slots, int nslots);
+
 #endif

@@ -8,17 +8,23 @@
  *   forward      Y = X W^T + b     A = X (rows),    M = W^T (K x Npad)
  *   d input      dX = dY W         A = dY (rows),   M = W   (N x K)
  *   d weight     dW^T += X^T dY    A = X^T,         M = dY  (rows x Npad)
+ *     or, for a layer narrower than its input (the last), dW += dY^T X with
+ *     A = dY^T, M = X: vectors along the 64 inputs instead of the padded outputs.
  * Output widths that are not a multiple of the vector (3, 31) are padded with zero
- * columns in the copied weights/gradients and trimmed when stored.
+ * columns in the copied weights/gradients, and the last vector is stored masked.
  *
  * Parameter gradients: the rows are cut into min(TINY_NPART, blocks) partitions
- * that depend only on n; each partition accumulates its own dW^T, db in scratch,
+ * that depend only on n; each partition accumulates its own dW, db in scratch,
  * and the partitions are summed in index order into G. So gradients are
  * bit-identical across runs AND across thread counts.
  *
  * The vector path exists for AVX-512F and AVX2+FMA (intrinsics); otherwise, with
  * -DDN_SCALAR_KERNELS, or for shapes outside its limits (width not a multiple of
  * the vector or > 64, in/out > 64, too many layers) the plain-loop path runs.
+ *
+ * Against OpenBLAS sgemm per layer (+ ReLU passes) at these shapes (n = 262144,
+ * 2 threads) the fused kernels are 4-7x faster (bench/bench_tiny_mlp.c): a 64-wide
+ * GEMM is too thin for BLAS packing, and fusion avoids re-reading activations.
  *
  * act layout: hidden layer h (post-ReLU) is n x width, at act + h*n*width. */
 #include "tiny_mlp.h"
@@ -36,6 +42,9 @@
 #define TINY_NPART 32  /* gradient partitions (upper bound) */
 #define TINY_FAST_W 64 /* widest layer the vector path keeps on the stack */
 #define TINY_FWD_MAX (4 * 64 * 64 + 4 * 64) /* transposed weights + biases on the stack */
+#ifndef TINY_BWD_PREFETCH
+#define TINY_BWD_PREFETCH 1
+#endif
 #define PAD_UNIT ((int)(64 / sizeof(real)))  /* column padding: one 64-byte line */
 
 static int pad_cols(int n) { return (n + PAD_UNIT - 1) / PAD_UNIT * PAD_UNIT; }
@@ -58,7 +67,8 @@ void tiny_mlp_init(const TinyMlp *m, real *P, uint64_t seed, uint64_t stream) {
 
 size_t tiny_mlp_act_floats(const TinyMlp *m, int n) { return (size_t)(n > 0 ? n : 0) * m->width * m->n_hidden; }
 
-/* One partition's gradients: per layer dW^T (in x pad(out)) then db (pad(out)). */
+/* One partition's gradients: per layer dW^T (in x pad(out)), or dW (out x in, see
+ * dw_rows) in the same space, then db (pad(out)). */
 static size_t part_floats(const TinyMlp *m) {
     size_t s = 0;
     for (int l = 0; l < m->nl; l++) s += (size_t)(m->l[l].in + 1) * pad_cols(m->l[l].out);
@@ -77,23 +87,34 @@ static int nparts_of(int n) {
     return nb < TINY_NPART ? nb : TINY_NPART;
 }
 
-/* Partition sums into G, partition 0 first. */
-static void reduce_parts(const TinyMlp *m, real *G, const real *part, int np) {
+/* Layer l's partition dW is stored (out x in) instead of (in x pad(out)) when the
+ * vector path runs and the output is narrower than the input (the last layer): the
+ * product then runs with vectors along the 64 inputs, without padded columns. */
+static int dw_rows(const TinyMlp *m, int l, int vec) { return vec && l > 0 && pad_cols(m->l[l].out) < m->l[l].in; }
+
+/* Partition sums into G: partitions are first added into partition 0 elementwise,
+ * in index order (the same order for every element and thread count). */
+static void reduce_parts(const TinyMlp *m, real *G, real *part, int np, int vec) {
     const size_t pf = part_floats(m);
+    const int nchunk = (int)((pf + 1023) / 1024);
+#pragma omp parallel for schedule(static) if (pf * np >= 65536)
+    for (int c = 0; c < nchunk; c++) {
+        real *dst = part + (size_t)c * 1024;
+        const size_t len = pf - (size_t)c * 1024 < 1024 ? pf - (size_t)c * 1024 : 1024;
+        for (int p = 1; p < np; p++) {
+            const real *src = dst + p * pf;
+#pragma omp simd
+            for (size_t i = 0; i < len; i++) dst[i] += src[i];
+        }
+    }
     size_t off = 0;
     for (int l = 0; l < m->nl; l++) {
         const Linear *L = &m->l[l];
-        const int K = L->in, N = L->out, Np = pad_cols(N);
-#pragma omp parallel for schedule(static) if ((size_t)K * N * np >= 65536)
+        const int K = L->in, N = L->out, Np = pad_cols(N), rows = dw_rows(m, l, vec);
         for (int o = 0; o < N; o++) {
-            for (int k = 0; k < K; k++) {
-                real s = 0;
-                for (int p = 0; p < np; p++) s += part[p * pf + off + (size_t)k * Np + o];
-                G[L->w + (size_t)o * K + k] += s;
-            }
-            real s = 0;
-            for (int p = 0; p < np; p++) s += part[p * pf + off + (size_t)K * Np + o];
-            G[L->b + o] += s;
+            for (int k = 0; k < K; k++)
+                G[L->w + (size_t)o * K + k] += part[off + (rows ? (size_t)o * K + k : (size_t)k * Np + o)];
+            G[L->b + o] += part[off + (size_t)K * Np + o];
         }
         off += (size_t)(K + 1) * Np;
     }
@@ -161,7 +182,7 @@ void tiny_mlp_backward_scalar(const TinyMlp *m, const real *P, real *G, const re
             }
         }
     }
-    reduce_parts(m, G, part, np);
+    reduce_parts(m, G, part, np, 0);
 }
 
 /* ------------------------------------------------------------------ vector path */
@@ -175,6 +196,8 @@ typedef __m512d vr;
 #define VSTORE _mm512_storeu_pd
 #define VSET1 _mm512_set1_pd
 #define VFMA _mm512_fmadd_pd
+#define VADD _mm512_add_pd
+#define VSTOREN(p, x, k) _mm512_mask_storeu_pd(p, (__mmask8)((1u << (k)) - 1), x)
 #define VZERO _mm512_setzero_pd
 #define VRELU(x) _mm512_max_pd(x, _mm512_setzero_pd())
 #define VMASKPOS(x, a) _mm512_maskz_mov_pd(_mm512_cmp_pd_mask(a, _mm512_setzero_pd(), _CMP_GT_OQ), x)
@@ -185,6 +208,8 @@ typedef __m512 vr;
 #define VSTORE _mm512_storeu_ps
 #define VSET1 _mm512_set1_ps
 #define VFMA _mm512_fmadd_ps
+#define VADD _mm512_add_ps
+#define VSTOREN(p, x, k) _mm512_mask_storeu_ps(p, (__mmask16)((1u << (k)) - 1), x)
 #define VZERO _mm512_setzero_ps
 #define VRELU(x) _mm512_max_ps(x, _mm512_setzero_ps())
 #define VMASKPOS(x, a) _mm512_maskz_mov_ps(_mm512_cmp_ps_mask(a, _mm512_setzero_ps(), _CMP_GT_OQ), x)
@@ -199,6 +224,9 @@ typedef __m256d vr;
 #define VSTORE _mm256_storeu_pd
 #define VSET1 _mm256_set1_pd
 #define VFMA _mm256_fmadd_pd
+#define VADD _mm256_add_pd
+#define VSTOREN(p, x, k) \
+    _mm256_maskstore_pd(p, _mm256_cmpgt_epi64(_mm256_set1_epi64x(k), _mm256_setr_epi64x(0, 1, 2, 3)), x)
 #define VZERO _mm256_setzero_pd
 #define VRELU(x) _mm256_max_pd(x, _mm256_setzero_pd())
 #define VMASKPOS(x, a) _mm256_and_pd(x, _mm256_cmp_pd(a, _mm256_setzero_pd(), _CMP_GT_OQ))
@@ -209,6 +237,9 @@ typedef __m256 vr;
 #define VSTORE _mm256_storeu_ps
 #define VSET1 _mm256_set1_ps
 #define VFMA _mm256_fmadd_ps
+#define VADD _mm256_add_ps
+#define VSTOREN(p, x, k) \
+    _mm256_maskstore_ps(p, _mm256_cmpgt_epi32(_mm256_set1_epi32(k), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7)), x)
 #define VZERO _mm256_setzero_ps
 #define VRELU(x) _mm256_max_ps(x, _mm256_setzero_ps())
 #define VMASKPOS(x, a) _mm256_and_ps(x, _mm256_cmp_ps(a, _mm256_setzero_ps(), _CMP_GT_OQ))
@@ -230,12 +261,13 @@ typedef struct {
     const real *mask;
     ptrdiff_t ldmask;
     int J, mode;
+    int ncols; /* columns of C actually stored (the rest of the last vector is masked off) */
 } KArgs;
 
 /* RI x NV register tile; the compiler unrolls the constant loops and keeps acc in registers. */
 static inline __attribute__((always_inline)) void ktile(const int RI, const int NV, const KArgs *a, const real *A,
                                                         const real *M, real *C, const real *bias,
-                                                        const real *mask) {
+                                                        const real *mask, const int cvalid) {
     vr acc[12][NVT];
     const ptrdiff_t sai = a->sai, saj = a->saj, ldm = a->ldm;
 #pragma GCC unroll 12
@@ -264,16 +296,19 @@ static inline __attribute__((always_inline)) void ktile(const int RI, const int 
             vr x = acc[i][v];
             if (a->mode & K_RELU) x = VRELU(x);
             if (a->mode & K_MASK) x = VMASKPOS(x, VLOAD(mask + i * a->ldmask + v * VL));
-            VSTORE(C + i * a->ldc + v * VL, x);
+            if (cvalid >= (v + 1) * VL)
+                VSTORE(C + i * a->ldc + v * VL, x);
+            else
+                VSTOREN(C + i * a->ldc + v * VL, x, cvalid - v * VL);
         }
 }
 
 #define KT(RI, NV)                                                                                          \
     static void kt_##RI##_##NV(const KArgs *a, const real *A, const real *M, real *C, const real *bias,   \
-                               const real *mask) {                                                         \
-        ktile(RI, NV, a, A, M, C, bias, mask);                                                             \
+                               const real *mask, int cvalid) {                                             \
+        ktile(RI, NV, a, A, M, C, bias, mask, cvalid);                                                     \
     }
-typedef void (*KtFn)(const KArgs *, const real *, const real *, real *, const real *, const real *);
+typedef void (*KtFn)(const KArgs *, const real *, const real *, real *, const real *, const real *, int);
 #if NVT == 4
 KT(12, 1) KT(8, 2) KT(6, 3) KT(6, 4)
 KT(4, 1) KT(4, 2) KT(4, 3) KT(4, 4) KT(2, 1) KT(2, 2) KT(2, 3) KT(2, 4) KT(1, 1) KT(1, 2) KT(1, 3) KT(1, 4)
@@ -289,8 +324,8 @@ static const KtFn kt_2[NVT + 1] = {0, kt_2_1, kt_2_2};
 static const KtFn kt_1[NVT + 1] = {0, kt_1_1, kt_1_2};
 #endif
 
-/* C (I x N, N a multiple of VL) over all row tiles and column chunks; leftover rows
- * go through smaller tiles (4, 2, 1) rather than one at a time. */
+/* C (I x N, N a multiple of VL; only a->ncols <= N columns stored) over all row tiles
+ * and column chunks; leftover rows go through smaller tiles (4, 2, 1). */
 static void kgemm(const KArgs *a, int I, int N) {
     for (int c0 = 0; c0 < N; c0 += NVT * VL) {
         const int nv = (N - c0) / VL < NVT ? (N - c0) / VL : NVT, big = RI_BIG(nv);
@@ -298,7 +333,8 @@ static void kgemm(const KArgs *a, int I, int N) {
         for (int i = 0; i < I;) {
             const int left = I - i, ri = left >= big ? big : left >= 4 ? 4 : left >= 2 ? 2 : 1;
             const KtFn f = ri == big ? kt_big[nv] : ri == 4 ? kt_4[nv] : ri == 2 ? kt_2[nv] : kt_1[nv];
-            f(a, a->A + i * a->sai, M, a->C + i * a->ldc + c0, bias, a->mask ? a->mask + i * a->ldmask + c0 : NULL);
+            f(a, a->A + i * a->sai, M, a->C + i * a->ldc + c0, bias, a->mask ? a->mask + i * a->ldmask + c0 : NULL,
+              a->ncols - c0);
             i += ri;
         }
     }
@@ -333,25 +369,21 @@ static void forward_vec(const TinyMlp *m, const real *P, const real *in, int ldi
         for (int c = 0; c < Np; c++) wt[o + (size_t)K * Np + c] = c < N ? P[L->b + c] : 0;
         o += (size_t)(K + 1) * Np;
     }
-    const int nb = nblocks_of(n), No = m->out, Npo = pad_cols(No);
+    const int nb = nblocks_of(n);
 #pragma omp parallel for schedule(static) if (nb >= 4)
     for (int blk = 0; blk < nb; blk++) {
-        real tmp[TINY_RB * TINY_FAST_W];
         const int r0 = blk * TINY_RB, R = n - r0 < TINY_RB ? n - r0 : TINY_RB;
-        if (blk + 1 < nb) prefetch_rows(in + (size_t)(r0 + TINY_RB) * ldi, (size_t)(n - r0 - TINY_RB < TINY_RB ? n - r0 - TINY_RB : TINY_RB) * ldi);
         const real *x = in + (size_t)r0 * ldi;
         ptrdiff_t ldx = ldi;
         for (int l = 0; l < nl; l++) {
             const Linear *L = &m->l[l];
             const int Np = pad_cols(L->out), last = l == nl - 1;
-            real *y = !last ? act + (size_t)l * n * W + (size_t)r0 * W : No == Npo ? out + (size_t)r0 * ldo : tmp;
-            KArgs a = {x, ldx, 1, wt + off[l], Np, y, !last ? W : No == Npo ? ldo : Npo,
-                       wt + off[l] + (size_t)L->in * Np, NULL, 0, L->in, K_BIAS | (last ? 0 : K_RELU)};
+            real *y = !last ? act + (size_t)l * n * W + (size_t)r0 * W : out + (size_t)r0 * ldo;
+            KArgs a = {x,    ldx, 1, wt + off[l], Np, y, !last ? W : ldo, wt + off[l] + (size_t)L->in * Np, NULL, 0,
+                       L->in, K_BIAS | (last ? 0 : K_RELU), L->out};
             kgemm(&a, R, Np);
             x = y, ldx = W;
         }
-        if (No != Npo)
-            for (int r = 0; r < R; r++) memcpy(out + (size_t)(r0 + r) * ldo, tmp + (size_t)r * Npo, sizeof(real) * No);
     }
 }
 
@@ -373,11 +405,12 @@ static void backward_vec(const TinyMlp *m, const real *P, real *G, const real *i
         const int b0 = (int)((long long)p * nb / np), b1 = (int)((long long)(p + 1) * nb / np);
         for (int blk = b0; blk < b1; blk++) {
             const int r0 = blk * TINY_RB, R = n - r0 < TINY_RB ? n - r0 : TINY_RB;
-            if (blk + 1 < b1) {
+            if (TINY_BWD_PREFETCH && blk + 1 < b1) {
                 const int rn = r0 + TINY_RB, Rn = n - rn < TINY_RB ? n - rn : TINY_RB;
                 prefetch_rows(in + (size_t)rn * ldi, (size_t)Rn * ldi);
                 prefetch_rows(dout + (size_t)rn * ldo, (size_t)Rn * ldo);
-                for (int h = 0; h < nl - 1; h++) prefetch_rows(act + (size_t)h * n * W + (size_t)rn * W, (size_t)Rn * W);
+                for (int h = 0; h < nl - 1; h++)
+                    prefetch_rows(act + (size_t)h * n * W + (size_t)rn * W, (size_t)Rn * W);
             }
             /* d out block with zero-padded columns */
             for (int r = 0; r < R; r++) {
@@ -395,28 +428,30 @@ static void backward_vec(const TinyMlp *m, const real *P, real *G, const real *i
                 const ptrdiff_t ldx = l == 0 ? ldi : W;
                 off -= (size_t)(K + 1) * Np;
                 real *dwt = acc + off, *db = dwt + (size_t)K * Np;
-                KArgs aw = {x, 1, ldx, g, ldg, dwt, Np, NULL, NULL, 0, R, K_LOAD};
-                kgemm(&aw, K, Np);
-                for (int r = 0; r < R; r++)
-#pragma omp simd
-                    for (int c = 0; c < Np; c++) db[c] += g[(size_t)r * ldg + c];
+                if (dw_rows(m, l, 1)) { /* dW (N x K) += dZ^T X */
+                    KArgs aw = {g, 1, ldg, x, ldx, dwt, K, NULL, NULL, 0, R, K_LOAD, K};
+                    kgemm(&aw, N, K);
+                } else { /* dW^T (K x Np) += X^T dZ */
+                    KArgs aw = {x, 1, ldx, g, ldg, dwt, Np, NULL, NULL, 0, R, K_LOAD, Np};
+                    kgemm(&aw, K, Np);
+                }
+                for (int c = 0; c < Np; c += VL) { /* column sums in a register, rows in order */
+                    vr sum = VLOAD(db + c);
+                    for (int r = 0; r < R; r++) sum = VADD(sum, VLOAD(g + (size_t)r * ldg + c));
+                    VSTORE(db + c, sum);
+                }
                 if (l > 0) {
-                    KArgs ad = {g, ldg, 1, P + L->w, K, dz[cur], W, NULL, x, W, N, K_ZERO | K_MASK};
+                    KArgs ad = {g, ldg, 1, P + L->w, K, dz[cur], W, NULL, x, W, N, K_ZERO | K_MASK, W};
                     kgemm(&ad, R, W);
                     g = dz[cur], ldg = W, cur ^= 1;
                 } else if (din) {
-                    const int direct = K0 == K0p;
-                    real *dx = direct ? din + (size_t)r0 * lddin : dz[cur];
-                    KArgs ad = {g, ldg, 1, w0, K0p, dx, direct ? lddin : K0p, NULL, NULL, 0, N, K_ZERO};
+                    KArgs ad = {g, ldg, 1, w0, K0p, din + (size_t)r0 * lddin, lddin, NULL, NULL, 0, N, K_ZERO, K0};
                     kgemm(&ad, R, K0p);
-                    if (!direct)
-                        for (int r = 0; r < R; r++)
-                            memcpy(din + (size_t)(r0 + r) * lddin, dx + (size_t)r * K0p, sizeof(real) * K0);
                 }
             }
         }
     }
-    reduce_parts(m, G, part, np);
+    reduce_parts(m, G, part, np, 1);
 }
 #endif /* TINY_VEC */
 

@@ -38,7 +38,7 @@ int occgrid_alloc(OccGrid *g, int res, double threshold, double decay) {
     memset(g, 0, sizeof *g);
     if (res <= 0 || res > 1024) return -1;
     g->res = res;
-    g->threshold = threshold > 0 ? threshold : DEF_THRESHOLD;
+    g->threshold = threshold >= 0 ? threshold : DEF_THRESHOLD; /* 0: any positive density */
     g->decay = (decay > 0 && decay <= 1) ? decay : DEF_DECAY;
     g->full_updates = 16;
     g->uniform_frac = 0.25;

@@ -35,7 +35,7 @@ typedef struct OccGrid {
     uint8_t *m0, *m1;   /* res^3: sample mask / dilation scratch */
 } OccGrid;
 
-/* threshold <= 0 or decay outside (0, 1] take the defaults 0.01 / 0.95. The grid
+/* A negative (or NaN) threshold or a decay outside (0, 1] take the defaults 0.01 / 0.95. The grid
  * starts with EMA 0 and every cell occupied (nothing is skipped before the first
  * update). */
 int occgrid_alloc(OccGrid *g, int res, double threshold, double decay);

@@ -24,6 +24,10 @@ static void occ_density(void *ctx, const real *pts, int n, real *sigma) {
         int k = n - i0 < o->w->cap ? n - i0 : o->w->cap;
         hash_field_density01(&o->m->field, o->m->ps.data, o->w, pts + 3 * (size_t)i0, k, sigma + i0);
     }
+    /* threshold the optical thickness of one march step, as instant-ngp: a step
+     * spans about march_step * |d| with |d| ~ 2 in NDC (z from -1 to 1), ~1 otherwise */
+    const double step_len = o->m->rs.march_step * (o->m->rs.ndc ? 2.0 : 1.0);
+    for (int i = 0; i < n; i++) sigma[i] = (real)(sigma[i] * step_len);
 }
 
 #endif

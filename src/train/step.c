@@ -3,6 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "../core/rng.h"
+#include "../render/hash_render.h"
 #include "../render/rays.h"
 
 static real *alloc_real(size_t n) {
@@ -117,6 +118,9 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
         }
         RenderRng rr = {seed, (uint64_t)step, (int64_t)p0 * Pk};
         render_forward(&m->rs, P, &w->rw, nr, w->o, w->d, rng_on ? &rr : NULL);
+        st->rays += nr;
+        st->samples += m->rs.hash ? (long long)w->rw.hw->total
+                                  : (long long)nr * (m->rs.N_samples + m->rs.N_importance);
         const real *rgb_f = render_final_rgb(&m->rs, &w->rw);
         const real *rgb_c = w->rw.rgb_c;
 

@@ -26,6 +26,7 @@ typedef struct {
 typedef struct {
     double loss, mse, mse0, align, psnr;
     int used_kernel, used_align;
+    long long rays, samples; /* rendered in the step (samples: field evaluations) */
 } StepStats;
 
 typedef struct {

@@ -1,5 +1,7 @@
 #include "train_loop.h"
+#include <errno.h>
 #include <math.h>
+#include <omp.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -56,7 +58,25 @@ static int save_ckpt(const Experiment *e, const Adam *opt, long long step, uint6
     return 0;
 }
 
+/* basedir/expname/config.txt: the effective settings, loadable with --config. */
+static int write_config(const Experiment *e, const Config *c, DnErr *err) {
+    char path[2600], tmp[2700];
+    snprintf(path, sizeof path, "%s/config.txt", e->dir);
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    FILE *f = fopen(tmp, "w");
+    if (!f) return dn_fail(err, "%s: cannot write: %s", tmp, strerror(errno));
+    config_write(c, f);
+    int bad = ferror(f);
+    if (fclose(f) != 0 || bad) {
+        remove(tmp);
+        return dn_fail(err, "%s: cannot write: %s", tmp, strerror(errno));
+    }
+    if (rename(tmp, path) != 0) return dn_fail(err, "%s: cannot write: %s", path, strerror(errno));
+    return 0;
+}
+
 int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
+    if (c->threads > 0) omp_set_num_threads(c->threads); /* config key threads; 0 = OpenMP's default */
     Experiment e;
     if (experiment_open(&e, c, 1, err) != 0) return 2;
     const Scene *s = &e.scene;
@@ -65,20 +85,6 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     if (make_dirs(e.dir, err) != 0) {
         experiment_close(&e);
         return 2;
-    }
-    {
-        char path[2600], tmp[2700];
-        snprintf(path, sizeof path, "%s/config.txt", e.dir);
-        snprintf(tmp, sizeof tmp, "%s.tmp", path);
-        FILE *f = fopen(tmp, "w");
-        if (!f) {
-            dn_fail(err, "%s: cannot write", tmp);
-            experiment_close(&e);
-            return 2;
-        }
-        config_write(c, f);
-        fclose(f);
-        rename(tmp, path);
     }
 
     Adam opt;
@@ -108,6 +114,14 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     } else {
         model_init_params(m, seed);
     }
+    /* Written only once the checkpoint (if any) matched: a resume that fails
+     * on other model settings must not leave a config.txt that no longer
+     * describes the checkpoints beside it. */
+    if (write_config(&e, c, err) != 0) {
+        experiment_close(&e);
+        adam_free(&opt);
+        return 2;
+    }
 
     PixelPool pool;
     const long long HW = (long long)s->H * s->W;
@@ -128,6 +142,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     real *px = malloc(sizeof(real) * B), *py = malloc(sizeof(real) * B), *tg = malloc(sizeof(real) * 3 * B);
     Cameras cam = experiment_cameras(&e);
     const int tty = isatty(STDOUT_FILENO) && !o->quiet;
+    int bar_shown = 0; /* the progress bar is the current line: end it before other output */
 
     printf("Training %s: %d views (%d train, %d test), %dx%d, focal %.2f; %s, N_rand %d, %d+%d samples, W %d; "
            "%lld iterations%s\n",
@@ -202,14 +217,19 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             printf("\r[%s] %lld/%lld %.2f it/s ETA %s loss %.4f PSNR %.2f%s", b, iter, (long long)c->N_iters,
                    1.0 / ema_dt, eta, st.loss, st.psnr, st.used_kernel ? " (DSK)" : "      ");
             fflush(stdout);
+            bar_shown = 1;
         } else if (c->i_print > 0 && iter % c->i_print == 0) {
-            printf("[TRAIN] Iter: %lld Loss: %.4f PSNR: %.5f align: %.4f %.2f it/s%s\n", iter, st.loss, st.psnr,
-                   st.align, 1.0 / ema_dt, st.used_kernel ? " DSK" : "");
+            printf("[TRAIN] Iter: %lld Loss: %.4f PSNR: %.5f align: %.4f %.2f it/s %.2fM samples/s (%.0f/ray)%s\n",
+                   iter, st.loss, st.psnr, st.align, 1.0 / ema_dt, st.samples / dt * 1e-6,
+                   (double)st.samples / (st.rays ? st.rays : 1), st.used_kernel ? " DSK" : "");
             fflush(stdout);
         }
         int out_of_time = o->time_budget_min > 0 && train_time > 60.0 * o->time_budget_min;
         if (train_time >= next_eval && !out_of_time && iter != c->N_iters) {
-            if (tty) printf("\n");
+            if (bar_shown) {
+                printf("\n");
+                bar_shown = 0;
+            }
             double ps, ss;
             printf("Test views after %.1f minutes of training (iteration %lld)\n", train_time / 60.0, iter);
             if (experiment_eval_test(&e, iter, NULL, &ps, &ss, err) != 0) {
@@ -228,7 +248,10 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             }
         }
         if ((c->i_testset > 0 && iter % c->i_testset == 0) || last) {
-            if (tty) printf("\n");
+            if (bar_shown) {
+                printf("\n");
+                bar_shown = 0;
+            }
             char dir[2600];
             snprintf(dir, sizeof dir, "%s/testset_%06lld", e.dir, iter);
             printf("Test views at iteration %lld -> %s\n", iter, dir);
@@ -241,7 +264,10 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             fflush(stdout);
         }
         if (c->i_video > 0 && iter % c->i_video == 0) {
-            if (tty) printf("\n");
+            if (bar_shown) {
+                printf("\n");
+                bar_shown = 0;
+            }
             char dir[2600];
             snprintf(dir, sizeof dir, "%s/spiral_%06lld", e.dir, iter);
             printf("Spiral path (%d frames) -> %s\n", s->n_render, dir);
@@ -255,7 +281,10 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             break;
         }
     }
-    if (tty) printf("\n");
+    if (bar_shown) {
+        printf("\n");
+        bar_shown = 0;
+    }
     printf("Done: %.1f s of training (%.1f s in all).\n", train_time, now_s() - t_start);
     if (quality) fclose(quality);
     free(img);

@@ -1,0 +1,89 @@
+# Resume and determinism: 6 then 3 more iterations give the same checkpoint,
+# byte for byte, as 9 in one run; the same seed twice gives the same
+# checkpoint, another seed a different one.
+# usage: bash cli_resume.sh PATH/TO/deblur-nerf SOURCE_DIR
+set -u
+BIN=$1
+SRC=$2
+TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_resume.XXXXXX")
+trap 'rm -rf "$TMP"' EXIT
+# Bit-identity holds for a fixed OpenMP thread count (the MLP backward sums
+# per-thread partial gradients); one thread is also the fastest on 2 shared cores.
+export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
+FAILS=0
+fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
+ok() { echo "ok   $*"; }
+
+CFG=$SRC/configs/demo_room1_motion.txt
+SCENE=$SRC/demo/room1_motion
+# llffhold 100: only view 0 is held out, so each (final) test render is one view.
+# kernel_start_iter 2: the DSK is on from iteration 2, across the resume point.
+TINY="--N_rand 32 --N_samples 4 --N_importance 4 --netdepth 2 --netdepth_fine 2 --netwidth 16 --netwidth_fine 16
+      --kernel_num_hidden 1 --kernel_num_wide 16 --kernel_start_iter 2 --llffhold 100 --i_print 1 --i_weights 3"
+train() { # train BASEDIR LOG ARGS...
+    local base=$1 log=$2
+    shift 2
+    "$BIN" train --config "$CFG" --datadir "$SCENE" --basedir "$base" $TINY "$@" >"$TMP/$log.out" 2>"$TMP/$log.err"
+    local rc=$?
+    [ $rc -eq 0 ] || { fail "train $* ($log): exit status $rc: $(head -c 300 "$TMP/$log.err")"; cat "$TMP/$log.out"; }
+    return $rc
+}
+E=demo_room1_motion
+
+train "$TMP/full" full --N_iters 9 || exit 1
+train "$TMP/split" first --N_iters 6 || exit 1
+[ -f "$TMP/split/$E/ckpt_000006.bin" ] || fail "first run did not save ckpt_000006.bin"
+cp "$TMP/split/$E/config.txt" "$TMP/config_6.txt"
+train "$TMP/split" second --N_iters 9 || exit 1
+
+# the second run says where it resumes and runs 7..9 only
+grep -q 'Resum.*iteration 6' "$TMP/second.out" || fail "second run does not say it resumes from iteration 6"
+its=$(grep -o '^\[TRAIN\] Iter: [0-9]*' "$TMP/second.out" | awk '{printf "%s ", $3}')
+[ "$its" = "7 8 9 " ] || fail "second run printed iterations '$its', expected '7 8 9 '"
+grep -q 'Test views at iteration 9' "$TMP/second.out" || fail "second run did not end at iteration 9"
+[ -f "$TMP/split/$E/ckpt_000009.bin" ] || fail "second run did not save ckpt_000009.bin"
+# the same loss printed at each iteration
+for i in 7 8 9; do
+    a=$(grep "^\[TRAIN\] Iter: $i " "$TMP/full.out" | awk '{print $5, $7}')
+    b=$(grep "^\[TRAIN\] Iter: $i " "$TMP/second.out" | awk '{print $5, $7}')
+    [ -n "$a" ] && [ "$a" = "$b" ] || fail "iteration $i: loss/PSNR '$b' after resume, '$a' uninterrupted"
+done
+if cmp "$TMP/full/$E/ckpt_000009.bin" "$TMP/split/$E/ckpt_000009.bin"; then
+    ok "6 + 3 resumed iterations give the checkpoint of 9 uninterrupted, byte for byte"
+else
+    fail "resumed 6+3 and uninterrupted 9 give different ckpt_000009.bin"
+fi
+cmp -s "$TMP/full/$E/testset_000009/000.png" "$TMP/split/$E/testset_000009/000.png" ||
+    fail "test render at 9 differs between resumed and uninterrupted runs"
+
+# same seed again: identical; another seed: different
+train "$TMP/again" again --N_iters 9 || exit 1
+cmp "$TMP/full/$E/ckpt_000009.bin" "$TMP/again/$E/ckpt_000009.bin" && ok "same seed twice: identical checkpoints" ||
+    fail "same seed twice gives different checkpoints"
+train "$TMP/seed1" seed1 --N_iters 9 --seed 1 || exit 1
+cmp -s "$TMP/full/$E/ckpt_000009.bin" "$TMP/seed1/$E/ckpt_000009.bin" && fail "seed 0 and seed 1 give identical checkpoints"
+
+# already at N_iters: nothing to do, checkpoint untouched
+cp "$TMP/split/$E/ckpt_000009.bin" "$TMP/ck9.bin"
+train "$TMP/split" third --N_iters 9 || exit 1
+grep -q '^\[TRAIN\]' "$TMP/third.out" && fail "run at N_iters == checkpoint step trained again"
+cmp -s "$TMP/ck9.bin" "$TMP/split/$E/ckpt_000009.bin" || fail "run at N_iters == checkpoint step changed the checkpoint"
+
+# resume with other model settings: exit 2, one line naming the checkpoint,
+# and config.txt still the one that matches the checkpoints
+cp "$TMP/split/$E/config.txt" "$TMP/config_9.txt"
+"$BIN" train --config "$CFG" --datadir "$SCENE" --basedir "$TMP/split" $TINY --N_iters 12 --netwidth 32 \
+    >"$TMP/bad.out" 2>"$TMP/bad.err"
+rc=$?
+[ $rc -eq 2 ] || fail "resume with another netwidth: exit status $rc, expected 2"
+[ "$(wc -l <"$TMP/bad.err")" -eq 1 ] && grep -q "ckpt_000009.bin" "$TMP/bad.err" ||
+    fail "resume with another netwidth: stderr should be one line naming the checkpoint: $(cat "$TMP/bad.err")"
+cmp -s "$TMP/config_9.txt" "$TMP/split/$E/config.txt" || fail "a failed resume rewrote config.txt"
+[ -e "$TMP/split/$E/ckpt_000012.bin" ] && fail "a failed resume wrote a checkpoint"
+[ $FAILS -eq 0 ] && ok "resume with another netwidth fails cleanly: $(cat "$TMP/bad.err")"
+
+if [ $FAILS -ne 0 ]; then
+    echo "cli_resume: $FAILS failure(s)"
+    exit 1
+fi
+echo "cli_resume: all passed"
