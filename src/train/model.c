@@ -164,3 +164,24 @@ RenderSetup model_test_setup(const Model *m) {
     r.vol.rmnear = m->render_rmnearplane > 0 ? (real)(m->render_rmnearplane / 128.0) : 0;
     return r;
 }
+
+double model_flops_per_ray(const Config *c, int hash) {
+    if (hash) {
+        double E = (double)c->hash_levels * c->hash_features, dh = c->density_hidden, ch = c->color_hidden;
+        double sh = (double)c->sh_degree * c->sh_degree, g = c->geo_features;
+        double mac = E * dh + dh * dh * (c->density_layers - 1) + dh * (1 + g) + (sh + g) * ch +
+                     ch * ch * (c->color_layers - 1) + ch * 3;
+        mac += 8.0 * E * 3; /* trilinear gathers and the spatial derivative */
+        return 6.0 * mac * 64;
+    }
+    double in = 3 * (1 + 2.0 * c->multires), inv = c->use_viewdirs ? 3 * (1 + 2.0 * c->multires_views) : 0;
+    double flops = 0;
+    for (int net = 0; net < (c->N_importance > 0 ? 2 : 1); net++) {
+        double W = net ? c->netwidth_fine : c->netwidth, D = net ? c->netdepth_fine : c->netdepth;
+        double mac = in * W + (D - 1) * W * W + (D > 5 ? in * W : 0) +
+                     (c->use_viewdirs ? W * W + W + (W + inv) * (W / 2) + (W / 2) * 3 : W * 4);
+        double samples = net ? c->N_samples + c->N_importance : c->N_samples;
+        flops += 6.0 * mac * samples;
+    }
+    return flops;
+}

@@ -49,6 +49,11 @@ typedef struct {
  * hash backbone the tables and the MLPs get their own rates. Returns the count. */
 int model_param_groups(const Model *m, const Config *c, ParamGroup *g, int max);
 
+/* Estimated floating-point operations (forward + backward) of the field per
+ * training ray for backbone mlp (hash = 0) or hash (hash = 1, with a typical
+ * 64 samples kept per ray after empty-space skipping). */
+double model_flops_per_ray(const Config *c, int hash);
+
 /* Initialises every parameter from the seed (PyTorch's init rules, our RNG). */
 void model_init_params(Model *m, uint64_t seed);
 void model_free(Model *m);

@@ -144,15 +144,19 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     const int tty = isatty(STDOUT_FILENO) && !o->quiet;
     int bar_shown = 0; /* the progress bar is the current line: end it before other output */
 
-    printf("Training %s: %d views (%d train, %d test), %dx%d, focal %.2f; %s, N_rand %d, %d+%d samples, W %d; "
-           "%lld iterations%s\n",
-           c->expname, s->n, s->n_train, s->n_test, s->W, s->H, s->focal,
-           m->has_dsk ? "DSK" : "no kernel", B, c->N_samples, c->N_importance, c->netwidth, (long long)c->N_iters,
-           resumed ? " (resumed)" : "");
+    char net[160];
+    if (m->has_hash)
+        snprintf(net, sizeof net, "hash backbone (%d levels x %d, 2^%d, step %g)", c->hash_levels, c->hash_features,
+                 c->hash_log2_size, c->march_step);
+    else
+        snprintf(net, sizeof net, "mlp backbone (%d+%d samples, W %d)", c->N_samples, c->N_importance, c->netwidth);
+    printf("Training %s: %d views (%d train, %d test), %dx%d, focal %.2f; %s, %s, N_rand %d; %lld iterations%s\n",
+           c->expname, s->n, s->n_train, s->n_test, s->W, s->H, s->focal, m->has_dsk ? "DSK" : "no kernel", net, B,
+           (long long)c->N_iters, resumed ? " (resumed)" : "");
     fflush(stdout);
 
     const double t_start = now_s();
-    double ema_dt = 0, train_time = 0; /* seconds spent in steps only (not in evaluation or saving) */
+    double ema_dt = 0, ema_sps = 0, train_time = 0; /* seconds spent in steps only (not in evaluation or saving) */
     double next_eval = o->eval_minutes > 0 ? 60.0 * o->eval_minutes : INFINITY;
     FILE *quality = NULL;
     if (o->eval_minutes > 0) {
@@ -200,12 +204,30 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         double dt = now_s() - t_step;
         train_time += dt;
         ema_dt = ema_dt == 0 ? dt : 0.9 * ema_dt + 0.1 * dt;
+        ema_sps = ema_sps == 0 ? st.samples / dt : 0.9 * ema_sps + 0.1 * (st.samples / dt);
         if (iter == start + 1 && c->N_iters - start > 1) {
-            char eta[32];
-            format_eta(dt * (c->N_iters - iter), eta, sizeof eta);
-            if (dt * (c->N_iters - iter) > 3600)
-                printf("Note: %lld iterations at %.3f it/s: about %s on this machine.\n",
-                       (long long)(c->N_iters - start), 1.0 / dt, eta);
+            /* rays per step grow by kernel_ptnum once the DSK starts */
+            long long left = c->N_iters - iter, pre = 0;
+            double per_post = dt;
+            if (m->has_dsk && !st.used_kernel) {
+                pre = m->kernel_start_iter - 1 - iter;
+                pre = pre < 0 ? 0 : pre > left ? left : pre;
+                per_post = dt * m->dsk.num_pt;
+            }
+            double est = pre * dt + (left - pre) * per_post;
+            if (est > 3600) {
+                char eta[32], eh[32];
+                format_eta(est, eta, sizeof eta);
+                printf("Note: %lld iterations at %.3f it/s%s: about %s on this machine.\n", left + 1, 1.0 / dt,
+                       pre < left ? " (fewer once the DSK starts)" : "", eta);
+                if (!m->has_hash) {
+                    /* field FLOPs per ray, mlp vs hash (same step otherwise) */
+                    double ratio = model_flops_per_ray(c, 0) / model_flops_per_ray(c, 1);
+                    format_eta(est / ratio, eh, sizeof eh);
+                    printf("      backbone = hash needs about %.0fx fewer operations per ray: roughly %s.\n", ratio,
+                           eh);
+                }
+            }
         }
         if (tty) {
             char eta[32];
@@ -220,7 +242,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             bar_shown = 1;
         } else if (c->i_print > 0 && iter % c->i_print == 0) {
             printf("[TRAIN] Iter: %lld Loss: %.4f PSNR: %.5f align: %.4f %.2f it/s %.2fM samples/s (%.0f/ray)%s\n",
-                   iter, st.loss, st.psnr, st.align, 1.0 / ema_dt, st.samples / dt * 1e-6,
+                   iter, st.loss, st.psnr, st.align, 1.0 / ema_dt, ema_sps * 1e-6,
                    (double)st.samples / (st.rays ? st.rays : 1), st.used_kernel ? " DSK" : "");
             fflush(stdout);
         }
