@@ -128,7 +128,10 @@ void model_init_params(Model *m, uint64_t seed) {
 void model_free(Model *m) {
     params_free(&m->ps);
 #ifdef DN_WITH_HASH
-    if (m->has_hash) occgrid_free(&m->occ);
+    if (m->has_hash) {
+        occgrid_free(&m->occ);
+        hash_field_work_free(&m->occ_work);
+    }
 #endif
 }
 

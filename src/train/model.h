@@ -24,6 +24,7 @@ typedef struct {
     HashField field;
     OccGrid occ;
     int occ_update_every, occ_warmup;
+    HashFieldWork occ_work; /* density evaluations of grid updates (allocated on first use) */
     RenderSetup rs;        /* training settings; rs.coarse/fine point into this struct: do not copy */
     int kernel_start_iter; /* iteration (1-based, as published) from which the DSK is used */
     double align_weight;

@@ -35,11 +35,9 @@ static void occ_density(void *ctx, const real *pts, int n, real *sigma) {
 void model_rebuild_occupancy(Model *m, uint64_t seed, long long it) {
 #ifdef DN_WITH_HASH
     if (!m->has_hash) return;
-    HashFieldWork w;
-    if (hash_field_work_alloc(&w, &m->field, 65536, 0) != 0) return;
-    OccCtx ctx = {m, &w};
+    if (!m->occ_work.cap && hash_field_work_alloc(&m->occ_work, &m->field, 65536, 0) != 0) return;
+    OccCtx ctx = {m, &m->occ_work};
     for (int k = 0; k < 4; k++) occgrid_update(&m->occ, occ_density, &ctx, seed, (uint64_t)it + 1000003u * k);
-    hash_field_work_free(&w);
 #else
     (void)m;
     (void)seed;
@@ -56,11 +54,9 @@ int model_update_occupancy(Model *m, long long it, uint64_t seed) {
 #else
     const long long iter = it + 1;
     if (iter < m->occ_warmup || iter % m->occ_update_every != 0) return 0;
-    HashFieldWork w;
-    if (hash_field_work_alloc(&w, &m->field, 65536, 0) != 0) return 0;
-    OccCtx ctx = {m, &w};
+    if (!m->occ_work.cap && hash_field_work_alloc(&m->occ_work, &m->field, 65536, 0) != 0) return 0;
+    OccCtx ctx = {m, &m->occ_work};
     occgrid_update(&m->occ, occ_density, &ctx, seed, (uint64_t)it);
-    hash_field_work_free(&w);
     return 1;
 #endif
 }

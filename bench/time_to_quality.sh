@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# Time to quality on room1 (420x280, every 8th view sharp and held out): test-view
+# PSNR/SSIM against the sharp views after every minute of training, for the DSK
+# and for kernel_type = none on the hash backbone, for motion and defocus blur.
+# Usage: bench/time_to_quality.sh [MINUTES] [DATA_ROOT] [OUT_DIR]
+#   MINUTES   training time per run (default 30)
+#   DATA_ROOT folder holding room1/ (default ../shared/data)
+#   OUT_DIR   where runs and CSVs go (default bench_out/time_to_quality)
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+minutes=${1:-30}
+data=${2:-$here/../shared/data}
+out=${3:-$here/bench_out/time_to_quality}
+bin=$here/build/deblur-nerf
+[ -x "$bin" ] || { echo "build first: cmake --build build" >&2; exit 2; }
+[ -d "$data/room1/motion" ] || { echo "$data/room1/motion: not found (give DATA_ROOT)" >&2; exit 2; }
+mkdir -p "$out"
+csv=$out/time_to_quality.csv
+echo "scene,kernel,train_minutes,iteration,test_psnr,test_ssim" > "$csv"
+for scene in motion defocus; do
+  for kernel in deformablesparsekernel none; do
+    name=${scene}_${kernel}
+    rm -rf "$out/$name"
+    "$bin" train --config "$here/configs/room1_${scene}.txt" --datadir "$data/room1/$scene" \
+      --basedir "$out" --expname "$name" --kernel_type "$kernel" \
+      --time_budget "$minutes" --eval_minutes 1 --N_iters 1000000 > "$out/$name.log" 2>&1
+    tail -n +2 "$out/$name/quality.csv" | sed "s/^/$scene,$kernel,/" >> "$csv"
+  done
+done
+echo "written: $csv"
+printf "%-8s %-8s" scene minute; for k in DSK none; do printf " %9s %7s" "$k PSNR" SSIM; done; echo
+for scene in motion defocus; do
+  for m in $(seq 1 "$minutes"); do
+    d=$(awk -F, -v s=$scene -v m=$m '$1==s && $2=="deformablesparsekernel" && int($3+0.5)==m {print $5, $6; exit}' "$csv")
+    n=$(awk -F, -v s=$scene -v m=$m '$1==s && $2=="none" && int($3+0.5)==m {print $5, $6; exit}' "$csv")
+    [ -z "$d$n" ] && continue
+    printf "%-8s %-8s %9s %7s %9s %7s\n" "$scene" "$m" ${d:-- -} ${n:-- -}
+  done
+done
