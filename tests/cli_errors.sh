@@ -10,7 +10,7 @@ export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 FAILS=0
 fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
 
-CFG=$SRC/configs/demo_room1_motion.txt
+CFG=$SRC/configs/demo_room1_motion_mlp.txt
 SCENE=$SRC/demo/room1_motion
 OUT=$TMP/out              # basedir: must not exist after any of these runs
 TINY="--N_rand 32 --N_samples 4 --N_importance 4 --netdepth 2 --netdepth_fine 2 --netwidth 16 --netwidth_fine 16"

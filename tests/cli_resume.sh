@@ -14,7 +14,7 @@ FAILS=0
 fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
 ok() { echo "ok   $*"; }
 
-CFG=$SRC/configs/demo_room1_motion.txt
+CFG=$SRC/configs/demo_room1_motion_mlp.txt
 SCENE=$SRC/demo/room1_motion
 # llffhold 100: only view 0 is held out, so each (final) test render is one view.
 # kernel_start_iter 2: the DSK is on from iteration 2, across the resume point.
@@ -28,7 +28,7 @@ train() { # train BASEDIR LOG ARGS...
     [ $rc -eq 0 ] || { fail "train $* ($log): exit status $rc: $(head -c 300 "$TMP/$log.err")"; cat "$TMP/$log.out"; }
     return $rc
 }
-E=demo_room1_motion
+E=demo_room1_motion_mlp
 
 train "$TMP/full" full --N_iters 9 || exit 1
 train "$TMP/split" first --N_iters 6 || exit 1

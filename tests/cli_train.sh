@@ -12,11 +12,11 @@ FAILS=0
 fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
 ok() { echo "ok   $*"; }
 
-CFG=$SRC/configs/demo_room1_motion.txt
+CFG=$SRC/configs/demo_room1_motion_mlp.txt
 SCENE=$SRC/demo/room1_motion
 TINY="--N_rand 32 --N_samples 4 --N_importance 4 --netdepth 2 --netdepth_fine 2 --netwidth 16 --netwidth_fine 16
       --kernel_num_hidden 1 --kernel_num_wide 16 --kernel_start_iter 2"
-EXP=$TMP/logs/demo_room1_motion
+EXP=$TMP/logs/demo_room1_motion_mlp
 since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
 has_cr() { LC_ALL=C grep -q $'\r' "$1"; }
 # png_size FILE: "WxH" from the IHDR chunk.

@@ -2,6 +2,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 #include "cmd_eval.h"
 #include "commands.h"
 
@@ -23,7 +24,25 @@ static void usage(FILE *f) {
             "Config keys are those of the published Deblur-NeRF (see README.md).\n");
 }
 
+/* Debian's OpenBLAS 0.3.21 runs its AVX2 kernels on AVX-512 CPUs it does not
+ * recognise; its SkylakeX kernels are ~1.5x faster here (bench_mlp). OpenBLAS
+ * reads OPENBLAS_CORETYPE when it loads, before main, so set it and re-execute
+ * once. A user's own setting is kept; DN_NO_REEXEC=1 disables this. */
+static void prefer_avx512_blas(char **argv) {
+#if defined(__x86_64__) && defined(__GNUC__)
+    if (getenv("OPENBLAS_CORETYPE") || getenv("DN_NO_REEXEC")) return;
+    __builtin_cpu_init();
+    if (!__builtin_cpu_supports("avx512f")) return;
+    setenv("OPENBLAS_CORETYPE", "SkylakeX", 1);
+    execv("/proc/self/exe", argv);
+    unsetenv("OPENBLAS_CORETYPE"); /* exec failed: go on as we are */
+#else
+    (void)argv;
+#endif
+}
+
 int main(int argc, char **argv) {
+    prefer_avx512_blas(argv);
     if (argc < 2 || !strcmp(argv[1], "-h") || !strcmp(argv[1], "--help") || !strcmp(argv[1], "help")) {
         usage(argc < 2 ? stderr : stdout);
         return argc < 2 ? 2 : 0;

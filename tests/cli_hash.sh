@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# The hash backbone end to end with a tiny network: train with the DSK and the
+# occupancy grid, resume, render the test view; the same seed twice gives the
+# same checkpoint. Usage: cli_hash.sh BIN SRC
+set -u
+BIN=$1
+SRC=$2
+TMP=$(mktemp -d)
+trap 'rm -rf "$TMP"' EXIT
+FAILS=0
+fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
+ok() { echo "ok   $*"; }
+TINY="--hash_levels 4 --hash_log2_size 12 --hash_finest_res 64 --density_hidden 16 --color_hidden 16
+      --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16 --N_rand 32
+      --kernel_start_iter 4 --llffhold 100 --i_print 2 --i_weights 4 --i_testset 1000"
+run() { # run BASEDIR LOG ARGS...
+    local base=$1 log=$2
+    shift 2
+    "$BIN" train --config "$SRC/configs/demo_room1_motion.txt" --datadir "$SRC/demo/room1_motion" \
+        --basedir "$base" $TINY "$@" >"$TMP/$log.out" 2>"$TMP/$log.err"
+    local rc=$?
+    [ $rc -eq 0 ] || fail "train $log: exit $rc: $(head -c 300 "$TMP/$log.err")"
+}
+E=demo_room1_motion
+run "$TMP/a" a --N_iters 8
+[ -f "$TMP/a/$E/ckpt_000008.bin" ] && ok "hash run wrote ckpt_000008.bin" || fail "no checkpoint"
+grep -q "hash backbone" "$TMP/a.out" && ok "header names the hash backbone" || fail "header: $(head -1 "$TMP/a.out")"
+grep -q "DSK" "$TMP/a.out" && ok "the DSK ran" || fail "no DSK iterations in the log"
+[ -f "$TMP/a/$E/testset_000008/000.png" ] && ok "test view rendered" || fail "no test render"
+grep -Eq "mean +[0-9.]+ +[0-9.]+" "$TMP/a.out" && ok "PSNR/SSIM printed" || fail "no metrics"
+run "$TMP/b" b --N_iters 8
+cmp -s "$TMP/a/$E/ckpt_000008.bin" "$TMP/b/$E/ckpt_000008.bin" && ok "same seed: identical checkpoints" ||
+    fail "same seed gave different checkpoints"
+run "$TMP/a" a2 --N_iters 10
+grep -q "Resuming from" "$TMP/a2.out" && [ -f "$TMP/a/$E/ckpt_000010.bin" ] && ok "resumed to iteration 10" ||
+    fail "resume: $(head -3 "$TMP/a2.out")"
+"$BIN" render --config "$SRC/configs/demo_room1_motion.txt" --datadir "$SRC/demo/room1_motion" --basedir "$TMP/a" \
+    $TINY --test >"$TMP/r.out" 2>"$TMP/r.err" && [ -f "$TMP/a/$E/renderonly_test_000010/000.png" ] &&
+    ok "render --test from the checkpoint" || fail "render: $(cat "$TMP/r.err")"
+[ $FAILS -eq 0 ] && echo "cli_hash: PASS" || echo "cli_hash: $FAILS failure(s)"
+exit $((FAILS > 0))
