@@ -42,14 +42,8 @@ set(DN_COMMON_SRC
   src/eval/metrics.c)
 # Numeric sources: compiled as float (the program) and as double (tests).
 file(GLOB DN_REAL_SRC CONFIGURE_DEPENDS
-  src/core/gemm.c src/core/params.c
+  src/core/gemm.c src/core/params.c src/core/mem.c
   src/model/*.c src/render/*.c src/train/*.c)
-
-# The hash backbone is built in once its modules exist (they are being written).
-if(EXISTS ${PROJECT_SOURCE_DIR}/src/model/sh.c AND EXISTS ${PROJECT_SOURCE_DIR}/src/model/tiny_mlp.c
-   AND EXISTS ${PROJECT_SOURCE_DIR}/src/render/occgrid.c AND EXISTS ${PROJECT_SOURCE_DIR}/src/model/hashgrid.c)
-  add_compile_definitions(DN_WITH_HASH=1)
-endif()
 
 add_library(dn_common STATIC ${DN_COMMON_SRC})
 target_include_directories(dn_common PUBLIC ${STB_INCLUDE_DIR} ${CJSON_INCLUDE_DIR} ${CBLAS_INCLUDE_DIR})

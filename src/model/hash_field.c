@@ -1,4 +1,4 @@
-#ifdef DN_WITH_HASH /* until the hash modules land */
+#include "../core/mem.h"
 #include "hash_field.h"
 #include <math.h>
 #include <stdio.h>
@@ -33,17 +33,11 @@ void hash_field_init(const HashField *f, real *P, uint64_t seed, uint64_t stream
     tiny_mlp_init(&f->color, P, seed, stream + 2);
 }
 
-static real *alloc_real(size_t n) {
-    real *p = aligned_alloc(64, ((n ? n : 1) * sizeof(real) + 63) & ~(size_t)63);
-    if (p) memset(p, 0, (n ? n : 1) * sizeof(real));
-    return p;
-}
-
 int hash_field_work_alloc(HashFieldWork *w, const HashField *f, int cap, int for_training) {
     memset(w, 0, sizeof *w);
     w->cap = cap;
     size_t n = (size_t)cap, E = f->grid.out_dim, cin = f->color.in;
-#define A(fl, k) if (!(w->fl = alloc_real(k))) goto fail
+#define A(fl, k) if (!(w->fl = dn_alloc_real(k))) goto fail
     A(x01, n * 3); A(enc, n * E);
     A(act_d, tiny_mlp_act_floats(&f->density, cap));
     A(geo, n * f->geo_dim); A(cin, n * cin);
@@ -139,5 +133,3 @@ void hash_field_backward(const HashField *f, const real *P, real *Gr, HashFieldW
     (void)sh;
     (void)ldsh;
 }
-
-#endif

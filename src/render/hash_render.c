@@ -1,4 +1,4 @@
-#ifdef DN_WITH_HASH /* until the hash modules land */
+#include "../core/mem.h"
 #include "hash_render.h"
 #include <math.h>
 #include <stdlib.h>
@@ -9,12 +9,6 @@
 #include "rays.h"
 
 #define T_STOP 1e-4
-
-static real *alloc_real(size_t n) {
-    real *p = aligned_alloc(64, ((n ? n : 1) * sizeof(real) + 63) & ~(size_t)63);
-    if (p) memset(p, 0, (n ? n : 1) * sizeof(real));
-    return p;
-}
 
 int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_training) {
     memset(w, 0, sizeof *w);
@@ -32,7 +26,7 @@ int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_traini
     h->used = calloc(R, sizeof(int));
     h->off = calloc(R + 1, sizeof(int));
     if (!h->count || !h->used || !h->off) goto fail;
-#define A(fl, k) if (!(fl = alloc_real(k))) goto fail
+#define A(fl, k) if (!(fl = dn_alloc_real(k))) goto fail
     A(w->v, (size_t)R * 3); A(w->on, (size_t)R * 3); A(w->dn, (size_t)R * 3);
     A(w->rgb_c, (size_t)R * 3); A(w->depth_c, R); A(w->acc_c, R);
     A(h->t, N); A(h->pts, N * 3); A(h->sh_s, N * SD); A(h->sigma, N); A(h->rgb, N * 3);
@@ -231,5 +225,3 @@ void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWo
         }
     }
 }
-
-#endif

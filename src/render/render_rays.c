@@ -1,26 +1,17 @@
+#include "../core/mem.h"
 #include "render_rays.h"
 #include <stdlib.h>
 #include <string.h>
 #include "../core/rng.h"
 #include "../model/embed.h"
-#ifdef DN_WITH_HASH
 #include "hash_render.h"
-#endif
 #include "rays.h"
 #include "sample.h"
-
-static real *alloc_real(size_t n) {
-    real *p = aligned_alloc(64, ((n ? n : 1) * sizeof(real) + 63) & ~(size_t)63);
-    if (p) memset(p, 0, (n ? n : 1) * sizeof(real));
-    return p;
-}
 
 static int pass_samples(const RenderSetup *s) { return s->fine ? s->N_samples + s->N_importance : s->N_samples; }
 
 int render_work_alloc(RenderWork *w, const RenderSetup *s, int R, int for_training) {
-#ifdef DN_WITH_HASH
     if (s->hash) return hash_render_alloc(w, s, R, for_training);
-#endif
     memset(w, 0, sizeof *w);
     int S = s->N_samples, Nf = pass_samples(s);
     int in_ch = embed_dim(3, s->multires);
@@ -33,7 +24,7 @@ int render_work_alloc(RenderWork *w, const RenderSetup *s, int R, int for_traini
     w->in_dim = in_ch + vdim;
     int umax = S > s->N_importance ? S : s->N_importance;
     int cs = volume_cache_floats(S), cf = volume_cache_floats(Nf);
-#define A(field, n) if (!(w->field = alloc_real(n))) goto fail
+#define A(field, n) if (!(w->field = dn_alloc_real(n))) goto fail
     A(v, (size_t)R * 3); A(on, (size_t)R * 3); A(dn, (size_t)R * 3);
     A(vemb, (size_t)R * (vdim ? vdim : 1));
     A(zc, rows_c); A(zf, rows_f); A(zs, (size_t)R * (s->N_importance ? s->N_importance : 1));
@@ -76,12 +67,10 @@ fail:
 }
 
 void render_work_free(RenderWork *w) {
-#ifdef DN_WITH_HASH
     if (w->hw) {
         hash_render_free(w);
         return;
     }
-#endif
     real **f[] = {&w->v, &w->on, &w->dn, &w->vemb, &w->zc, &w->zf, &w->zs, &w->pts, &w->inp_c, &w->inp_f,
                   &w->act_c, &w->act_f, &w->raw_c, &w->raw_f, &w->cache_c, &w->cache_f, &w->w_c, &w->w_f,
                   &w->noise_c, &w->noise_f, &w->u, &w->rgb_c, &w->rgb_f, &w->depth_c, &w->depth_f,
@@ -125,12 +114,10 @@ void render_forward(const RenderSetup *s, const real *P, RenderWork *w, int nr, 
                     const RenderRng *rng) {
     const int S = s->N_samples, Nf = w->Nf, NI = s->N_importance;
     const int umax = S > NI ? S : NI;
-#ifdef DN_WITH_HASH
     if (s->hash) {
         hash_render_forward(s, P, w, nr, o, d, rng);
         return;
     }
-#endif
     w->noise_used = rng && s->raw_noise_std > 0;
 
 #pragma omp parallel for schedule(static)
@@ -241,12 +228,10 @@ void render_backward(const RenderSetup *s, const real *P, real *G, RenderWork *w
                      const real *d, const real *drgb_final, const real *drgb_c, real *d_o, real *d_d) {
     const int S = s->N_samples, Nf = w->Nf;
     const int noisy = w->noise_used;
-#ifdef DN_WITH_HASH
     if (s->hash) {
         hash_render_backward(s, P, G, w, nr, o, d, drgb_final, d_o, d_d);
         return;
     }
-#endif
     memset(w->don, 0, (size_t)nr * 3 * sizeof(real));
     memset(w->ddn, 0, (size_t)nr * 3 * sizeof(real));
     if (w->vdim) memset(w->dvemb_acc, 0, (size_t)nr * w->vdim * sizeof(real));

@@ -22,24 +22,8 @@ int adam_init(Adam *a, size_t n) {
 }
 
 void adam_step(Adam *a, real *params, const real *grads, double lr) {
-    a->t++;
-    const double bc1 = 1.0 - pow(a->beta1, (double)a->t);
-    const double bc2 = 1.0 - pow(a->beta2, (double)a->t);
-    const real b1 = (real)a->beta1, omb1 = (real)(1.0 - a->beta1);
-    const real b2 = (real)a->beta2, omb2 = (real)(1.0 - a->beta2);
-    const real neg_step = (real)(-(lr / bc1));
-    const real bc2_sqrt = (real)sqrt(bc2);
-    const real eps = (real)a->eps;
-    real *m = a->m, *v = a->v;
-    const size_t n = a->n;
-#pragma omp parallel for simd schedule(static) if (n > 65536)
-    for (size_t i = 0; i < n; i++) {
-        const real g = grads[i];
-        m[i] = m[i] * b1 + g * omb1;           /* exp_avg.mul_(b1).add_(g, alpha=1-b1) */
-        v[i] = v[i] * b2 + (g * g) * omb2;     /* exp_avg_sq.mul_(b2).addcmul_(g, g, 1-b2) */
-        const real denom = (real)sqrt(v[i]) / bc2_sqrt + eps;
-        params[i] += neg_step * (m[i] / denom); /* addcdiv_(m, denom, value=-step_size) */
-    }
+    adam_tick(a);
+    adam_step_range(a, params, grads, 0, a->n, lr, a->eps, 0);
 }
 
 void adam_tick(Adam *a) { a->t++; }

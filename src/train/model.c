@@ -46,9 +46,6 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
         dsk_register(d, &m->ps, "kernelsnet");
     }
     m->has_hash = strcmp(c->backbone, "hash") == 0;
-#ifndef DN_WITH_HASH
-    if (m->has_hash) return dn_fail(err, "backbone = hash: not built in");
-#else
     if (m->has_hash) {
         m->has_fine = 0;
         HashFieldOptions o = {c->hash_levels, c->hash_features, c->hash_log2_size, c->hash_base_res,
@@ -64,9 +61,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
         occgrid_fill(&m->occ);
         m->occ_update_every = c->occ_update_every;
         m->occ_warmup = c->occ_warmup;
-    } else
-#endif
-    {
+    } else {
         int in_ch = embed_dim(3, c->multires);
         int in_ch_views = c->use_viewdirs ? embed_dim(3, c->multires_views) : 0;
         nerf_mlp_register(&m->coarse, &m->ps, "mlp_coarse", c->netdepth, c->netwidth, in_ch, in_ch_views,
@@ -116,23 +111,18 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
 void model_init_params(Model *m, uint64_t seed) {
     real *P = m->ps.data;
     if (m->has_dsk) dsk_init(&m->dsk, P, seed, RNG_STREAM_INIT * 1000 + 300);
-#ifdef DN_WITH_HASH
     if (m->has_hash) hash_field_init(&m->field, P, seed, RNG_STREAM_INIT * 1000 + 500);
-    else
-#endif
-    nerf_mlp_init(&m->coarse, P, seed, RNG_STREAM_INIT * 1000 + 100);
+    else nerf_mlp_init(&m->coarse, P, seed, RNG_STREAM_INIT * 1000 + 100);
     if (m->has_fine) nerf_mlp_init(&m->fine, P, seed, RNG_STREAM_INIT * 1000 + 200);
     tonemap_init(&m->tm, P, seed, RNG_STREAM_INIT * 1000 + 400);
 }
 
 void model_free(Model *m) {
     params_free(&m->ps);
-#ifdef DN_WITH_HASH
     if (m->has_hash) {
         occgrid_free(&m->occ);
         hash_field_work_free(&m->occ_work);
     }
-#endif
 }
 
 int model_param_groups(const Model *m, const Config *c, ParamGroup *g, int max) {

@@ -11,7 +11,6 @@ void model_optimizer_step(Model *m, const Config *c, Adam *opt, long long it) {
                         g[i].weight_decay);
 }
 
-#ifdef DN_WITH_HASH
 typedef struct {
     Model *m;
     HashFieldWork *w;
@@ -30,33 +29,20 @@ static void occ_density(void *ctx, const real *pts, int n, real *sigma) {
     for (int i = 0; i < n; i++) sigma[i] = (real)(sigma[i] * step_len);
 }
 
-#endif
 
 void model_rebuild_occupancy(Model *m, uint64_t seed, long long it) {
-#ifdef DN_WITH_HASH
     if (!m->has_hash) return;
     if (!m->occ_work.cap && hash_field_work_alloc(&m->occ_work, &m->field, 65536, 0) != 0) return;
     OccCtx ctx = {m, &m->occ_work};
     for (int k = 0; k < 4; k++) occgrid_update(&m->occ, occ_density, &ctx, seed, (uint64_t)it + 1000003u * k);
-#else
-    (void)m;
-    (void)seed;
-    (void)it;
-#endif
 }
 
 int model_update_occupancy(Model *m, long long it, uint64_t seed) {
     if (!m->has_hash) return 0;
-#ifndef DN_WITH_HASH
-    (void)it;
-    (void)seed;
-    return 0;
-#else
     const long long iter = it + 1;
     if (iter < m->occ_warmup || iter % m->occ_update_every != 0) return 0;
     if (!m->occ_work.cap && hash_field_work_alloc(&m->occ_work, &m->field, 65536, 0) != 0) return 0;
     OccCtx ctx = {m, &m->occ_work};
     occgrid_update(&m->occ, occ_density, &ctx, seed, (uint64_t)it);
     return 1;
-#endif
 }

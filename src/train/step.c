@@ -1,3 +1,4 @@
+#include "../core/mem.h"
 #include "step.h"
 #include <math.h>
 #include <stdlib.h>
@@ -5,12 +6,6 @@
 #include "../core/rng.h"
 #include "../render/hash_render.h"
 #include "../render/rays.h"
-
-static real *alloc_real(size_t n) {
-    real *p = aligned_alloc(64, ((n ? n : 1) * sizeof(real) + 63) & ~(size_t)63);
-    if (p) memset(p, 0, (n ? n : 1) * sizeof(real));
-    return p;
-}
 
 int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
     memset(w, 0, sizeof *w);
@@ -25,7 +20,7 @@ int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
     int R = w->px_chunk * P;
     if (render_work_alloc(&w->rw, &m->rs, R, 1) != 0) return -1;
     size_t BP = (size_t)Bmax * P, C3 = (size_t)w->px_chunk * 3;
-#define A(f, n) if (!(w->f = alloc_real(n))) goto fail
+#define A(f, n) if (!(w->f = dn_alloc_real(n))) goto fail
     if (m->has_dsk) {
         A(dsk_act, dsk_act_floats(&m->dsk, Bmax));
         A(rays, BP * 6); A(kw, BP); A(drays, BP * 6); A(dkw, BP); A(jitter, BP * 2);

@@ -1,0 +1,9 @@
+/* Zeroed, 64-byte aligned buffers of `real` (free with free()). */
+#ifndef DN_MEM_H
+#define DN_MEM_H
+#include <stddef.h>
+#include "real.h"
+
+real *dn_alloc_real(size_t n);
+
+#endif
