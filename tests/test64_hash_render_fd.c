@@ -64,6 +64,7 @@ static void run(int ndc, int white) {
     m.rs.occ = NULL; /* no skipping: every marched sample is evaluated */
     RenderWork w;
     if (render_work_alloc(&w, &m.rs, NR, 1) != 0) exit(1);
+    w.need_ray_grad = 1;
     real o[NR * 3], d[NR * 3], G[NR * 3];
     for (int r = 0; r < NR; r++) {
         for (int k = 0; k < 3; k++) {

@@ -107,7 +107,7 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
         }
     }
     /* 3: the field on every kept sample */
-    hash_field_forward(f, P, &h->fw, h->pts, n, h->sh_s, SD, h->sigma, h->rgb, h->dsigma != NULL);
+    hash_field_forward(f, P, &h->fw, h->pts, n, h->sh_s, SD, h->sigma, h->rgb, h->dsigma && w->need_ray_grad);
     /* 4: composite front to back */
 #pragma omp parallel for schedule(dynamic, 16)
     for (int r = 0; r < nr; r++) {
@@ -190,9 +190,14 @@ void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWo
         for (int c = 0; c < 3; c++) ddn[c] = len > 0 ? dlen * dn[c] / len : 0;
     }
     /* 2: the field */
+    const int rays = (d_o || d_d) && w->need_ray_grad; /* the forward kept d features / d x only then */
     hash_field_backward(f, P, G, &h->fw, h->pts, n, h->sh_s, SD, h->sigma, h->rgb, h->dsigma, h->drgb,
-                        d_o ? h->dpts : NULL, d_o ? h->dsh_s : NULL, SD);
-    if (!d_o && !d_d) return;
+                        rays ? h->dpts : NULL, rays ? h->dsh_s : NULL, SD);
+    if (!rays) {
+        if (d_o) memset(d_o, 0, sizeof(real) * 3 * (size_t)nr);
+        if (d_d) memset(d_d, 0, sizeof(real) * 3 * (size_t)nr);
+        return;
+    }
     /* 3: per ray: positions -> NDC origin/direction; SH -> view direction */
 #pragma omp parallel for schedule(dynamic, 16)
     for (int r = 0; r < nr; r++) {

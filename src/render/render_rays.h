@@ -52,6 +52,7 @@ typedef struct {
     real *dpts, *dvemb_acc, *don, *ddn, *dv; /* backward per ray */
     int noise_used;                  /* the last forward drew density noise */
     struct HashRenderWork *hw;       /* hash backbone buffers */
+    int need_ray_grad;               /* set before a training forward whose backward wants d o, d d */
 } RenderWork;
 
 int render_work_alloc(RenderWork *w, const RenderSetup *s, int R, int for_training);

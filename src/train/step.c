@@ -112,6 +112,7 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
             }
         }
         RenderRng rr = {seed, (uint64_t)step, (int64_t)p0 * Pk};
+        w->rw.need_ray_grad = use_kernel;
         render_forward(&m->rs, P, &w->rw, nr, w->o, w->d, rng_on ? &rr : NULL);
         st->rays += nr;
         st->samples += m->rs.hash ? (long long)w->rw.hw->total
