@@ -11,20 +11,31 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 minutes=${1:-30}
 data=${2:-$here/../shared/data}
 out=${3:-$here/bench_out/time_to_quality}
-bin=$here/build/deblur-nerf
+bin=${BIN:-$here/build/deblur-nerf}
 [ -x "$bin" ] || { echo "build first: cmake --build build" >&2; exit 2; }
 [ -d "$data/room1/motion" ] || { echo "$data/room1/motion: not found (give DATA_ROOT)" >&2; exit 2; }
 mkdir -p "$out"
 csv=$out/time_to_quality.csv
 echo "scene,kernel,train_minutes,iteration,test_psnr,test_ssim" > "$csv"
+# The two runs of a scene go side by side, one core each (THREADS=2 runs them one
+# after the other with both cores); minutes are minutes of training time, the
+# evaluations are not counted.
+threads=${THREADS:-1}
+export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
 for scene in motion defocus; do
+  pids=()
   for kernel in deformablesparsekernel none; do
     name=${scene}_${kernel}
     rm -rf "$out/$name"
     "$bin" train --config "$here/configs/room1_${scene}.txt" --datadir "$data/room1/$scene" \
-      --basedir "$out" --expname "$name" --kernel_type "$kernel" \
-      --time_budget "$minutes" --eval_minutes 1 --N_iters 1000000 > "$out/$name.log" 2>&1
-    tail -n +2 "$out/$name/quality.csv" | sed "s/^/$scene,$kernel,/" >> "$csv"
+      --basedir "$out" --expname "$name" --kernel_type "$kernel" --threads "$threads" \
+      --time_budget "$minutes" --eval_minutes 1 --N_iters 1000000 > "$out/$name.log" 2>&1 &
+    pids+=($!)
+    [ "$threads" -gt 1 ] && wait "${pids[-1]}"
+  done
+  wait "${pids[@]}"
+  for kernel in deformablesparsekernel none; do
+    tail -n +2 "$out/${scene}_${kernel}/quality.csv" | sed "s/^/$scene,$kernel,/" >> "$csv"
   done
 done
 echo "written: $csv"

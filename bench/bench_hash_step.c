@@ -1,0 +1,79 @@
+/* Training-step throughput of the hash backbone on a real scene (default: the
+ * bundled demo, with the default table size 2^19 unless the config says
+ * otherwise): trains `warmup` iterations (the occupancy grid takes shape), then
+ * times `steps` full DSK steps (march + encode + MLPs + compositing, forward and
+ * backward, Adam) and prints samples/s, rays/s and seconds per step.
+ * Usage (from the repository root): bench_hash_step [config] [warmup (300)] [steps (20)] [log2_size (19)] */
+#include <omp.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "../src/core/rng.h"
+#include "../src/train/experiment.h"
+#include "../src/train/optim.h"
+
+int main(int argc, char **argv) {
+    const char *cfg = argc > 1 ? argv[1] : "configs/demo_room1_motion.txt";
+    int warm = argc > 2 ? atoi(argv[2]) : 300, steps = argc > 3 ? atoi(argv[3]) : 20;
+    int log2 = argc > 4 ? atoi(argv[4]) : 19;
+    Config c;
+    DnErr err;
+    config_defaults(&c);
+    if (config_load_file(&c, cfg, NULL, &err) != 0) {
+        fprintf(stderr, "%s\n", err.msg);
+        return 2;
+    }
+    snprintf(c.backbone, sizeof c.backbone, "hash");
+    c.hash_log2_size = log2;
+    c.kernel_start_iter = 1; /* every timed step uses the DSK */
+    Experiment e;
+    if (experiment_open(&e, &c, 1, &err) != 0) {
+        fprintf(stderr, "%s\n", err.msg);
+        return 2;
+    }
+    Model *m = &e.model;
+    model_init_params(m, 1);
+    Adam opt;
+    adam_init(&opt, m->ps.total);
+    const int B = c.N_rand;
+    StepWork w;
+    if (step_work_alloc(&w, m, B, c.netchunk) != 0) return 1;
+    int *img = malloc(sizeof(int) * B);
+    real *px = malloc(sizeof(real) * B), *py = malloc(sizeof(real) * B), *tg = malloc(sizeof(real) * 3 * B);
+    const Scene *s = &e.scene;
+    Cameras cam = experiment_cameras(&e);
+    double t_steps = 0, t_occ = 0;
+    long long samples = 0, rays = 0;
+    for (int it = 0; it < warm + steps; it++) {
+        for (int q = 0; q < B; q++) {
+            uint64_t r = rng_bits(5, (uint64_t)it, (uint64_t)q);
+            int v = s->i_train[r % (uint64_t)s->n_train];
+            int p = (int)((r >> 20) % (uint64_t)(s->H * s->W));
+            img[q] = v;
+            px[q] = (real)(p % s->W) + (real)0.5;
+            py[q] = (real)(p / s->W) + (real)0.5;
+            for (int k = 0; k < 3; k++) tg[3 * q + k] = s->images[((size_t)v * s->H * s->W + p) * 3 + k];
+        }
+        PixelBatch pb = {B, img, px, py, tg};
+        StepStats st;
+        double t0 = omp_get_wtime();
+        train_step_grad(m, &cam, &pb, it, 1, 1, &w, &st);
+        model_optimizer_step(m, &c, &opt, it);
+        double t1 = omp_get_wtime();
+        model_update_occupancy(m, it, 1);
+        double t2 = omp_get_wtime();
+        if (it >= warm) {
+            t_steps += t1 - t0;
+            t_occ += t2 - t1;
+            samples += st.samples;
+            rays += st.rays;
+        }
+    }
+    printf("hash backbone, %s, %dx%d, N_rand %d (x%d kernel rays), 2^%d table, %d threads\n", cfg, s->W, s->H, B,
+           m->dsk.num_pt, log2, omp_get_max_threads());
+    printf("  %d steps after %d warm-up: %.3f s/step, %.0f rays/s, %.2f M samples/s (%.0f samples/ray)\n", steps,
+           warm, t_steps / steps, rays / t_steps, samples / t_steps * 1e-6, (double)samples / rays);
+    printf("  occupancy grid upkeep: %.1f ms/step on average (%.1f%% occupied)\n", 1e3 * t_occ / steps,
+           100 * occgrid_occupancy(&m->occ));
+    return 0;
+}
