@@ -102,6 +102,14 @@ static void fill_inputs(const RenderSetup *s, const RenderWork *w, int r, const 
     }
 }
 
+/* n uniforms of ray r for a training step (NULL: deterministic, no jitter). */
+static real *ray_uniforms(const RenderSetup *s, const RenderRng *rng, uint64_t stream, int r, int n, real *u) {
+    if (!rng || !s->perturb) return NULL;
+    uint64_t id = (uint64_t)(rng->ray_base + r);
+    for (int i = 0; i < n; i++) u[i] = (real)rng_uniform(rng->seed, stream + rng->step, id * 4096u + i);
+    return u;
+}
+
 static const real *draw_noise(const RenderSetup *s, const RenderRng *rng, int r, int pass, int n, real *noise) {
     if (!rng || !(s->raw_noise_std > 0)) return NULL;
     uint64_t id = (uint64_t)(rng->ray_base + r) * 2 + (uint64_t)pass;
@@ -133,12 +141,7 @@ void render_forward(const RenderSetup *s, const real *P, RenderWork *w, int nr, 
             memcpy(w->on + 3 * r, or_, 3 * sizeof(real));
             memcpy(w->dn + 3 * r, dr, 3 * sizeof(real));
         }
-        real *u = NULL;
-        if (rng && s->perturb) {
-            u = w->u + (size_t)r * umax;
-            uint64_t id = (uint64_t)(rng->ray_base + r);
-            for (int i = 0; i < S; i++) u[i] = (real)rng_uniform(rng->seed, RNG_STREAM_PERTURB + rng->step, id * 4096u + i);
-        }
+        real *u = ray_uniforms(s, rng, RNG_STREAM_PERTURB, r, S, w->u + (size_t)r * umax);
         real *z = w->zc + (size_t)r * S;
         sample_stratified(S, (real)s->near, (real)s->far, s->lindisp, u, z);
         fill_inputs(s, w, r, z, S, w->inp_c + (size_t)r * S * w->in_dim);
@@ -157,13 +160,8 @@ void render_forward(const RenderSetup *s, const real *P, RenderWork *w, int nr, 
         const real *zc = w->zc + (size_t)r * S;
         real *mids = w->u + (size_t)nr * umax + (size_t)r * S;
         for (int i = 0; i < S - 1; i++) mids[i] = (real)0.5 * (zc[i] + zc[i + 1]);
-        real *u = NULL;
         /* published: det = (perturb == 0) */
-        if (rng && s->perturb) {
-            u = w->u + (size_t)r * umax;
-            uint64_t id = (uint64_t)(rng->ray_base + r);
-            for (int i = 0; i < NI; i++) u[i] = (real)rng_uniform(rng->seed, RNG_STREAM_PDF + rng->step, id * 4096u + i);
-        }
+        real *u = ray_uniforms(s, rng, RNG_STREAM_PDF, r, NI, w->u + (size_t)r * umax);
         real *zs = w->zs + (size_t)r * NI;
         sample_pdf(mids, w->w_c + (size_t)r * S + 1, S - 1, NI, u, zs);
         merge_sorted_union(zc, S, zs, NI, w->zf + (size_t)r * Nf);

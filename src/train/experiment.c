@@ -164,8 +164,12 @@ int experiment_eval_test(Experiment *e, long long iter, const char *outdir, doub
         snprintf(tmp, sizeof tmp, "%s.tmp", path);
         char *js = cJSON_Print(root);
         f = fopen(tmp, "w");
-        if (!f || fputs(js, f) < 0 || fclose(f) != 0 || rename(tmp, path) != 0)
-            rc = dn_fail(err, "%s: cannot write: %s", path, strerror(errno));
+        int bad = !f || !js;
+        if (f) {
+            bad |= js && fputs(js, f) < 0;
+            bad |= fclose(f) != 0;
+        }
+        if (bad || rename(tmp, path) != 0) rc = dn_fail(err, "%s: cannot write: %s", path, strerror(errno));
         free(js);
         cJSON_Delete(root);
         if (mean_psnr) *mean_psnr = sp;
