@@ -159,18 +159,19 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     double ema_dt = 0, ema_sps = 0, train_time = 0; /* seconds spent in steps only (not in evaluation or saving) */
     double next_eval = o->eval_minutes > 0 ? 60.0 * o->eval_minutes : INFINITY;
     FILE *quality = NULL;
+    int rc = 0;
     if (o->eval_minutes > 0) {
         char qpath[2600];
         snprintf(qpath, sizeof qpath, "%s/quality.csv", e.dir);
         quality = fopen(qpath, resumed ? "a" : "w");
         if (!quality) {
             dn_fail(err, "%s: cannot write", qpath);
-            return 1;
+            rc = 1;
+            goto done; /* free what is allocated */
         }
         if (!resumed) fprintf(quality, "train_minutes,iteration,test_psnr,test_ssim\n");
     }
     long long it;
-    int rc = 0;
     StepStats st = {0};
     for (it = start; it < c->N_iters; it++) {
         /* published: iter_data = pool[i_batch : i_batch + N_rand]; reshuffle after an epoch */
@@ -308,6 +309,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         bar_shown = 0;
     }
     printf("Done: %.1f s of training (%.1f s in all).\n", train_time, now_s() - t_start);
+done:
     if (quality) fclose(quality);
     free(img);
     free(px);
