@@ -43,7 +43,7 @@ int main(int argc, char **argv) {
     const Scene *s = &e.scene;
     Cameras cam = experiment_cameras(&e);
     double t_steps = 0, t_occ = 0;
-    long long samples = 0, rays = 0;
+    long long samples = 0, rays = 0, used = 0;
     for (int it = 0; it < warm + steps; it++) {
         for (int q = 0; q < B; q++) {
             uint64_t r = rng_bits(5, (uint64_t)it, (uint64_t)q);
@@ -66,6 +66,7 @@ int main(int argc, char **argv) {
             t_steps += t1 - t0;
             t_occ += t2 - t1;
             samples += st.samples;
+            used += st.samples_used;
             rays += st.rays;
         }
     }
@@ -73,6 +74,8 @@ int main(int argc, char **argv) {
            m->dsk.num_pt, log2, omp_get_max_threads());
     printf("  %d steps after %d warm-up: %.3f s/step, %.0f rays/s, %.2f M samples/s (%.0f samples/ray)\n", steps,
            warm, t_steps / steps, rays / t_steps, samples / t_steps * 1e-6, (double)samples / rays);
+    printf("  composited before early termination: %.0f samples/ray (%.0f%% of those evaluated)\n",
+           (double)used / rays, 100.0 * used / (samples ? samples : 1));
     printf("  occupancy grid upkeep: %.1f ms/step on average (%.1f%% occupied)\n", 1e3 * t_occ / steps,
            100 * occgrid_occupancy(&m->occ));
     return 0;

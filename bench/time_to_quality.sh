@@ -21,6 +21,9 @@ echo "scene,kernel,train_minutes,iteration,test_psnr,test_ssim" > "$csv"
 # after the other with both cores); minutes are minutes of training time, the
 # evaluations are not counted.
 threads=${THREADS:-1}
+# With one thread a run's training time is its CPU time (CLOCK=wall to change), so
+# other work on the machine slows the benchmark down without changing its figures.
+clock=${CLOCK:-$([ "$threads" = 1 ] && echo cpu || echo wall)}
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
 for scene in motion defocus; do
   pids=()
@@ -28,7 +31,7 @@ for scene in motion defocus; do
     name=${scene}_${kernel}
     rm -rf "$out/$name"
     "$bin" train --config "$here/configs/room1_${scene}.txt" --datadir "$data/room1/$scene" \
-      --basedir "$out" --expname "$name" --kernel_type "$kernel" --threads "$threads" \
+      --basedir "$out" --expname "$name" --kernel_type "$kernel" --threads "$threads" --budget_clock "$clock" \
       --time_budget "$minutes" --eval_minutes 1 --N_iters 1000000 > "$out/$name.log" 2>&1 &
     pids+=($!)
     [ "$threads" -gt 1 ] && wait "${pids[-1]}"

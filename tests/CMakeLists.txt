@@ -23,4 +23,6 @@ foreach(src ${TSH})
   get_filename_component(name ${src} NAME_WE)
   add_test(NAME ${name} COMMAND bash ${src} $<TARGET_FILE:deblur-nerf> ${PROJECT_SOURCE_DIR}
            WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  # exit 77: an optional tool (colmap, ffmpeg, chromium, blender) is not installed
+  set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77)
 endforeach()

@@ -1,5 +1,6 @@
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include "../train/train_loop.h"
 #include "args.h"
 #include "commands.h"
@@ -7,13 +8,20 @@
 int cmd_train(int argc, char **argv) {
     Config c;
     DnErr err;
-    static const char *const opts[] = {"time_budget", "eval_minutes", NULL};
-    const char *vals[2] = {NULL, NULL};
+    static const char *const opts[] = {"time_budget", "eval_minutes", "budget_clock", NULL};
+    const char *vals[3] = {NULL, NULL, NULL};
     if (parse_config_args(argc, argv, 2, &c, NULL, NULL, opts, vals, &err) != 0) {
         fprintf(stderr, "deblur-nerf train: %s\n", err.msg);
         return 2;
     }
-    TrainOptions o = {0, 0, 0};
+    TrainOptions o = {0, 0, 0, 0};
+    if (vals[2]) {
+        if (strcmp(vals[2], "cpu") && strcmp(vals[2], "wall")) {
+            fprintf(stderr, "deblur-nerf train: --budget_clock: expected cpu or wall, got '%s'\n", vals[2]);
+            return 2;
+        }
+        o.cpu_clock = !strcmp(vals[2], "cpu");
+    }
     if (vals[0]) {
         char *end;
         o.time_budget_min = strtod(vals[0], &end);

@@ -27,6 +27,7 @@ typedef struct {
     double loss, mse, mse0, align, psnr;
     int used_kernel, used_align;
     long long rays, samples; /* rendered in the step (samples: field evaluations) */
+    long long samples_used; /* hash backbone: samples before early termination */
 } StepStats;
 
 typedef struct {

@@ -19,6 +19,12 @@ static double now_s(void) {
     return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
+static double cpu_s(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
 /* The pool of training pixels, as (view, row, col) packed in one index. */
 typedef struct {
     long long n;
@@ -158,7 +164,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     const double t_start = now_s();
     double ema_dt = 0, ema_sps = 0, train_time = 0; /* seconds spent in steps only (not in evaluation or saving) */
     double next_eval = o->eval_minutes > 0 ? 60.0 * o->eval_minutes : INFINITY;
-    FILE *quality = NULL;
+    FILE *quality = NULL, *tlog = NULL;
     int rc = 0;
     if (o->eval_minutes > 0) {
         char qpath[2600];
@@ -171,6 +177,20 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         }
         if (!resumed) fprintf(quality, "train_minutes,iteration,test_psnr,test_ssim\n");
     }
+    /* train_log.csv: the curves of the report; every i_print iterations (10 when unset) */
+    {
+        char lpath[2600];
+        snprintf(lpath, sizeof lpath, "%s/train_log.csv", e.dir);
+        int fresh = !resumed || access(lpath, F_OK) != 0;
+        tlog = fopen(lpath, fresh ? "w" : "a");
+        if (!tlog) {
+            dn_fail(err, "%s: cannot write", lpath);
+            rc = 1;
+            goto done;
+        }
+        if (fresh) fprintf(tlog, "iteration,train_seconds,loss,psnr,align,dsk\n");
+    }
+    const int log_every = c->i_print > 0 ? c->i_print : 10;
     long long it;
     StepStats st = {0};
     for (it = start; it < c->N_iters; it++) {
@@ -193,7 +213,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             ibatch = 0;
         }
         PixelBatch pb = {nb, img, px, py, tg};
-        const double t_step = now_s();
+        double (*clk)(void) = o->cpu_clock ? cpu_s : now_s;
+        const double t_step = clk();
         train_step_grad(m, &cam, &pb, it, seed, 1, &w, &st);
         if (!isfinite(st.loss)) {
             fprintf(stderr, "%s: iteration %lld: loss is not finite; step skipped\n", e.dir, it + 1);
@@ -202,7 +223,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         }
         model_update_occupancy(m, it, seed);
         const long long iter = it + 1;
-        double dt = now_s() - t_step;
+        double dt = clk() - t_step;
         train_time += dt;
         ema_dt = ema_dt == 0 ? dt : 0.9 * ema_dt + 0.1 * dt;
         ema_sps = ema_sps == 0 ? st.samples / dt : 0.9 * ema_sps + 0.1 * (st.samples / dt);
@@ -229,6 +250,11 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
                            eh);
                 }
             }
+        }
+        if (iter % log_every == 0 && isfinite(st.loss)) {
+            fprintf(tlog, "%lld,%.2f,%.6g,%.4f,%.6g,%d\n", iter, train_time, st.loss, st.psnr, st.align,
+                    st.used_kernel);
+            fflush(tlog);
         }
         if (tty) {
             char eta[32];
@@ -311,6 +337,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     printf("Done: %.1f s of training (%.1f s in all).\n", train_time, now_s() - t_start);
 done:
     if (quality) fclose(quality);
+    if (tlog) fclose(tlog);
     free(img);
     free(px);
     free(py);
