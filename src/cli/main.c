@@ -3,6 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+#include "cmd_colmap.h"
 #include "cmd_eval.h"
 #include "commands.h"
 
@@ -19,7 +20,13 @@ static void usage(FILE *f) {
             "  eval   REF_DIR TEST_DIR\n"
             "         PSNR and SSIM of each image of TEST_DIR against REF_DIR, and the mean\n"
             "  info   --config FILE | DATADIR\n"
-            "         what the loader sees: views, size, focal, bounds, split\n"
+            "         what the loader sees: views, size, focal, bounds, split, a blur estimate per view\n"
+            "  colmap IMAGES_DIR SCENE_DIR [--factor N] [--camera SIMPLE_RADIAL|PINHOLE] [--matcher exhaustive|sequential]\n"
+            "         run COLMAP on photos and write an LLFF scene (poses_bounds.npy, images/, images_N/)\n"
+            "  colmap --convert SPARSE_DIR SCENE_DIR [--images DIR] [--factor N]\n"
+            "         convert an existing COLMAP model (.bin or .txt)\n"
+            "  colmap --compare-poses A.npy B.npy [--tol_pos 0.05] [--tol_deg 2]\n"
+            "         align A's cameras onto B's; RMS centre error / scene size, max rotation error\n"
             "\n"
             "Config keys are those of the published Deblur-NeRF (see README.md).\n");
 }
@@ -52,7 +59,8 @@ int main(int argc, char **argv) {
     if (!strcmp(cmd, "render")) return cmd_render(argc, argv);
     if (!strcmp(cmd, "eval")) return cmd_eval(argc, argv);
     if (!strcmp(cmd, "info")) return cmd_info(argc, argv);
+    if (!strcmp(cmd, "colmap")) return cmd_colmap(argc, argv);
     /* one line, like every other bad-input message */
-    fprintf(stderr, "deblur-nerf: unknown command '%s' (commands: train, render, eval, info; see --help)\n", cmd);
+    fprintf(stderr, "deblur-nerf: unknown command '%s' (commands: train, render, eval, info, colmap; see --help)\n", cmd);
     return 2;
 }

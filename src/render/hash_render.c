@@ -9,6 +9,10 @@
 #include "rays.h"
 
 #define T_STOP 1e-4
+/* Inference marches in rounds of this many samples per live ray, so the field
+ * is not evaluated behind surfaces (training needs every kept sample's
+ * activations for the backward pass and evaluates them in one batch). */
+#define INFER_SEGMENT 24
 
 int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_training) {
     memset(w, 0, sizeof *w);
@@ -60,6 +64,66 @@ void hash_render_free(RenderWork *w) {
     memset(w, 0, sizeof *w);
 }
 
+/* Inference: the same samples and arithmetic as the one-batch path below, in
+ * rounds of INFER_SEGMENT samples per live ray; a ray leaves once its
+ * transmittance falls under T_STOP or its samples run out. */
+static void forward_segmented(const RenderSetup *s, const real *P, RenderWork *w, int nr) {
+    HashRenderWork *h = w->hw;
+    const HashField *f = s->hash;
+    const int SD = f->sh_dim, K = h->per_ray;
+    const real dt = (real)s->march_step;
+    int *cur = h->used; /* samples composited so far */
+    for (int r = 0; r < nr; r++) {
+        cur[r] = 0;
+        h->ray_T[r] = 1;
+        w->rgb_c[3 * r] = w->rgb_c[3 * r + 1] = w->rgb_c[3 * r + 2] = 0;
+        w->depth_c[r] = w->acc_c[r] = 0;
+    }
+    h->total = 0;
+    for (;;) {
+        h->off[0] = 0;
+        for (int r = 0; r < nr; r++) {
+            int left = h->ray_T[r] < (real)T_STOP ? 0 : h->count[r] - cur[r];
+            h->off[r + 1] = h->off[r] + (left < INFER_SEGMENT ? left : INFER_SEGMENT);
+        }
+        const int n = h->off[nr];
+        if (n == 0) break;
+        h->total += n;
+#pragma omp parallel for schedule(dynamic, 16)
+        for (int r = 0; r < nr; r++) {
+            const real *on = w->on + 3 * r, *dn = w->dn + 3 * r;
+            for (int q = h->off[r]; q < h->off[r + 1]; q++) {
+                real t = h->t[(size_t)r * K + cur[r] + (q - h->off[r])];
+                for (int c = 0; c < 3; c++) h->pts[3 * (size_t)q + c] = on[c] + t * dn[c];
+                memcpy(h->sh_s + (size_t)q * SD, h->sh + (size_t)r * SD, sizeof(real) * SD);
+            }
+        }
+        hash_field_forward(f, P, &h->fw, h->pts, n, h->sh_s, SD, h->sigma, h->rgb, 0);
+#pragma omp parallel for schedule(dynamic, 16)
+        for (int r = 0; r < nr; r++) {
+            const real *dn = w->dn + 3 * r;
+            const real len = (real)sqrt((double)dn[0] * dn[0] + (double)dn[1] * dn[1] + (double)dn[2] * dn[2]);
+            real T = h->ray_T[r], *rgb = w->rgb_c + 3 * r;
+            const int end = h->count[r];
+            for (int q = h->off[r]; q < h->off[r + 1]; q++) {
+                const int k = cur[r]++;
+                const real t = h->t[(size_t)r * K + k];
+                real alpha = k == end - 1 ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[q] * dt * len));
+                real wk = alpha * T;
+                for (int c = 0; c < 3; c++) rgb[c] += wk * h->rgb[3 * (size_t)q + c];
+                w->depth_c[r] += wk * t;
+                w->acc_c[r] += wk;
+                T *= 1 - alpha;
+                if (T < (real)T_STOP) break;
+            }
+            h->ray_T[r] = T;
+        }
+    }
+    if (s->vol.white_bkgd)
+        for (int r = 0; r < nr; r++)
+            for (int c = 0; c < 3; c++) w->rgb_c[3 * r + c] += 1 - w->acc_c[r];
+}
+
 void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int nr, const real *o, const real *d,
                          const RenderRng *rng) {
     HashRenderWork *h = w->hw;
@@ -91,12 +155,19 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
         tr[c++] = t1; /* the far end: alpha 1 */
         h->count[r] = c;
     }
+    if (!h->dsigma) {
+        forward_segmented(s, P, w, nr);
+        return;
+    }
     /* 2: compact the per-ray slots into one batch */
     h->off[0] = 0;
     for (int r = 0; r < nr; r++) h->off[r + 1] = h->off[r] + h->count[r];
     const int n = h->off[nr];
     h->total = n;
-    for (int r = nr - 1; r >= 0; r--) /* moving right to left never overwrites an unread slot */
+    /* Left to right: ray r goes to [off[r], off[r+1]) with off[r+1] <= (r+1) K, the
+     * first slot of the rays not yet moved, so no unread sample is overwritten
+     * (memmove handles a ray's overlap with its own slot). */
+    for (int r = 0; r < nr; r++)
         if (h->off[r] != r * K) memmove(h->t + h->off[r], h->t + (size_t)r * K, sizeof(real) * h->count[r]);
 #pragma omp parallel for schedule(dynamic, 16)
     for (int r = 0; r < nr; r++) {
