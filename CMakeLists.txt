@@ -37,9 +37,9 @@ endforeach()
 # Sources that do not depend on the numeric type.
 set(DN_COMMON_SRC
   src/core/err.c src/core/rng.c
-  src/io/npy.c src/io/image.c src/io/config.c
-  src/data/llff.c
-  src/eval/metrics.c)
+  src/io/npy.c src/io/image.c src/io/config.c src/io/video.c src/io/colormap.c
+  src/data/llff.c src/io/colmap_model.c src/data/colmap_to_llff.c src/data/blender.c
+  src/eval/metrics.c src/eval/blur.c src/report/report.c)
 # Numeric sources: compiled as float (the program) and as double (tests).
 file(GLOB DN_REAL_SRC CONFIGURE_DEPENDS
   src/core/gemm.c src/core/params.c src/core/mem.c

@@ -4,6 +4,7 @@
 #include <string.h>
 #include <sys/stat.h>
 #include "../data/llff.h"
+#include "../eval/blur.h"
 #include "args.h"
 #include "commands.h"
 
@@ -12,6 +13,64 @@ static int is_dir(const char *dir, const char *sub) {
     snprintf(p, sizeof p, "%s/%s", dir, sub);
     struct stat st;
     return stat(p, &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+static int cmp_double(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* Views whose estimate is below this fraction of the scene's median are marked.
+ * On room1/motion (images_2) the 5 sharp views score 500-580 and the blurry ones
+ * 45-320 (median 108): the median is a blurry view there, so only the strongest
+ * blur is marked, while a mostly sharp scene marks its few blurry views. */
+#define BLUR_MARK_RATIO 0.5
+
+/* Per-view blur estimate (variance of the Laplacian), ranked against the median. */
+static int print_blur(const Scene *s) {
+    double *v = malloc(sizeof(double) * (size_t)s->n * 2);
+    char *is_test = calloc((size_t)s->n, 1);
+    if (!v || !is_test) {
+        free(v);
+        free(is_test);
+        fprintf(stderr, "deblur-nerf info: out of memory\n");
+        return 1;
+    }
+    for (int i = 0; i < s->n_test; i++) is_test[s->i_test[i]] = 1;
+    size_t npix = (size_t)s->W * (size_t)s->H;
+    for (int i = 0; i < s->n; i++) {
+        v[i] = blur_laplacian_var(s->images + (size_t)i * npix * 3, s->W, s->H);
+        if (v[i] < 0) {
+            free(v);
+            free(is_test);
+            fprintf(stderr, "deblur-nerf info: out of memory\n");
+            return 1;
+        }
+        v[s->n + i] = v[i];
+    }
+    qsort(v + s->n, (size_t)s->n, sizeof(double), cmp_double);
+    int m = s->n / 2;
+    double med = s->n % 2 ? v[s->n + m] : 0.5 * (v[s->n + m - 1] + v[s->n + m]);
+    int sharpest = 0, blurriest = 0, marked = 0;
+    for (int i = 1; i < s->n; i++) {
+        if (v[i] > v[sharpest]) sharpest = i;
+        if (v[i] < v[blurriest]) blurriest = i;
+    }
+    printf("blur       variance of the Laplacian of the gray image (higher = sharper), median %.2f\n", med);
+    printf("  %-4s %-24s %-5s %12s %8s\n", "view", "image", "split", "lap_var", "/median");
+    for (int i = 0; i < s->n; i++) {
+        double r = med > 0 ? v[i] / med : 1;
+        int mark = med > 0 && r < BLUR_MARK_RATIO;
+        marked += mark;
+        printf("  %-4d %-24s %-5s %12.2f %8.3f%s\n", i, s->names[i], is_test[i] ? "test" : "train", v[i], r,
+               mark ? "  likely blurry" : "");
+    }
+    printf("blur       %d of %d views marked likely blurry (< %.2f x median); sharpest view %d (%.2f), blurriest view "
+           "%d (%.2f)\n",
+           marked, s->n, BLUR_MARK_RATIO, sharpest, v[sharpest], blurriest, v[blurriest]);
+    free(v);
+    free(is_test);
+    return 0;
 }
 
 int cmd_info(int argc, char **argv) {
@@ -49,7 +108,7 @@ int cmd_info(int argc, char **argv) {
         if (n == 1) c.factor = found;
     }
     Scene s;
-    LlffOptions lo = {c.factor, c.llffhold > 0 ? c.llffhold : 8, c.render_focuspoint_scale, c.render_radius_scale, 0};
+    LlffOptions lo = {c.factor, c.llffhold > 0 ? c.llffhold : 8, c.render_focuspoint_scale, c.render_radius_scale, 1};
     if (llff_load(c.datadir, &lo, &s, &err) != 0) {
         fprintf(stderr, "deblur-nerf info: %s\n", err.msg);
         return 2;
@@ -65,6 +124,7 @@ int cmd_info(int argc, char **argv) {
     printf("test views");
     for (int i = 0; i < s.n_test; i++) printf(" %d", s.i_test[i]);
     printf("  (llffhold %d)\ntrain      %d views\n", lo.llffhold, s.n_train);
+    int rc2 = print_blur(&s);
     scene_free(&s);
-    return 0;
+    return rc2;
 }

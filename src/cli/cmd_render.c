@@ -1,18 +1,82 @@
+#include <errno.h>
 #include <omp.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include "../train/checkpoint.h"
 #include "../train/experiment.h"
+#include "../train/kernel_viz.h"
 #include "../train/optim.h"
 #include "args.h"
 #include "commands.h"
+
+/* Parses a whole decimal integer in [lo, hi]; 0 or -1. */
+static int parse_int(const char *s, int lo, int hi, int *out) {
+    char *end;
+    errno = 0;
+    long v = strtol(s, &end, 10);
+    if (errno || end == s || *end || v < lo || v > hi) return -1;
+    *out = (int)v;
+    return 0;
+}
+
+/* --kernels VIEW / --multipoints VIEW: a training view of the scene. */
+static int check_view(const Experiment *e, const char *opt, int v) {
+    const Scene *s = &e->scene;
+    if (v < 0 || v >= s->n) {
+        fprintf(stderr, "deblur-nerf render: --%s %d: the scene has views 0..%d\n", opt, v, s->n - 1);
+        return -1;
+    }
+    for (int i = 0; i < s->n_test; i++)
+        if (s->i_test[i] == v) {
+            fprintf(stderr, "deblur-nerf render: --%s %d: view %d is a held-out test view (llffhold %d), its kernel "
+                    "was never trained; pick a training view\n", opt, v, v, e->cfg.llffhold);
+            return -1;
+        }
+    return 0;
+}
+
+/* --kernels / --multipoints for the loaded checkpoint at step. Returns 0, or 1 on failure. */
+static int render_kernels(Experiment *e, long long step, int kview, int grid, int scale, int mview, DnErr *err) {
+    Cameras cam = experiment_cameras(e);
+    const Scene *s = &e->scene;
+    char dir[2700], png[2800], csv[2800];
+    if (kview >= 0) {
+        snprintf(dir, sizeof dir, "%s/kernels_%06lld", e->dir, step);
+        snprintf(png, sizeof png, "%s/view_%03d.png", dir, kview);
+        snprintf(csv, sizeof csv, "%s/view_%03d.csv", dir, kview);
+        if (scale <= 0) scale = kv_default_scale(s->W);
+        if (make_dirs(dir, err) != 0 ||
+            kernel_picture(&e->model, &cam, s->images + (size_t)kview * 3 * s->H * s->W, kview, grid, scale, png,
+                           csv, err) != 0)
+            return 1;
+        printf("Kernels of view %d (%s) at %dx%d pixels, %d points each, drawn %dx: %s (numbers: %s)\n", kview,
+               s->names[kview], grid, grid, e->model.dsk.num_pt, scale, png, csv);
+    }
+    if (mview >= 0) {
+        snprintf(dir, sizeof dir, "%s/multipoints_%06lld", e->dir, step);
+        printf("Rendering the %d kernel points of view %d (%s) -> %s\n", e->model.dsk.num_pt, mview, s->names[mview],
+               dir);
+        fflush(stdout);
+        double psnr;
+        if (make_dirs(dir, err) != 0 ||
+            kernel_multipoints(&e->model, &cam, s->images + (size_t)mview * 3 * s->H * s->W, mview, dir, &psnr,
+                               err) != 0)
+            return 1;
+        printf("  view_%03d_pt<k>.png, _pt<k>_weight.png, _blend.png, _sharp.png, _blurry.png; "
+               "blend vs the blurry view: PSNR %.2f dB\n", mview, psnr);
+    }
+    return 0;
+}
 
 int cmd_render(int argc, char **argv) {
     Config c;
     DnErr err;
     static const char *const flags[] = {"test", "path", NULL};
+    static const char *const opts[] = {"kernels", "kernel_grid", "multipoints", "kernel_scale", NULL};
     int set[2] = {0, 0};
-    if (parse_config_args(argc, argv, 2, &c, flags, set, NULL, NULL, &err) != 0) {
+    const char *val[4] = {NULL, NULL, NULL, NULL};
+    if (parse_config_args(argc, argv, 2, &c, flags, set, opts, val, &err) != 0) {
         fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
         return 2;
     }
@@ -20,10 +84,42 @@ int cmd_render(int argc, char **argv) {
         fprintf(stderr, "deblur-nerf render: --test and --path exclude each other\n");
         return 2;
     }
+    int kview = -1, mview = -1, grid = 8, scale = 0;
+    for (int i = 0; i < 3; i += 2)
+        if (val[i] && parse_int(val[i], 0, 1 << 30, i == 0 ? &kview : &mview) != 0) {
+            fprintf(stderr, "deblur-nerf render: --%s '%s': expected a view number\n", opts[i], val[i]);
+            return 2;
+        }
+    if (val[1] && parse_int(val[1], 1, 64, &grid) != 0) {
+        fprintf(stderr, "deblur-nerf render: --kernel_grid '%s': expected an integer from 1 to 64\n", val[1]);
+        return 2;
+    }
+    if (val[3] && parse_int(val[3], 1, 16, &scale) != 0) {
+        fprintf(stderr, "deblur-nerf render: --kernel_scale '%s': expected an integer from 1 to 16\n", val[3]);
+        return 2;
+    }
+    const int kernels = kview >= 0 || mview >= 0;
+    if ((val[1] || val[3]) && kview < 0) {
+        fprintf(stderr, "deblur-nerf render: --%s goes with --kernels VIEW\n", val[1] ? "kernel_grid" : "kernel_scale");
+        return 2;
+    }
+    if (kernels && (set[0] || set[1])) {
+        fprintf(stderr, "deblur-nerf render: --kernels / --multipoints exclude --test and --path\n");
+        return 2;
+    }
+    if (kernels && strcmp(c.kernel_type, "deformablesparsekernel") != 0) {
+        fprintf(stderr, "deblur-nerf render: --%s needs a model with the DSK (kernel_type deformablesparsekernel; "
+                "here kernel_type is %s)\n", kview >= 0 ? "kernels" : "multipoints", c.kernel_type);
+        return 2;
+    }
     if (c.threads > 0) omp_set_num_threads(c.threads);
     Experiment e;
     if (experiment_open(&e, &c, 1, &err) != 0) {
         fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
+        return 2;
+    }
+    if ((kview >= 0 && check_view(&e, "kernels", kview) != 0) || (mview >= 0 && check_view(&e, "multipoints", mview) != 0)) {
+        experiment_close(&e);
         return 2;
     }
     char ck[2600];
@@ -41,6 +137,16 @@ int cmd_render(int argc, char **argv) {
     if (st.step >= c.occ_warmup) model_rebuild_occupancy(&e.model, (uint64_t)c.seed, st.step);
     char dir[2700];
     int rc = 0;
+    if (kernels) {
+        if (st.step < e.model.kernel_start_iter)
+            printf("Note: the checkpoint (iteration %lld) is from before kernel_start_iter %d: the DSK is still at "
+                   "its initialisation\n", (long long)st.step, e.model.kernel_start_iter);
+        if (c.render_factor > 1) printf("Note: render_factor applies to --path only\n");
+        rc = render_kernels(&e, st.step, kview, grid, scale, mview, &err);
+        if (rc != 0) fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
+        experiment_close(&e);
+        return rc;
+    }
     if (set[1]) {
         snprintf(dir, sizeof dir, "%s/renderonly_path_%06lld", e.dir, (long long)st.step);
         /* render_factor > 0: a downscaled preview (published: H // f, W // f).

@@ -5,6 +5,7 @@
 #include <unistd.h>
 #include "cmd_colmap.h"
 #include "cmd_eval.h"
+#include "cmd_report.h"
 #include "commands.h"
 
 static void usage(FILE *f) {
@@ -21,6 +22,8 @@ static void usage(FILE *f) {
             "         PSNR and SSIM of each image of TEST_DIR against REF_DIR, and the mean\n"
             "  info   --config FILE | DATADIR\n"
             "         what the loader sees: views, size, focal, bounds, split, a blur estimate per view\n"
+            "  report EXPDIR | --config FILE [--key value ...]\n"
+            "         write EXPDIR/report.html: settings, curves, test metrics and views (train writes it too)\n"
             "  colmap IMAGES_DIR SCENE_DIR [--factor N] [--camera SIMPLE_RADIAL|PINHOLE] [--matcher exhaustive|sequential]\n"
             "         run COLMAP on photos and write an LLFF scene (poses_bounds.npy, images/, images_N/)\n"
             "  colmap --convert SPARSE_DIR SCENE_DIR [--images DIR] [--factor N]\n"
@@ -60,7 +63,8 @@ int main(int argc, char **argv) {
     if (!strcmp(cmd, "eval")) return cmd_eval(argc, argv);
     if (!strcmp(cmd, "info")) return cmd_info(argc, argv);
     if (!strcmp(cmd, "colmap")) return cmd_colmap(argc, argv);
+    if (!strcmp(cmd, "report")) return cmd_report(argc, argv);
     /* one line, like every other bad-input message */
-    fprintf(stderr, "deblur-nerf: unknown command '%s' (commands: train, render, eval, info, colmap; see --help)\n", cmd);
+    fprintf(stderr, "deblur-nerf: unknown command '%s' (commands: train, render, eval, info, report, colmap; see --help)\n", cmd);
     return 2;
 }

@@ -268,6 +268,13 @@ int llff_load(const char *datadir, const LlffOptions *opt, Scene *s, DnErr *err)
     }
     bmin *= sc;
     bmax *= sc;
+    s->fx = s->fy = s->focal;
+    s->cx = 0.5 * s->W;
+    s->cy = 0.5 * s->H;
+    s->near = 0.9 * bmin; /* run_nerf.py for no_ndc: near = 0.9 min(bds), far = max(bds) */
+    s->far = bmax;
+    s->ndc_ok = 1;
+    s->format = "llff";
 
     /* Recentre: poses = inv(avg) @ poses; avg is rigid, so inv = [R^T | -R^T c]. */
     double avg[12];

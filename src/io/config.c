@@ -27,14 +27,16 @@ static const char *const E_KERNEL[] = {"deformablesparsekernel", "none", NULL};
 static const char *const E_TONE[] = {"none", "gamma", "learn", NULL};
 static const char *const E_RGB[] = {"sigmoid", "exp", "none", NULL};
 static const char *const E_SIGMA[] = {"relu", "exp", "softplus", NULL};
-/* The published train() exits with "Unknown dataset type" for anything but llff. */
-static const char *const E_DATASET[] = {"llff", NULL};
+/* The published Deblur-NeRF train() knows only llff; blender is NeRF's loader
+ * (transforms_{train,test}.json, or one instant-ngp transforms.json). */
+static const char *const E_DATASET[] = {"llff", "blender", NULL};
 static const char *const E_RANDMODE[] = {"input", "output", NULL};
 static const char *const E_BACKBONE[] = {"mlp", "hash", NULL};
 static const char *const E_SPARSITY[] = {"tv", "normalize", "robust", NULL}; /* argparse choices */
 
 static const char PYTORCH[] = "is used only by the PyTorch code; ignored";
-static const char OTHERDATA[] = "applies only to blender/deepvoxels data in the PyTorch code; ignored";
+static const char OTHERDATA[] = "applies only to deepvoxels data in the PyTorch code; ignored";
+static const char PRECROP[] = "(the centre crop of NeRF's first blender iterations) is not implemented; ignored";
 static const char UNUSEDLOSS[] =
     "has no effect in the published code (only the align loss is ever produced); ignored";
 static const char OTHERKERNEL[] = "is not used by the deformablesparsekernel model; ignored";
@@ -118,13 +120,13 @@ static const Key KEYS[] = {
     {"lindisp", K_FLAG, F(lindisp), "False", NULL, NULL},
     {"spherify", K_FLAG, F(spherify), "False", NULL, NULL},
     {"llffhold", K_INT, F(llffhold), "8", NULL, NULL},
-    {"precrop_iters", K_INT, NONE, "0", NULL, OTHERDATA},
-    {"precrop_frac", K_DBL, NONE, ".5", NULL, OTHERDATA},
+    {"precrop_iters", K_INT, NONE, "0", NULL, PRECROP},
+    {"precrop_frac", K_DBL, NONE, ".5", NULL, PRECROP},
     {"dataset_type", K_STR, F(dataset_type), "llff", E_DATASET, NULL},
-    {"testskip", K_INT, NONE, "8", NULL, OTHERDATA},
+    {"testskip", K_INT, F(testskip), "8", NULL, NULL},        /* blender: every testskip-th test frame */
     {"shape", K_STR, NONE, "greek", NULL, OTHERDATA},
     {"white_bkgd", K_FLAG, F(white_bkgd), "False", NULL, NULL},
-    {"half_res", K_FLAG, NONE, "False", NULL, OTHERDATA},
+    {"half_res", K_FLAG, F(half_res), "False", NULL, NULL},   /* blender: images and focal halved */
     {"i_print", K_INT, F(i_print), "200", NULL, NULL},
     {"i_tensorboard", K_INT, NONE, "200", NULL, PYTORCH},
     {"i_weights", K_INT, F(i_weights), "20000", NULL, NULL},
@@ -160,6 +162,11 @@ static const Key KEYS[] = {
     {"weight_decay_mlp", K_DBL, F(weight_decay_mlp), "1e-6", NULL, NULL},
     {"box_min", K_DBL, F(box_min), "-1.5", NULL, NULL},
     {"box_max", K_DBL, F(box_max), "1.5", NULL, NULL},
+    /* Sampling bounds when not in NDC; -1: the dataset's (blender 2, 6 as
+     * run_nerf.py; LLFF 0.9 min bound, max bound; transforms.json: the box seen
+     * from the cameras). */
+    {"near", K_DBL, F(near), "-1", NULL, NULL},
+    {"far", K_DBL, F(far), "-1", NULL, NULL},
 };
 #define NKEYS (sizeof KEYS / sizeof KEYS[0])
 
@@ -461,6 +468,10 @@ int config_validate(const Config *c, DnErr *err) {
          "%s: i_print, i_weights, i_testset and i_video must be positive", src);
     NEED(c->seed >= 0, "%s: seed must be >= 0 (got %lld)", src, c->seed);
     NEED(c->threads >= 0, "%s: threads must be >= 0 (0 = all cores) (got %d)", src, c->threads);
+    NEED(c->testskip >= 0, "%s: testskip must be >= 0 (got %d)", src, c->testskip);
+    NEED(isfinite(c->near) && isfinite(c->far), "%s: near and far must be finite", src);
+    NEED(c->near < 0 || c->far < 0 || c->far > c->near, "%s: far must exceed near (got near %g, far %g)", src, c->near,
+         c->far);
     if (strcmp(c->backbone, "hash") == 0) {
         NEED(c->hash_levels >= 1 && c->hash_levels <= 32, "%s: hash_levels must be in [1, 32] (got %d)", src,
              c->hash_levels);

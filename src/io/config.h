@@ -51,6 +51,9 @@ typedef struct {
     double occ_threshold, occ_decay;
     double lr_tables, eps_tables, lr_mlp, eps_mlp, weight_decay_mlp;
     double box_min, box_max;              /* scene box for no_ndc scenes (a cube) */
+    /* blender / instant-ngp scenes (issue 4) */
+    int half_res, testskip;
+    double near, far;                     /* < 0: the dataset's default */
 } Config;
 
 /* The published defaults (option_deblurnerf.py), plus ours. */

@@ -2,6 +2,7 @@
  * so no STB_*_IMPLEMENTATION here). */
 #include "image.h"
 #include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -9,14 +10,104 @@
 #include <stb_image.h>
 #include <stb_image_write.h>
 
-int image_load(const char *path, int white_bkgd, float **rgb, int *W, int *H, DnErr *err) {
-    *rgb = NULL;
+/* Larger images are refused before decoding: a few hundred bytes of JPEG can
+ * declare 16k x 16k pixels (stb decodes missing data as grey), gigabytes of
+ * output. LLFF full-size photos are ~12 Mpx. */
+#ifndef DN_IMAGE_MAX_PIXELS
+#define DN_IMAGE_MAX_PIXELS (1L << 27)
+#endif
+
+/* stb v2.27 (Debian's libstb) writes past a Huffman table when a DHT segment
+ * declares more than 256 codes (found by fuzz/fuzz_image.c; fixed upstream in
+ * 2.28). Walks every marker segment, between scans too (progressive files
+ * define tables there), and rejects such tables before stb sees them. */
+static int jpeg_dht_ok(const unsigned char *b, size_t n) {
+    size_t i = 2; /* after SOI */
+    while (i + 1 < n) {
+        if (b[i] != 0xFF) { /* entropy-coded data: skip to the next real marker */
+            i++;
+            continue;
+        }
+        unsigned m = b[i + 1];
+        if (m == 0xFF) { i++; continue; }                     /* fill byte */
+        if (m == 0x00 || (m >= 0xD0 && m <= 0xD8) || m == 0x01) { i += 2; continue; } /* stuffing, RSTn, SOI, TEM */
+        if (m == 0xD9) return 1;                              /* EOI */
+        if (i + 3 >= n) return 1;                             /* truncated: stb fails on its own */
+        size_t L = (size_t)b[i + 2] << 8 | b[i + 3], end = i + 2 + L;
+        if (L < 2) return 1;
+        if (end > n) end = n;
+        if (m == 0xC4) { /* as stb reads it: tables until the length is used up */
+            long rem = (long)L - 2;
+            size_t p = i + 4;
+            while (rem > 0) {
+                unsigned codes = 0;
+                for (size_t k = 1; k <= 16; k++) codes += p + k < n ? b[p + k] : 0;
+                if (codes > 256) return 0;
+                rem -= 17 + (long)codes;
+                p += 17 + codes;
+            }
+            if (rem < 0) return 1; /* stb rejects the segment itself */
+        }
+        i = end;
+    }
+    return 1;
+}
+
+static int read_all(const char *path, unsigned char **buf, size_t *size, DnErr *err) {
     FILE *f = fopen(path, "rb");
     if (!f) return dn_fail(err, "%s: cannot open: %s", path, strerror(errno));
-    int w, h, n;
-    unsigned char *px = stbi_load_from_file(f, &w, &h, &n, 0);
+    size_t cap = 1 << 16, n = 0;
+    unsigned char *b = malloc(cap);
+    for (;;) {
+        if (!b) {
+            fclose(f);
+            return dn_fail(err, "%s: out of memory reading the file", path);
+        }
+        n += fread(b + n, 1, cap - n, f);
+        if (n < cap) break;
+        if (cap >= (size_t)INT_MAX / 2) { /* stb takes an int length */
+            free(b);
+            fclose(f);
+            return dn_fail(err, "%s: file too large for an image", path);
+        }
+        unsigned char *nb = realloc(b, cap * 2);
+        if (!nb) free(b);
+        b = nb;
+        cap *= 2;
+    }
+    int bad = ferror(f);
     fclose(f);
-    if (!px) return dn_fail(err, "%s: cannot decode image: %s", path, stbi_failure_reason());
+    if (bad) {
+        free(b);
+        return dn_fail(err, "%s: read error", path);
+    }
+    *buf = b;
+    *size = n;
+    return 0;
+}
+
+int image_load(const char *path, int white_bkgd, float **rgb, int *W, int *H, DnErr *err) {
+    *rgb = NULL;
+    unsigned char *file;
+    size_t fsize;
+    if (read_all(path, &file, &fsize, err) != 0) return -1;
+    /* PNG and JPEG only: the other stb decoders are not needed for the datasets
+     * and have had more bugs (HDR, PNM, PSD, PIC, GIF, TGA, BMP). */
+    int png = fsize >= 8 && memcmp(file, "\x89PNG\r\n\x1a\n", 8) == 0;
+    int jpeg = fsize >= 3 && file[0] == 0xFF && file[1] == 0xD8 && file[2] == 0xFF;
+    int w, h, n;
+    const char *why = NULL;
+    if (!png && !jpeg) why = "not a PNG or JPEG file";
+    else if (jpeg && !jpeg_dht_ok(file, fsize)) why = "corrupt JPEG (Huffman table of more than 256 codes)";
+    else if (!stbi_info_from_memory(file, (int)fsize, &w, &h, &n)) why = stbi_failure_reason();
+    else if (w <= 0 || h <= 0 || (double)w * h > (double)DN_IMAGE_MAX_PIXELS) {
+        free(file);
+        return dn_fail(err, "%s: image of %dx%d pixels is larger than supported (%ld pixels)", path, w, h,
+                       (long)DN_IMAGE_MAX_PIXELS);
+    }
+    unsigned char *px = why ? NULL : stbi_load_from_memory(file, (int)fsize, &w, &h, &n, 0);
+    free(file);
+    if (!px) return dn_fail(err, "%s: cannot decode image: %s", path, why ? why : stbi_failure_reason());
     if (w <= 0 || h <= 0 || n < 1 || n > 4) {
         stbi_image_free(px);
         return dn_fail(err, "%s: unsupported image layout (%dx%d, %d channels)", path, w, h, n);

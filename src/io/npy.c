@@ -40,14 +40,17 @@ static int eat(Cur *c, char ch) {
     return 0;
 }
 
-/* Python string literal in ' or " quotes (no escapes appear in npy headers). */
+/* Python string literal in ' or " quotes (no escapes appear in npy headers).
+ * The header is ASCII: a control byte is malformed (and would break the
+ * one-line error messages that quote keys). */
 static int parse_str(Cur *c, char *out, size_t cap) {
     skip_ws(c);
     if (c->p >= c->end || (*c->p != '\'' && *c->p != '"')) return -1;
     char q = *c->p++;
     size_t n = 0;
     while (c->p < c->end && *c->p != q) {
-        if (*c->p == '\\' || n + 1 >= cap) return -1;
+        unsigned char ch = (unsigned char)*c->p;
+        if (ch == '\\' || ch < 0x20 || ch > 0x7e || n + 1 >= cap) return -1;
         out[n++] = *c->p++;
     }
     if (c->p >= c->end) return -1;

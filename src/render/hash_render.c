@@ -108,7 +108,7 @@ static void forward_segmented(const RenderSetup *s, const real *P, RenderWork *w
             for (int q = h->off[r]; q < h->off[r + 1]; q++) {
                 const int k = cur[r]++;
                 const real t = h->t[(size_t)r * K + k];
-                real alpha = k == end - 1 ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[q] * dt * len));
+                real alpha = (s->ndc && k == end - 1) ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[q] * dt * len));
                 real wk = alpha * T;
                 for (int c = 0; c < 3; c++) rgb[c] += wk * h->rgb[3 * (size_t)q + c];
                 w->depth_c[r] += wk * t;
@@ -152,7 +152,10 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
                                        : (real)0.5;
         real *tr = h->t + (size_t)r * K;
         int c = occgrid_march(s->occ, w->on + 3 * r, w->dn + 3 * r, lo, hi, t0, t1 - dt, dt, jit, tr, K - 1);
-        tr[c++] = t1; /* the far end: alpha 1 */
+        /* Forward-facing (NDC): a last sample at the far end with alpha 1, as the
+         * published renderer's infinite last interval. In a box there is nothing
+         * behind the far end: no such sample, so the background (white_bkgd) shows. */
+        if (s->ndc) tr[c++] = t1;
         h->count[r] = c;
     }
     if (!h->dsigma) {
@@ -187,7 +190,7 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
         real T = 1, acc = 0, rgb[3] = {0, 0, 0}, depth = 0;
         int k = h->off[r], end = h->off[r + 1];
         for (; k < end; k++) {
-            real alpha = k == end - 1 ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[k] * dt * len));
+            real alpha = (s->ndc && k == end - 1) ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[k] * dt * len));
             real wk = alpha * T;
             for (int c = 0; c < 3; c++) rgb[c] += wk * h->rgb[3 * (size_t)k + c];
             depth += wk * h->t[k];
@@ -229,12 +232,12 @@ void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWo
         real T = 1;
         for (int k = k0; k < ku; k++) {
             h->dsigma[k] = T;
-            real alpha = k == end - 1 ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[k] * dt * len));
+            real alpha = (s->ndc && k == end - 1) ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[k] * dt * len));
             T *= 1 - alpha;
         }
         for (int k = ku - 1; k >= k0; k--) {
             real Tk = h->dsigma[k];
-            int last = k == end - 1;
+            int last = s->ndc && k == end - 1;
             real alpha = last ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[k] * dt * len));
             const real *ck = h->rgb + 3 * (size_t)k;
             real da = 0;

@@ -1,8 +1,9 @@
 /* Rendering rays with the hash backbone: march the ray at a fixed step in t,
  * skip samples in empty cells of the occupancy grid, evaluate all kept
  * samples as one structure-of-arrays batch, composite front to back with
- * early termination (transmittance < 1e-4), and a final sample at the far end
- * with alpha 1 (as the published renderer's last sample). Backward reaches
+ * early termination (transmittance < 1e-4), and in NDC a final sample at the
+ * far end with alpha 1 (as the published renderer's last sample; a box has
+ * none, so the background shows behind the scene). Backward reaches
  * each ray's origin and direction through sample positions, interval lengths
  * (|d|), the NDC map and the view direction. Called through render_forward /
  * render_backward when RenderSetup.hash is set. */

@@ -7,6 +7,7 @@
 #include <sys/stat.h>
 #include <time.h>
 #include <cJSON.h>
+#include "../data/blender.h"
 #include "../eval/metrics.h"
 #include "../io/image.h"
 #include "../render/render_image.h"
@@ -27,25 +28,48 @@ int make_dirs(const char *path, DnErr *err) {
 int experiment_open(Experiment *e, const Config *c, int load_images, DnErr *err) {
     memset(e, 0, sizeof *e);
     e->cfg = *c;
-    LlffOptions lo = {c->factor, c->llffhold, c->render_focuspoint_scale, c->render_radius_scale, load_images};
-    if (llff_load(c->datadir, &lo, &e->scene, err) != 0) return -1;
+    if (!strcmp(c->dataset_type, "blender")) {
+        BlenderOptions bo = {c->half_res, c->white_bkgd, c->testskip, c->llffhold, load_images};
+        if (blender_load(c->datadir, &bo, &e->scene, err) != 0) return -1;
+    } else {
+        LlffOptions lo = {c->factor, c->llffhold, c->render_focuspoint_scale, c->render_radius_scale, load_images};
+        if (llff_load(c->datadir, &lo, &e->scene, err) != 0) return -1;
+    }
     const Scene *s = &e->scene;
+    /* NeRF sets no_ndc for every scene but LLFF's forward-facing ones; the
+     * model (and the hash box) is built from e->cfg, so force it there. */
+    if (!s->ndc_ok) e->cfg.no_ndc = 1;
     double near = 0, far = 1;
-    if (c->no_ndc) {
-        double mn = INFINITY, mx = -INFINITY;
-        for (int i = 0; i < 2 * s->n; i++) {
-            if (s->bds[i] < mn) mn = s->bds[i];
-            if (s->bds[i] > mx) mx = s->bds[i];
+    if (e->cfg.no_ndc) {
+        near = s->near; /* LLFF: 0.9 min bound, max bound; blender: 2, 6 (run_nerf.py) */
+        far = s->far;
+        if (near < 0 || far < 0) {
+            /* unknown (transforms.json): the span of the box as the cameras see it */
+            double rb = 0.5 * (c->box_max - c->box_min) * sqrt(3.0), mid = 0.5 * (c->box_min + c->box_max);
+            double dmin = INFINITY, dmax = 0;
+            for (int i = 0; i < s->n; i++) {
+                const double *p = s->poses + 12 * i;
+                double dx = p[3] - mid, dy = p[7] - mid, dz = p[11] - mid, d = sqrt(dx * dx + dy * dy + dz * dz);
+                dmin = d < dmin ? d : dmin;
+                dmax = d > dmax ? d : dmax;
+            }
+            if (near < 0) near = dmin > rb ? dmin - rb : 0.0;
+            if (far < 0) far = dmax + rb;
         }
-        near = 0.9 * mn;
-        far = mx;
+        if (c->near >= 0) near = c->near;
+        if (c->far >= 0) far = c->far;
+        if (!(far > near)) {
+            scene_free(&e->scene);
+            return dn_fail(err, "%s: far (%g) must exceed near (%g)", c->config[0] ? c->config : c->datadir, far,
+                           near);
+        }
     }
     ModelScene ms = {s->n, s->H, s->W, s->focal, near, far};
-    if (model_build(&e->model, c, &ms, err) != 0) return -1;
+    if (model_build(&e->model, &e->cfg, &ms, err) != 0) return -1;
     e->poses = malloc(sizeof(real) * 12 * s->n);
     if (!e->poses) return dn_fail(err, "out of memory");
     for (int i = 0; i < 12 * s->n; i++) e->poses[i] = (real)s->poses[i];
-    double K[9] = {s->focal, 0, 0.5 * s->W, 0, s->focal, 0.5 * s->H, 0, 0, 1};
+    double K[9] = {s->fx, 0, s->cx, 0, s->fy, s->cy, 0, 0, 1};
     memcpy(e->K, K, sizeof K);
     snprintf(e->dir, sizeof e->dir, "%s/%s", c->basedir, c->expname);
     return 0;
@@ -67,16 +91,59 @@ Cameras experiment_cameras(const Experiment *e) {
     return c;
 }
 
+/* (Used by experiment_render_views only; may move to the top of the file.) */
+#include "../io/colormap.h"
+#include "../io/video.h"
+
+#define RENDER_VIDEO_FPS 30 /* as the published imageio.mimwrite(..., fps=30) */
+
+/* A video that is extra to the PNG frames: its failure is a note, not an error. */
+static VideoWriter *views_video_open(const char *outdir, const char *name, int W, int H, int *no_ffmpeg) {
+    char path[2600];
+    snprintf(path, sizeof path, "%s/%s", outdir, name);
+    VideoWriter *vw = NULL;
+    DnErr verr;
+    int rc = video_open(&vw, path, W, H, RENDER_VIDEO_FPS, &verr);
+    if (rc == VIDEO_NO_FFMPEG) *no_ffmpeg = 1;
+    else if (rc != 0) fprintf(stderr, "Note: no %s: %s\n", name, verr.msg);
+    return rc == 0 ? vw : NULL;
+}
+
+static void views_video_frame(VideoWriter **vw, const float *rgb, const char *name) {
+    DnErr verr;
+    if (*vw && video_write_frame_f(*vw, rgb, &verr) != 0) {
+        fprintf(stderr, "Note: no %s: %s\n", name, verr.msg);
+        video_abort(*vw);
+        *vw = NULL;
+    }
+}
+
+static void views_video_close(VideoWriter *vw, const char *name) {
+    DnErr verr;
+    if (vw && video_close(vw, &verr) != 0) fprintf(stderr, "Note: no %s: %s\n", name, verr.msg);
+}
+
 int experiment_render_views(Experiment *e, const double *poses, int n, const char *outdir, int save_depth,
                             float *rgb_out, int quiet, DnErr *err) {
+    /* save_depth marks the sequence renders (the spiral path): they also get
+     * colour-mapped depth NNN_depth.png (turbo, near warm) and, from 2 frames
+     * on, video.mp4 and video_depth.mp4. The depth colours keep the range of the
+     * first frame (its 1st..99th percentile) for the whole sequence, so that a
+     * colour is one depth in every frame and the video does not flicker. */
     const int H = e->scene.H, W = e->scene.W;
+    const size_t np = (size_t)W * H;
     if (outdir && make_dirs(outdir, err) != 0) return -1;
     RenderSetup rs = model_test_setup(&e->model);
     RenderWork work;
     if (render_work_alloc(&work, &rs, 256, 0) != 0) return dn_fail(err, "out of memory for rendering");
-    float *rgb = malloc(sizeof(float) * 3 * H * W), *depth = malloc(sizeof(float) * H * W);
-    int rc = 0;
-    if (!rgb || !depth) rc = dn_fail(err, "out of memory for rendering");
+    const int depth_on = outdir && save_depth, video = depth_on && n >= 2;
+    float *rgb = malloc(sizeof(float) * 3 * np), *depth = malloc(sizeof(float) * np);
+    float *drgb = depth_on ? malloc(sizeof(float) * 3 * np) : NULL;
+    int rc = 0, no_ffmpeg = 0;
+    if (!rgb || !depth || (depth_on && !drgb)) rc = dn_fail(err, "out of memory for rendering");
+    VideoWriter *vw = rc == 0 && video ? views_video_open(outdir, "video.mp4", W, H, &no_ffmpeg) : NULL;
+    VideoWriter *vd = rc == 0 && video && vw ? views_video_open(outdir, "video_depth.mp4", W, H, &no_ffmpeg) : NULL;
+    double dlo = 0, dhi = 1;
     for (int v = 0; v < n && rc == 0; v++) {
         real c2w[12];
         for (int i = 0; i < 12; i++) c2w[i] = (real)poses[12 * v + i];
@@ -84,24 +151,35 @@ int experiment_render_views(Experiment *e, const double *poses, int n, const cha
         clock_gettime(CLOCK_MONOTONIC, &t0);
         render_image(&rs, &e->model.tm, e->model.ps.data, &work, c2w, e->K, H, W, rgb, depth);
         clock_gettime(CLOCK_MONOTONIC, &t1);
-        if (rgb_out) memcpy(rgb_out + (size_t)v * 3 * H * W, rgb, sizeof(float) * 3 * H * W);
+        if (rgb_out) memcpy(rgb_out + (size_t)v * 3 * np, rgb, sizeof(float) * 3 * np);
         if (outdir) {
             char path[2600];
             snprintf(path, sizeof path, "%s/%03d.png", outdir, v);
             if (image_save_png(path, rgb, W, H, err) != 0) rc = -1;
-            if (rc == 0 && save_depth) {
-                /* NDC depth in [0,1]: near is bright */
-                for (int i = 0; i < H * W; i++) depth[i] = 1.0f - depth[i];
+            views_video_frame(&vw, rgb, "video.mp4");
+            if (rc == 0 && depth_on) {
+                if (v == 0) colormap_range(depth, np, 0.01, 0.99, &dlo, &dhi);
+                colormap_depth(depth, np, dlo, dhi, drgb);
                 snprintf(path, sizeof path, "%s/%03d_depth.png", outdir, v);
-                if (image_save_png_gray(path, depth, W, H, err) != 0) rc = -1;
+                if (image_save_png(path, drgb, W, H, err) != 0) rc = -1;
+                views_video_frame(&vd, drgb, "video_depth.mp4");
             }
         }
         if (!quiet)
             fprintf(stderr, "  rendered view %d/%d in %.2f s\n", v + 1, n,
                     (t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec));
     }
+    if (rc != 0) {
+        video_abort(vw);
+        video_abort(vd);
+    } else {
+        views_video_close(vw, "video.mp4");
+        views_video_close(vd, "video_depth.mp4");
+        if (no_ffmpeg) printf("Note: ffmpeg not found: kept the PNG frames in %s, no video.mp4\n", outdir);
+    }
     free(rgb);
     free(depth);
+    free(drgb);
     render_work_free(&work);
     return rc;
 }

@@ -1,17 +1,26 @@
 #include "train_loop.h"
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <omp.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/file.h>
 #include <time.h>
 #include <unistd.h>
 #include "../core/rng.h"
 #include "adam.h"
 #include "checkpoint.h"
 #include "experiment.h"
+#include "health.h"
+#include "mem_estimate.h"
+#include "occ_file.h"
 #include "optim.h"
+#include "resume.h"
+#include "signals.h"
+
+#define GIB (1024.0 * 1024.0 * 1024.0)
 
 static double now_s(void) {
     struct timespec t;
@@ -50,17 +59,58 @@ static void format_eta(double s, char *out, size_t n) {
     else snprintf(out, n, "%ldm%02lds", t / 60, t % 60);
 }
 
+/* The grid first, then the checkpoint: a crash between the two leaves a
+ * ckpt_N.occ without its ckpt_N.bin, which resume ignores (and the next prune
+ * removes). Pruning runs only once the new checkpoint is complete on disk, and
+ * only if it is the newest one there (a --no_reload run beside checkpoints of
+ * later iterations of another run must not prune its own). On success `out`
+ * gets the checkpoint's path. */
 static int save_ckpt(const Experiment *e, const Adam *opt, long long step, uint64_t epoch, long long ibatch,
-                     DnErr *err) {
-    char path[2600];
+                     char *out, size_t n, DnErr *err) {
+    char path[2600], occ[2600];
     checkpoint_path(e->dir, step, path, sizeof path);
+    occ_file_path(e->dir, step, occ, sizeof occ);
+    if (e->model.has_hash && occ_file_save(occ, &e->model.occ, step, err) != 0) return -1;
     CkptState st = {0};
     st.step = step;
     st.seed = (uint64_t)e->cfg.seed;
     st.epoch = epoch;
     st.batch_pos = (uint64_t)ibatch;
-    if (checkpoint_save(path, &e->model.ps, opt, &st, err) != 0) return -1;
-    checkpoint_prune(e->dir, 2);
+    if (checkpoint_save(path, &e->model.ps, opt, &st, err) != 0) {
+        if (e->model.has_hash) remove(occ);
+        return -1;
+    }
+    int count;
+    long long *steps = ckpt_list_steps(e->dir, &count);
+    if (count > 0 && steps[0] == step) {
+        checkpoint_prune(e->dir, 2);
+        occ_file_prune(e->dir);
+    }
+    free(steps);
+    snprintf(out, n, "%s", path);
+    return 0;
+}
+
+/* A failed save: its error, then where the last good checkpoint is. */
+static void save_failed(DnErr *err, const char *last_ckpt) {
+    char msg[sizeof err->msg];
+    snprintf(msg, sizeof msg, "%s", err->msg);
+    if (last_ckpt[0]) dn_fail(err, "%s; the last good checkpoint is %s", msg, last_ckpt);
+    else dn_fail(err, "%s; no checkpoint was written", msg);
+}
+
+/* One `train` per run folder: a second one would interleave checkpoints. The
+ * lock goes with the process (flock), so a killed run leaves nothing to clean. */
+static int lock_dir(const char *dir, int *fd, DnErr *err) {
+    char path[2600];
+    snprintf(path, sizeof path, "%s/train.lock", dir);
+    *fd = open(path, O_RDWR | O_CREAT, 0644);
+    if (*fd < 0) return dn_fail(err, "%s: cannot write in the output folder (%s)", path, strerror(errno));
+    if (flock(*fd, LOCK_EX | LOCK_NB) != 0) {
+        close(*fd);
+        *fd = -1;
+        return dn_fail(err, "%s: another deblur-nerf train is running in %s", path, dir);
+    }
     return 0;
 }
 
@@ -81,6 +131,61 @@ static int write_config(const Experiment *e, const Config *c, DnErr *err) {
     return 0;
 }
 
+/* A run killed after its last checkpoint logged iterations it will redo: drop
+ * the rows past the resume point (first column) so the curves have no
+ * duplicates. Best effort, through a temporary file. */
+static void drop_log_rows_after(const char *path, long long start) {
+    FILE *in = fopen(path, "r");
+    if (!in) return;
+    char tmp[2700], line[512];
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    FILE *out = fopen(tmp, "w");
+    if (!out) {
+        fclose(in);
+        return;
+    }
+    int first = 1, dropped = 0;
+    while (fgets(line, sizeof line, in)) {
+        if (!first && strtoll(line, NULL, 10) > start) {
+            dropped = 1;
+            continue;
+        }
+        first = 0;
+        fputs(line, out);
+    }
+    fclose(in);
+    int bad = ferror(out);
+    if (fclose(out) != 0 || bad || !dropped || rename(tmp, path) != 0) remove(tmp);
+}
+
+/* HEALTH_MAX_BAD_STEPS non-finite steps in a row: put the last good checkpoint
+ * (parameters, Adam, grid) back in memory, write nothing more, and say where
+ * it went wrong. The run's files on disk are those of that checkpoint. */
+static void stop_numerical(Experiment *e, Adam *opt, const char *last_ckpt, long long iter, int n_bad,
+                           const char *what, DnErr *err) {
+    char restored[2800];
+    if (last_ckpt[0]) {
+        CkptState st;
+        DnErr le;
+        int ok = checkpoint_load(last_ckpt, &e->model.ps, opt, &st, &le) == 0;
+        if (ok && e->model.has_hash) {
+            char occ[2600];
+            occ_file_path(e->dir, st.step, occ, sizeof occ);
+            if (access(occ, F_OK) == 0) ok = occ_file_load(occ, &e->model.occ, st.step, &le) == 0;
+        }
+        if (ok)
+            snprintf(restored, sizeof restored, "restored %s (iteration %lld)", last_ckpt, (long long)st.step);
+        else
+            snprintf(restored, sizeof restored, "could not restore %s: %s", last_ckpt, le.msg);
+    } else {
+        snprintf(restored, sizeof restored, "no checkpoint to restore yet");
+    }
+    dn_fail(err,
+            "%s: iteration %lld: %d consecutive steps with non-finite values (last: %s); %s; stopped (lower lrate, "
+            "or change the seed, before resuming)",
+            e->dir, iter, n_bad, what, restored);
+}
+
 int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     if (c->threads > 0) omp_set_num_threads(c->threads); /* config key threads; 0 = OpenMP's default */
     Experiment e;
@@ -88,64 +193,107 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     const Scene *s = &e.scene;
     Model *m = &e.model;
     const uint64_t seed = (uint64_t)c->seed;
-    if (make_dirs(e.dir, err) != 0) {
-        experiment_close(&e);
-        return 2;
+    /* everything freed at `done` starts empty, so any failure can go there */
+    int rc = 0, lockfd = -1, signals_on = 0;
+    Adam opt;
+    memset(&opt, 0, sizeof opt);
+    StepWork w;
+    memset(&w, 0, sizeof w);
+    PixelPool pool = {0, NULL, NULL};
+    int *img = NULL;
+    real *px = NULL, *py = NULL, *tg = NULL;
+    FILE *quality = NULL, *tlog = NULL;
+    char last_ckpt[2600] = ""; /* the newest checkpoint known good: loaded or written by this run */
+    if (make_dirs(e.dir, err) != 0 || lock_dir(e.dir, &lockfd, err) != 0) {
+        rc = 2;
+        goto done;
     }
 
-    Adam opt;
+    /* Memory: refuse a run that cannot fit before its large buffers exist. */
+    const int B = c->N_rand;
+    const int netchunk = c->netchunk > 0 ? c->netchunk : 65536;
+    MemEstimate me;
+    mem_estimate_train(m, s, B, netchunk, omp_get_max_threads(), &me);
+    const double avail = mem_available_bytes();
+    if (avail >= 0 && me.total > avail) {
+        dn_fail(err,
+                "%s: training needs about %.1f GiB (step work %.1f, images %.1f, parameters + Adam %.1f), the machine "
+                "has %.1f GiB available; lower N_rand (%d) or netchunk (%d)",
+                c->config[0] ? c->config : "config", me.total / GIB, me.step / GIB, me.images / GIB, me.params / GIB,
+                avail / GIB, B, netchunk);
+        rc = 2;
+        goto done;
+    }
+    NanInject inj;
+    if (health_inject_from_env(&inj, &m->ps, err) != 0) {
+        rc = 2;
+        goto done;
+    }
+
     if (adam_init(&opt, m->ps.total) != 0) {
         dn_fail(err, "out of memory for the optimiser");
-        experiment_close(&e);
-        return 1;
+        rc = 1;
+        goto done;
     }
     long long start = 0;
     uint64_t epoch = 0;
     long long ibatch = 0;
-    char ck[2600];
     int resumed = 0;
-    if (!c->no_reload && checkpoint_latest(e.dir, ck, sizeof ck) == 0) {
+    if (!c->no_reload) {
         CkptState st;
-        if (checkpoint_load(ck, &m->ps, &opt, &st, err) != 0) {
-            experiment_close(&e);
-            adam_free(&opt);
-            return 2;
+        int occ_missing = 0;
+        int r = resume_newest_intact(e.dir, &m->ps, &opt, &st, m->has_hash ? &m->occ : NULL, &occ_missing, last_ckpt,
+                                     sizeof last_ckpt, err);
+        if (r < 0) {
+            rc = 2;
+            goto done;
         }
-        start = st.step;
-        epoch = st.epoch;
-        ibatch = (long long)st.batch_pos;
-        resumed = 1;
-        printf("Resuming from %s (iteration %lld)\n", ck, start);
-        if (start >= c->occ_warmup) model_rebuild_occupancy(m, seed, start);
-    } else {
-        model_init_params(m, seed);
+        if (r == 1) {
+            start = st.step;
+            epoch = st.epoch;
+            ibatch = (long long)st.batch_pos;
+            resumed = 1;
+            printf("Resuming from %s (iteration %lld)\n", last_ckpt, start);
+            if (occ_missing && start >= c->occ_warmup) {
+                /* checkpoints of older builds: a grid from the densities, close but not the run's own */
+                printf("Note: no occupancy grid beside %s: rebuilt from the densities (the resumed run will not be "
+                       "bit-identical to an uninterrupted one)\n",
+                       last_ckpt);
+                model_rebuild_occupancy(m, seed, start);
+            }
+        }
     }
+    if (!resumed) model_init_params(m, seed);
     /* Written only once the checkpoint (if any) matched: a resume that fails
      * on other model settings must not leave a config.txt that no longer
      * describes the checkpoints beside it. */
     if (write_config(&e, c, err) != 0) {
-        experiment_close(&e);
-        adam_free(&opt);
-        return 2;
+        rc = 2;
+        goto done;
     }
 
-    PixelPool pool;
     const long long HW = (long long)s->H * s->W;
     pool.n = HW * s->n_train;
-    pool.idx = malloc(sizeof(long long) * pool.n);
-    pool.base = malloc(sizeof(long long) * pool.n);
+    pool.idx = malloc(sizeof(long long) * (pool.n ? pool.n : 1));
+    pool.base = malloc(sizeof(long long) * (pool.n ? pool.n : 1));
+    img = malloc(sizeof(int) * B);
+    px = malloc(sizeof(real) * B);
+    py = malloc(sizeof(real) * B);
+    tg = malloc(sizeof(real) * 3 * (size_t)B);
+    if (!pool.idx || !pool.base || !img || !px || !py || !tg) {
+        dn_fail(err, "out of memory for the pixel pool (%lld pixels) and a batch of %d rays", pool.n, B);
+        rc = 1;
+        goto done;
+    }
     for (int t = 0; t < s->n_train; t++)
         for (long long p = 0; p < HW; p++) pool.base[t * HW + p] = (long long)s->i_train[t] * HW + p;
     pool_shuffle(&pool, seed, epoch);
 
-    const int B = c->N_rand;
-    StepWork w;
-    if (step_work_alloc(&w, m, B, c->netchunk > 0 ? c->netchunk : 65536) != 0) {
-        dn_fail(err, "out of memory for a batch of %d rays", B);
-        return 1;
+    if (step_work_alloc(&w, m, B, netchunk) != 0) {
+        dn_fail(err, "out of memory for a batch of %d rays (netchunk %d)", B, netchunk);
+        rc = 1;
+        goto done;
     }
-    int *img = malloc(sizeof(int) * B);
-    real *px = malloc(sizeof(real) * B), *py = malloc(sizeof(real) * B), *tg = malloc(sizeof(real) * 3 * B);
     Cameras cam = experiment_cameras(&e);
     const int tty = isatty(STDOUT_FILENO) && !o->quiet;
     int bar_shown = 0; /* the progress bar is the current line: end it before other output */
@@ -156,16 +304,19 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
                  c->hash_log2_size, c->march_step);
     else
         snprintf(net, sizeof net, "mlp backbone (%d+%d samples, W %d)", c->N_samples, c->N_importance, c->netwidth);
-    printf("Training %s: %d views (%d train, %d test), %dx%d, focal %.2f; %s, %s, N_rand %d; %lld iterations%s\n",
+    char memtxt[96];
+    if (avail >= 0)
+        snprintf(memtxt, sizeof memtxt, "memory about %.2f GiB (%.1f GiB available)", me.total / GIB, avail / GIB);
+    else
+        snprintf(memtxt, sizeof memtxt, "memory about %.2f GiB", me.total / GIB);
+    printf("Training %s: %d views (%d train, %d test), %dx%d, focal %.2f; %s, %s, N_rand %d; %lld iterations%s; %s\n",
            c->expname, s->n, s->n_train, s->n_test, s->W, s->H, s->focal, m->has_dsk ? "DSK" : "no kernel", net, B,
-           (long long)c->N_iters, resumed ? " (resumed)" : "");
+           (long long)c->N_iters, resumed ? " (resumed)" : "", memtxt);
     fflush(stdout);
 
     const double t_start = now_s();
     double ema_dt = 0, ema_sps = 0, train_time = 0; /* seconds spent in steps only (not in evaluation or saving) */
     double next_eval = o->eval_minutes > 0 ? 60.0 * o->eval_minutes : INFINITY;
-    FILE *quality = NULL, *tlog = NULL;
-    int rc = 0;
     if (o->eval_minutes > 0) {
         char qpath[2600];
         snprintf(qpath, sizeof qpath, "%s/quality.csv", e.dir);
@@ -182,6 +333,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         char lpath[2600];
         snprintf(lpath, sizeof lpath, "%s/train_log.csv", e.dir);
         int fresh = !resumed || access(lpath, F_OK) != 0;
+        if (!fresh) drop_log_rows_after(lpath, start);
         tlog = fopen(lpath, fresh ? "w" : "a");
         if (!tlog) {
             dn_fail(err, "%s: cannot write", lpath);
@@ -193,6 +345,10 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     const int log_every = c->i_print > 0 ? c->i_print : 10;
     long long it;
     StepStats st = {0};
+    int n_bad = 0, interrupted = 0; /* n_bad: consecutive skipped steps */
+    char bad_what[160] = "";
+    train_signals_install();
+    signals_on = 1;
     for (it = start; it < c->N_iters; it++) {
         /* published: iter_data = pool[i_batch : i_batch + N_rand]; reshuffle after an epoch */
         int nb = (int)((pool.n - ibatch) < B ? (pool.n - ibatch) : B);
@@ -216,13 +372,34 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         double (*clk)(void) = o->cpu_clock ? cpu_s : now_s;
         const double t_step = clk();
         train_step_grad(m, &cam, &pb, it, seed, 1, &w, &st);
-        if (!isfinite(st.loss)) {
-            fprintf(stderr, "%s: iteration %lld: loss is not finite; step skipped\n", e.dir, it + 1);
+        const long long iter = it + 1;
+        health_inject_apply(&inj, &m->ps, iter);
+        /* a step with a NaN/Inf loss or gradient is skipped (no Adam update, no
+         * tick); HEALTH_MAX_BAD_STEPS of them in a row stop the run */
+        int bad_t = isfinite(st.loss) ? health_bad_grad_tensor(&m->ps) : -1;
+        if (!isfinite(st.loss) || bad_t >= 0) {
+            if (bar_shown) {
+                printf("\n");
+                bar_shown = 0;
+            }
+            if (!isfinite(st.loss)) {
+                snprintf(bad_what, sizeof bad_what, "the loss");
+                fprintf(stderr, "%s: iteration %lld: loss is not finite; step skipped\n", e.dir, iter);
+            } else {
+                snprintf(bad_what, sizeof bad_what, "the gradient of %s", m->ps.t[bad_t].name);
+                fprintf(stderr, "%s: iteration %lld: non-finite gradient in %s; step skipped\n", e.dir, iter,
+                        m->ps.t[bad_t].name);
+            }
+            if (++n_bad >= HEALTH_MAX_BAD_STEPS) {
+                rc = 3;
+                stop_numerical(&e, &opt, last_ckpt, iter, n_bad, bad_what, err);
+                break;
+            }
         } else {
+            n_bad = 0;
             model_optimizer_step(m, c, &opt, it);
         }
         model_update_occupancy(m, it, seed);
-        const long long iter = it + 1;
         double dt = clk() - t_step;
         train_time += dt;
         ema_dt = ema_dt == 0 ? dt : 0.9 * ema_dt + 0.1 * dt;
@@ -273,6 +450,23 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
                    (double)st.samples / (st.rays ? st.rays : 1), st.used_kernel ? " DSK" : "");
             fflush(stdout);
         }
+        if (train_signals_pending()) {
+            /* the step is complete: save it, skip evaluation and renders */
+            if (bar_shown) {
+                printf("\n");
+                bar_shown = 0;
+            }
+            if (save_ckpt(&e, &opt, iter, epoch, ibatch, last_ckpt, sizeof last_ckpt, err) != 0) {
+                save_failed(err, last_ckpt);
+                rc = 1;
+                break;
+            }
+            printf("Interrupted at iteration %lld; checkpoint %s; run the same command again to resume.\n", iter,
+                   last_ckpt);
+            fflush(stdout);
+            interrupted = 1;
+            break;
+        }
         int out_of_time = o->time_budget_min > 0 && train_time > 60.0 * o->time_budget_min;
         if (train_time >= next_eval && !out_of_time && iter != c->N_iters) {
             if (bar_shown) {
@@ -291,7 +485,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         }
         int last = iter == c->N_iters || out_of_time;
         if ((c->i_weights > 0 && iter % c->i_weights == 0) || last) {
-            if (save_ckpt(&e, &opt, iter, epoch, ibatch, err) != 0) {
+            if (save_ckpt(&e, &opt, iter, epoch, ibatch, last_ckpt, sizeof last_ckpt, err) != 0) {
+                save_failed(err, last_ckpt);
                 rc = 1;
                 break;
             }
@@ -334,8 +529,10 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         printf("\n");
         bar_shown = 0;
     }
-    printf("Done: %.1f s of training (%.1f s in all).\n", train_time, now_s() - t_start);
+    if (rc == 0 && !interrupted) printf("Done: %.1f s of training (%.1f s in all).\n", train_time, now_s() - t_start);
 done:
+    if (signals_on) train_signals_restore();
+    if (lockfd >= 0) close(lockfd);
     if (quality) fclose(quality);
     if (tlog) fclose(tlog);
     free(img);

@@ -15,7 +15,12 @@ typedef struct {
     int cpu_clock;
 } TrainOptions;
 
-/* Returns 0 on success, 2 for bad input (err says why), 1 for other failures. */
+/* Returns 0 on success (also after SIGINT / SIGTERM: the step in progress is
+ * finished and checkpointed, see signals.h), 2 for bad input or a run that
+ * would not fit in memory (err says why), 3 when HEALTH_MAX_BAD_STEPS steps in
+ * a row had a non-finite loss or gradient (the last checkpoint is left as the
+ * newest; err names the iteration and the tensor), 1 for other failures (e.g.
+ * a checkpoint that cannot be written: err names the last good one). */
 int train_run(const Config *c, const TrainOptions *o, DnErr *err);
 
 #endif

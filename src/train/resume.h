@@ -1,0 +1,31 @@
+/* Picking the checkpoint to resume from: the newest one that is intact. A
+ * truncated or corrupted newest checkpoint (bad magic or checksum) is
+ * reported in one line, renamed to *.corrupt (kept for inspection, and out of
+ * the way of checkpoint_latest / checkpoint_prune) and the previous one is
+ * tried. An intact checkpoint that does not fit the model (other settings) is
+ * an error: nothing is renamed. */
+#ifndef DN_RESUME_H
+#define DN_RESUME_H
+#include <stddef.h>
+#include "../core/err.h"
+#include "../render/occgrid.h"
+#include "adam.h"
+#include "checkpoint.h"
+
+/* 1 if path starts with the checkpoint magic and its FNV-1a checksum (the last
+ * 8 bytes, over all bytes before them) matches; 0 otherwise. */
+int ckpt_file_intact(const char *path);
+
+/* Steps of the ckpt_<N>.bin files of dir, newest first (malloc'ed; *count 0
+ * and NULL when there are none or dir cannot be read). */
+long long *ckpt_list_steps(const char *dir, int *count);
+
+/* Loads the newest intact checkpoint of dir into ps / adam / st, its path into
+ * path. occ (hash backbone; NULL otherwise): also loads dir/ckpt_<N>.occ;
+ * a corrupt .occ makes the pair corrupt; a missing one sets *occ_missing
+ * (the caller rebuilds the grid). Returns 1 if one was loaded, 0 if there is
+ * none (err untouched), -1 with err set (an intact checkpoint that does not load). */
+int resume_newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *st, OccGrid *occ, int *occ_missing,
+                         char *path, size_t n, DnErr *err);
+
+#endif

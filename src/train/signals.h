@@ -1,0 +1,19 @@
+/* SIGINT / SIGTERM during training: the handler only records the signal; the
+ * loop polls it after each step, saves a checkpoint and returns cleanly. */
+#ifndef DN_SIGNALS_H
+#define DN_SIGNALS_H
+
+/* Installs the handlers (SA_RESTART, so interrupted writes resume). A signal
+ * while one is already pending is counted and otherwise ignored, so a second
+ * Ctrl-C during the checkpoint save cannot cut it short; a third one exits at
+ * once with status 130 (a save in progress leaves only a .tmp file behind:
+ * checkpoints are renamed into place when complete). */
+void train_signals_install(void);
+/* Puts back the handlers that were there before train_signals_install. */
+void train_signals_restore(void);
+/* The first signal received since install (SIGINT or SIGTERM), 0 if none. */
+int train_signals_pending(void);
+/* For tests: as if signal sig had arrived. */
+void train_signals_raise(int sig);
+
+#endif

@@ -1,0 +1,88 @@
+# tools/blender/make_blur_scene.py --quick: the scene it renders loads with
+# `deblur-nerf info`, its held-out views are the sharp renders, its blurry views differ.
+# usage: bash cli_blender_tool.sh PATH/TO/deblur-nerf SOURCE_DIR
+# Needs blender (3.4); exit 77 (skipped) without it. Opt-in (DN_SLOW_TESTS=1): Blender's
+# start-up and 22 small renders take well over a minute on 2 shared, busy cores.
+set -u
+BIN=$1
+SRC=$2
+if ! command -v blender >/dev/null 2>&1; then
+    echo "skip: blender is not installed (tools/blender/make_blur_scene.py not tested)"
+    exit 77
+fi
+if [ "${DN_SLOW_TESTS:-0}" != 1 ]; then
+    echo "skip: slow test, set DN_SLOW_TESTS=1 to render tools/blender/make_blur_scene.py --quick"
+    exit 77
+fi
+TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_blender.XXXXXX")
+trap 'rm -rf "$TMP"' EXIT
+FAILS=0
+fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
+ok() { echo "ok   $*"; }
+since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
+
+OUT=$TMP/scene
+t0=$(date +%s.%N)
+blender -b -noaudio --factory-startup --python "$SRC/tools/blender/make_blur_scene.py" -- --out "$OUT" --quick \
+    >"$TMP/blender.out" 2>&1
+rc=$?
+echo "     blender --quick (8 views, 80x60, 8 spp, 22 renders): $(since "$t0") s"
+if [ $rc -ne 0 ]; then
+    fail "make_blur_scene.py --quick: exit status $rc"
+    grep -v '^Fra:' "$TMP/blender.out" | tail -20
+    exit 1
+fi
+for f in motion/poses_bounds.npy defocus/poses_bounds.npy render_meta.json motion/hold=8; do
+    [ -e "$OUT/$f" ] || fail "missing $f"
+done
+for s in motion/images_1 motion/images_2 defocus/images_1 defocus/images_2 sharp_all/images_1 sharp_all/images_2; do
+    n=$(ls "$OUT/$s" 2>/dev/null | grep -c '^[0-9][0-9][0-9]\.png$')
+    [ "$n" -eq 8 ] || fail "$s has $n images, expected 8"
+done
+ls "$TMP" | grep -q partial && fail "a .partial folder was left behind"
+# 8 views x 17 float64 after the 128-byte npy header
+sz=$(wc -c <"$OUT/motion/poses_bounds.npy")
+[ "$sz" -eq $((128 + 8 * 17 * 8)) ] || fail "poses_bounds.npy is $sz bytes, expected $((128 + 8 * 17 * 8))"
+
+# --- the loader reads it -------------------------------------------------------
+"$BIN" info "$OUT/motion" --factor 1 >"$TMP/info1.out" 2>&1 || fail "info --factor 1: exit status $?"
+grep -q 'views      8, 80x60, focal 66.667 px' "$TMP/info1.out" && grep -q 'test views 0  (llffhold 8)' "$TMP/info1.out" ||
+    { fail "info --factor 1: expected 8 views of 80x60, focal 66.667, test view 0:"; cat "$TMP/info1.out"; }
+"$BIN" info "$OUT/motion" >"$TMP/info2.out" 2>&1 || fail "info: exit status $?"
+grep -q 'views      8, 40x30' "$TMP/info2.out" || { fail "info: expected 8 views of 40x30 (images_2):"; cat "$TMP/info2.out"; }
+grep -q '^blur ' "$TMP/info2.out" && grep -Eq '^  7 +007\.png +train +[0-9.]+' "$TMP/info2.out" ||
+    { fail "info: no per-view blur estimate:"; cat "$TMP/info2.out"; }
+ok "info loads motion/ (8 views, 80x60 and 40x30)"
+
+# --- sharp views are the sharp renders, blurry ones differ ----------------------
+# PSNR of each view against sharp_all: view 000 (held out) identical (inf), the
+# others blurred (a few pixels of motion or defocus at 80x60: well under 40 dB).
+for set in motion defocus; do
+    for f in 1 2; do
+        "$BIN" eval "$OUT/sharp_all/images_$f" "$OUT/$set/images_$f" >"$TMP/eval.out" 2>&1 ||
+            { fail "eval $set images_$f: exit status $?"; cat "$TMP/eval.out"; continue; }
+        awk -v set="$set/images_$f" '
+            /^[0-9][0-9][0-9]\.png / {
+                v = $2 + 0; n++
+                if ($1 == "000.png") { if ($2 != "inf" && v < 60) { print "FAIL: " set " 000.png PSNR " $2 " vs sharp_all, expected identical"; bad++ } }
+                else if ($2 == "inf" || v > 40) { print "FAIL: " set " " $1 " PSNR " $2 " vs sharp_all, expected blurred (< 40 dB)"; bad++ }
+                else { s += v; m++ }
+            }
+            END { if (n != 8) { print "FAIL: " set ": " n " eval lines"; bad++ }
+                  if (!bad) printf "ok   %s: view 000 identical to sharp_all, 7 blurry views %.1f dB mean\n", set, s / m
+                  exit bad > 0 }' "$TMP/eval.out" || FAILS=$((FAILS + 1))
+    done
+done
+
+# --- bad input: one line, exit 2, nothing written ---------------------------------
+mkdir -p "$TMP/full" && touch "$TMP/full/x"
+blender -b -noaudio --factory-startup --python "$SRC/tools/blender/make_blur_scene.py" -- --out "$TMP/full" --quick \
+    >"$TMP/bad.out" 2>"$TMP/bad.err"
+rc=$?
+[ $rc -eq 2 ] && grep -q 'make_blur_scene.py: .*full: folder is not empty' "$TMP/bad.err" ||
+    { fail "non-empty --out: exit status $rc (expected 2 and one line):"; cat "$TMP/bad.err"; }
+[ "$(ls "$TMP/full")" = x ] || fail "non-empty --out was modified"
+ok "non-empty --out refused with exit status 2"
+
+[ $FAILS -eq 0 ] && echo "cli_blender_tool: PASS" || echo "cli_blender_tool: $FAILS FAILED"
+[ $FAILS -eq 0 ]

@@ -1,0 +1,134 @@
+#!/usr/bin/env bash
+# `deblur-nerf colmap`: (1) --convert the tiny fixture model (bin and txt) into
+# a scene that `info` loads, --compare-poses, bad input; (2) with colmap
+# installed and the fern photos at hand, the whole pipeline on the 20 fern
+# images at 504x378, its poses against fern's shipped poses_bounds.npy, and a
+# 20-iteration training run on the new scene. (2) takes minutes of CPU, so it
+# runs only with DN_SLOW_TESTS=1. Usage: cli_colmap.sh BIN SRC
+set -u
+BIN=$1
+SRC=$2
+TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_colmap.XXXXXX")
+trap 'rm -rf "$TMP"' EXIT
+export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
+FAILS=0
+fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
+ok() { echo "ok   $*"; }
+since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
+FIX=$SRC/tests/data/colmap_tiny
+png_size() { od -An -tu1 -j16 -N8 "$1" | awk '{printf "%dx%d", $1*16777216+$2*65536+$3*256+$4, $5*16777216+$6*65536+$7*256+$8}'; }
+one_line_err() { [ "$(wc -l <"$1")" -eq 1 ]; }
+
+# --- (1) --convert on the fixture ------------------------------------------------
+"$BIN" colmap --convert "$FIX/sparse_bin" "$TMP/s_bin" --images "$FIX/images" --factor 2 >"$TMP/cb.out" 2>"$TMP/cb.err"
+rc=$?
+if [ $rc -ne 0 ]; then
+    fail "--convert sparse_bin: exit $rc: $(head -c 300 "$TMP/cb.err")"
+else
+    for f in poses_bounds.npy images/a.png images/b.png images/c.png images_2/a.png images_2/c.png; do
+        [ -s "$TMP/s_bin/$f" ] || fail "--convert did not write $f"
+    done
+    cmp -s "$FIX/images/b.png" "$TMP/s_bin/images/b.png" || fail "images/b.png is not a copy of the photo"
+    [ "$(png_size "$TMP/s_bin/images_2/b.png")" = 4x3 ] || fail "images_2/b.png is $(png_size "$TMP/s_bin/images_2/b.png"), expected 4x3"
+    grep -q 'distortion k=0.01 is not used' "$TMP/cb.out" || fail "--convert did not report the SIMPLE_RADIAL k: $(cat "$TMP/cb.out")"
+    ls -A "$TMP" | grep -q '^\.s_bin' && fail "a temporary folder was left beside the scene"
+    "$BIN" info "$TMP/s_bin" >"$TMP/info.out" 2>&1 || fail "info on the converted scene: $(cat "$TMP/info.out")"
+    grep -q 'views      3, 8x6, focal 10.000 px' "$TMP/info.out" || fail "info: expected 3 views of 8x6, focal 10: $(cat "$TMP/info.out")"
+    "$BIN" info "$TMP/s_bin" --factor 2 >"$TMP/info2.out" 2>&1 && grep -q 'views      3, 4x3, focal 5.000 px' "$TMP/info2.out" ||
+        fail "info --factor 2: $(cat "$TMP/info2.out")"
+    [ $FAILS -eq 0 ] && ok "--convert (bin) wrote poses_bounds.npy, images/, images_2/; info loads it (3 views, 8x6, focal 10)"
+fi
+"$BIN" colmap --convert "$FIX/sparse_txt" "$TMP/s_txt" >"$TMP/ct.out" 2>"$TMP/ct.err" ||
+    fail "--convert sparse_txt: $(head -c 300 "$TMP/ct.err")"
+cmp -s "$TMP/s_bin/poses_bounds.npy" "$TMP/s_txt/poses_bounds.npy" && ok "txt and bin models give byte-identical poses_bounds.npy" ||
+    fail "txt and bin poses_bounds.npy differ"
+# into an existing scene folder without --images: only poses_bounds.npy is (re)written
+mkdir -p "$TMP/inplace/images" && cp "$FIX/images/"*.png "$TMP/inplace/images/"
+"$BIN" colmap --convert "$FIX/sparse_txt" "$TMP/inplace" >"$TMP/ip.out" 2>&1 && "$BIN" info "$TMP/inplace" >/dev/null 2>&1 &&
+    ok "--convert into an existing scene folder writes poses_bounds.npy beside its images/" || fail "in-place --convert: $(cat "$TMP/ip.out")"
+
+# --compare-poses: a scene against itself
+"$BIN" colmap --compare-poses "$TMP/s_bin/poses_bounds.npy" "$TMP/s_txt/poses_bounds.npy" >"$TMP/cmp.out" 2>&1
+rc=$?
+[ $rc -eq 0 ] && grep -q 'within tolerance' "$TMP/cmp.out" && ok "--compare-poses of identical poses: within tolerance" ||
+    fail "--compare-poses self: exit $rc: $(cat "$TMP/cmp.out")"
+
+# bad input: one line on stderr, exit 2, nothing written
+expect2() { # expect2 LABEL PATTERN ARGS...
+    local label=$1 pat=$2
+    shift 2
+    "$BIN" colmap "$@" >"$TMP/e.out" 2>"$TMP/e.err"
+    local rc=$?
+    if [ $rc -ne 2 ] || ! one_line_err "$TMP/e.err" || ! grep -q -- "$pat" "$TMP/e.err"; then
+        fail "$label: exit $rc, stderr: $(cat "$TMP/e.err")"
+    else
+        ok "$label: $(cat "$TMP/e.err")"
+    fi
+}
+mkdir -p "$TMP/bad"
+cp -r "$FIX/sparse_bin" "$TMP/bad/trunc"
+head -c 300 "$FIX/sparse_bin/images.bin" >"$TMP/bad/trunc/images.bin"
+expect2 "truncated images.bin" "images.bin: truncated in image record 2" --convert "$TMP/bad/trunc" "$TMP/out1" --images "$FIX/images"
+[ -e "$TMP/out1" ] && fail "a failed --convert left $TMP/out1"
+ls -A "$TMP" | grep -q '^\.out1' && fail "a failed --convert left a temporary folder"
+expect2 "no model" "no COLMAP model" --convert "$FIX/images" "$TMP/out2"
+expect2 "existing scene" "already exists" --convert "$FIX/sparse_bin" "$TMP/s_bin" --images "$FIX/images"
+expect2 "missing photos" "registered image is missing" --convert "$FIX/sparse_bin" "$TMP/out3" --images "$TMP/bad"
+[ -e "$TMP/out3" ] && fail "a failed --convert left $TMP/out3"
+expect2 "bad option" "unknown option" --convert "$FIX/sparse_bin" "$TMP/out4" --bogus 1
+expect2 "bad camera model" "--camera takes" "$FIX/images" "$TMP/out5" --camera OPENCV_FISHEYE
+expect2 "compare different counts" "has 3 poses but" --compare-poses "$TMP/s_bin/poses_bounds.npy" "$SRC/demo/room1_motion/poses_bounds.npy"
+env PATH=/nonexistent "$BIN" colmap "$FIX/images" "$TMP/out6" >"$TMP/e.out" 2>"$TMP/e.err"
+rc=$?
+[ $rc -eq 2 ] && grep -q 'sudo apt-get install colmap' "$TMP/e.err" && one_line_err "$TMP/e.err" &&
+    ok "no colmap on PATH: exit 2, $(cat "$TMP/e.err")" || fail "no colmap on PATH: exit $rc: $(cat "$TMP/e.err")"
+
+if [ $FAILS -ne 0 ]; then
+    echo "cli_colmap: $FAILS failure(s)"
+    exit 1
+fi
+
+# --- (2) the whole pipeline on fern ------------------------------------------------
+FERN=${DN_SHARED_DATA:-$SRC/../shared/data}/fern
+if ! command -v colmap >/dev/null; then
+    echo "cli_colmap: conversion tests passed; skipped the COLMAP pipeline: colmap is not installed"
+    exit 77
+fi
+if [ ! -d "$FERN/images_8" ] || [ ! -f "$FERN/poses_bounds.npy" ]; then
+    echo "cli_colmap: conversion tests passed; skipped the COLMAP pipeline: no fern photos at $FERN/images_8 (set DN_SHARED_DATA)"
+    exit 77
+fi
+if [ "${DN_SLOW_TESTS:-0}" != 1 ]; then
+    echo "cli_colmap: conversion tests passed; skipped the COLMAP pipeline on fern (minutes of CPU): set DN_SLOW_TESTS=1"
+    exit 77
+fi
+t0=$(date +%s.%N)
+"$BIN" colmap "$FERN/images_8" "$TMP/fern" --factor 4 --threads 2 --max_features 2048 >"$TMP/p.out" 2>"$TMP/p.err"
+rc=$?
+echo "     colmap pipeline on 20 fern photos (504x378): $(since "$t0") s"
+sed 's/^/     | /' "$TMP/p.out"
+if [ $rc -ne 0 ]; then
+    fail "pipeline: exit $rc: $(cat "$TMP/p.err")"
+else
+    n=$(ls "$TMP/fern/images" | wc -l)
+    [ "$n" -eq 20 ] || fail "the fern scene has $n images, expected all 20 registered"
+    [ -s "$TMP/fern/colmap.log" ] && [ -d "$TMP/fern/sparse/0" ] || fail "no colmap.log or sparse/0 in the scene"
+    [ "$(png_size "$TMP/fern/images_4/image000.png")" = 126x94 ] || fail "images_4/image000.png is not 126x94"
+    "$BIN" colmap --compare-poses "$TMP/fern/poses_bounds.npy" "$FERN/poses_bounds.npy" >"$TMP/fc.out" 2>&1
+    rc=$?
+    sed 's/^/     | /' "$TMP/fc.out"
+    [ $rc -eq 0 ] && ok "fern: COLMAP's poses agree with the shipped poses_bounds.npy" || fail "fern --compare-poses: exit $rc"
+    t0=$(date +%s.%N)
+    "$BIN" train --config "$SRC/configs/demo_room1_motion.txt" --datadir "$TMP/fern" --factor 4 --basedir "$TMP/logs" --llffhold 100 \
+        --N_iters 20 --N_rand 64 --hash_log2_size 12 --kernel_start_iter 10 --i_print 10 --i_weights 20 --i_testset 1000 \
+        >"$TMP/t.out" 2>"$TMP/t.err"
+    rc=$?
+    echo "     train 20 iterations on the new scene: $(since "$t0") s"
+    [ $rc -eq 0 ] && grep -q '^\[TRAIN\] Iter: 20 ' "$TMP/t.out" && ok "the new scene trains (20 iterations)" ||
+        fail "train on the new scene: exit $rc: $(head -c 400 "$TMP/t.err") $(tail -3 "$TMP/t.out")"
+fi
+if [ $FAILS -ne 0 ]; then
+    echo "cli_colmap: $FAILS failure(s)"
+    exit 1
+fi
+echo "cli_colmap: all passed"
