@@ -50,8 +50,8 @@ static void check_canvas(void) {
     float src[2 * 1 * 3] = {0.2f, 0.4f, 0.6f, 1, 0, 0.5f}, dst[6 * 3 * 3];
     kv_upscale(src, 2, 1, 3, 0.5f, dst);
     CHECK(dst[0] == 0.1f && dst[(2 * 6 + 2) * 3 + 2] == 0.3f && dst[(1 * 6 + 3) * 3] == 0.5f && dst[(2 * 6 + 5) * 3 + 2] == 0.25f);
-    /* dot size grows with the weight; uniform weights give one image pixel (scale) */
-    CHECK(fabs(kv_dot_radius(0.2, 5, 4) - 4) < 1e-12);
+    /* dot size grows with the weight; uniform weights give the scale clamped to 3..6 */
+    CHECK(fabs(kv_dot_radius(0.2, 5, 4) - 4) < 1e-12 && fabs(kv_dot_radius(0.2, 5, 16) - 6) < 1e-12);
     CHECK(kv_dot_radius(0.05, 5, 4) < kv_dot_radius(0.3, 5, 4) && kv_dot_radius(0.3, 5, 4) < kv_dot_radius(1, 5, 4));
     CHECK(kv_default_scale(210) == 5 && kv_default_scale(504) == 2 && kv_default_scale(50) == 8);
 }
@@ -72,7 +72,7 @@ static void check_draw(void) {
     CHECK(c0[0] == 1 && c0[1] < 0.2f && c0[2] < 0.2f); /* point 0 red */
     CHECK(!memcmp(PX(34, 26), c0, sizeof c0));        /* canvas (34, 26) = image (8.5, 6.5) */
     CHECK(!memcmp(PX(44, 12), c1, sizeof c1));        /* canvas (44, 12) = image (11, 3) */
-    /* point 0: radius 4 * (0.25 + 0.75 sqrt(1.8)) = 5.02, outline to 6.52; along the
+    /* point 0: radius 4 * (0.3 + 0.7 sqrt(1.8)) = 4.96, outline to 6.46; along the
      * diagonal away from the lines and the centre cross: pixel (31, 23) (centre 3.5 px
      * away) red, (29, 21) (6.4) the dark outline, (28, 20) (7.8) the dimmed image 0.5 * 0.7 */
     CHECK(!memcmp(PX(31, 23), c0, sizeof c0));

@@ -3,6 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include "../data/blender.h"
 #include "../data/llff.h"
 #include "../eval/blur.h"
 #include "args.h"
@@ -108,6 +109,20 @@ int cmd_info(int argc, char **argv) {
         if (n == 1) c.factor = found;
     }
     Scene s;
+    if (!strcmp(c.dataset_type, "blender") || blender_is_scene(c.datadir)) {
+        BlenderOptions bo = {c.half_res, c.white_bkgd, c.testskip, c.llffhold > 0 ? c.llffhold : 8, 1};
+        if (blender_load(c.datadir, &bo, &s, &err) != 0) {
+            fprintf(stderr, "deblur-nerf info: %s\n", err.msg);
+            return 2;
+        }
+        printf("scene      %s (%s, no NDC)\n", c.datadir, s.format);
+        printf("views      %d, %dx%d, fx %.3f fy %.3f cx %.2f cy %.2f px\n", s.n, s.W, s.H, s.fx, s.fy, s.cx, s.cy);
+        if (s.near >= 0) printf("near/far   %.4f .. %.4f\n", s.near, s.far);
+        printf("test views %d, train %d views\n", s.n_test, s.n_train);
+        int rcb = print_blur(&s);
+        scene_free(&s);
+        return rcb;
+    }
     LlffOptions lo = {c.factor, c.llffhold > 0 ? c.llffhold : 8, c.render_focuspoint_scale, c.render_radius_scale, 1};
     if (llff_load(c.datadir, &lo, &s, &err) != 0) {
         fprintf(stderr, "deblur-nerf info: %s\n", err.msg);

@@ -1,6 +1,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include "../report/report.h"
 #include "../train/train_loop.h"
 #include "args.h"
 #include "commands.h"
@@ -39,6 +40,16 @@ int cmd_train(int argc, char **argv) {
         }
     }
     int rc = train_run(&c, &o, &err);
+    if (rc == 0) {
+        /* the experiment's report.html; a failure here does not fail the training */
+        char dir[2 * CFG_STR + 2];
+        snprintf(dir, sizeof dir, "%s/%s", c.basedir, c.expname);
+        DnErr rerr;
+        if (report_write(dir, &c, NULL, NULL, &rerr) == 0)
+            printf("Report: %s/report.html\n", dir);
+        else
+            fprintf(stderr, "deblur-nerf train: report not written: %s\n", rerr.msg);
+    }
     if (rc != 0) fprintf(stderr, "deblur-nerf train: %s\n", err.msg);
     return rc;
 }

@@ -52,7 +52,9 @@ void kv_upscale(const float *src, int W, int H, int s, float gain, float *dst) {
 
 double kv_dot_radius(double w, int np, int scale) {
     if (!(w > 0)) w = 0;
-    return scale * (0.25 + 0.75 * sqrt(w * np));
+    /* one image pixel at small scales, capped when zoomed in so that points a pixel apart separate */
+    double base = scale < 3 ? 3 : scale > 6 ? 6 : scale;
+    return base * (0.3 + 0.7 * sqrt(w * np));
 }
 
 void kv_point_color(int k, float col[3]) {
@@ -177,6 +179,19 @@ void kernel_draw(const float *img, int W, int H, int scale, int npix, const real
             kv_fill_disc(&c, x, y, r + (scale > 2 ? 1.5 : 1.0), black, 0.8);
             kv_fill_disc(&c, x, y, r, col, 1.0);
         }
+    }
+    /* point 0 (the one the alignment loss ties to the pixel) again as a red ring on top,
+     * so that it stays visible when lighter points sit on it */
+    float red[3];
+    kv_point_color(0, red);
+    for (int i = 0; i < npix && np > 0; i++) {
+        double r = kv_dot_radius(w[i * np], np, scale), x = ux[i * np] * s, y = uy[i * np] * s;
+        double r0 = r + (scale > 2 ? 1.5 : 1.0), t = scale > 4 ? 2.0 : 1.2;
+        for (int yy = (int)floor(y - r0 - t); yy <= (int)ceil(y + r0 + t); yy++)
+            for (int xx = (int)floor(x - r0 - t); xx <= (int)ceil(x + r0 + t); xx++) {
+                double d = hypot(xx + 0.5 - x, yy + 0.5 - y);
+                if (d >= r0 && d <= r0 + t) blend_px(&c, xx, yy, red, 1.0);
+            }
     }
 }
 

@@ -3,8 +3,8 @@
  * Kernel picture: at a grid of pixels of a training view, the DSK's points
  * drawn over the (upscaled, dimmed) blurry training image as filled dots at
  * the positions where their rays cross the image plane (pixel + learned
- * offset q_k, in pixels), radius growing with the point's weight, point 0 red,
- * thin lines from the pixel centre.
+ * offset q_k, in pixels), radius growing with the point's weight, point 0 red
+ * (and ringed in red on top of everything), thin lines from the pixel centre.
  *
  * Multipoints (published render_multipoints): for each point k, the view
  * rendered with ray k of every pixel, tone-mapped, and its weight map; and the
@@ -32,7 +32,8 @@ void kv_line(KvCanvas *c, double x0, double y0, double x1, double y1, const floa
 void kv_upscale(const float *src, int W, int H, int s, float gain, float *dst);
 
 /* Radius (canvas pixels) of the dot of a point of weight w of an np-point
- * kernel at the given scale: area grows with w; uniform weights give one image pixel (scale). */
+ * kernel at the given scale: area grows with w; uniform weights give the scale
+ * (one image pixel) clamped to 3..6. */
 double kv_dot_radius(double w, int np, int scale);
 /* Colour of point k (point 0 red). */
 void kv_point_color(int k, float col[3]);
