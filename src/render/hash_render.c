@@ -14,6 +14,12 @@
  * activations for the backward pass and evaluates them in one batch). */
 #define INFER_SEGMENT 24
 
+/* Opacity of sample k of a ray of `end` samples: in NDC the last one (the far
+ * end) is opaque, the published infinite last interval; otherwise 1 - exp(-sigma dt |d|). */
+static inline real sample_alpha(const RenderSetup *s, int k, int end, real sigma, real dt, real len) {
+    return (s->ndc && k == end - 1) ? (real)1 : (real)(1.0 - exp(-(double)sigma * dt * len));
+}
+
 int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_training) {
     memset(w, 0, sizeof *w);
     HashRenderWork *h = calloc(1, sizeof *h);
@@ -108,7 +114,7 @@ static void forward_segmented(const RenderSetup *s, const real *P, RenderWork *w
             for (int q = h->off[r]; q < h->off[r + 1]; q++) {
                 const int k = cur[r]++;
                 const real t = h->t[(size_t)r * K + k];
-                real alpha = (s->ndc && k == end - 1) ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[q] * dt * len));
+                real alpha = sample_alpha(s, k, end, h->sigma[q], dt, len);
                 real wk = alpha * T;
                 for (int c = 0; c < 3; c++) rgb[c] += wk * h->rgb[3 * (size_t)q + c];
                 w->depth_c[r] += wk * t;
@@ -190,7 +196,7 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
         real T = 1, acc = 0, rgb[3] = {0, 0, 0}, depth = 0;
         int k = h->off[r], end = h->off[r + 1];
         for (; k < end; k++) {
-            real alpha = (s->ndc && k == end - 1) ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[k] * dt * len));
+            real alpha = sample_alpha(s, k, end, h->sigma[k], dt, len);
             real wk = alpha * T;
             for (int c = 0; c < 3; c++) rgb[c] += wk * h->rgb[3 * (size_t)k + c];
             depth += wk * h->t[k];
@@ -232,13 +238,13 @@ void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWo
         real T = 1;
         for (int k = k0; k < ku; k++) {
             h->dsigma[k] = T;
-            real alpha = (s->ndc && k == end - 1) ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[k] * dt * len));
+            real alpha = sample_alpha(s, k, end, h->sigma[k], dt, len);
             T *= 1 - alpha;
         }
         for (int k = ku - 1; k >= k0; k--) {
             real Tk = h->dsigma[k];
             int last = s->ndc && k == end - 1;
-            real alpha = last ? (real)1 : (real)(1.0 - exp(-(double)h->sigma[k] * dt * len));
+            real alpha = sample_alpha(s, k, end, h->sigma[k], dt, len);
             const real *ck = h->rgb + 3 * (size_t)k;
             real da = 0;
             for (int c = 0; c < 3; c++) {
