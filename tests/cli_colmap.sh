@@ -11,9 +11,7 @@ SRC=$2
 TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_colmap.XXXXXX")
 trap 'rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
-FAILS=0
-fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
-ok() { echo "ok   $*"; }
+. "$SRC/tests/lib/cli_common.sh"
 since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
 FIX=$SRC/tests/data/colmap_tiny
 png_size() { od -An -tu1 -j16 -N8 "$1" | awk '{printf "%dx%d", $1*16777216+$2*65536+$3*256+$4, $5*16777216+$6*65536+$7*256+$8}'; }
@@ -127,8 +125,4 @@ else
     [ $rc -eq 0 ] && grep -q '^\[TRAIN\] Iter: 20 ' "$TMP/t.out" && ok "the new scene trains (20 iterations)" ||
         fail "train on the new scene: exit $rc: $(head -c 400 "$TMP/t.err") $(tail -3 "$TMP/t.out")"
 fi
-if [ $FAILS -ne 0 ]; then
-    echo "cli_colmap: $FAILS failure(s)"
-    exit 1
-fi
-echo "cli_colmap: all passed"
+cli_finish

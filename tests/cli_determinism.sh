@@ -12,9 +12,7 @@ unset OMP_NUM_THREADS OPENBLAS_NUM_THREADS # the config key `threads` decides
 # threads that sleep instead of spinning at barriers: on a busy machine 2 spinning
 # threads are many times slower (the results do not depend on it)
 export OMP_WAIT_POLICY=PASSIVE
-FAILS=0
-fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
-ok() { echo "ok   $*"; }
+. "$SRC/tests/lib/cli_common.sh"
 
 SCENE=$SRC/demo/room1_motion
 HASH="--config $SRC/configs/demo_room1_motion.txt --N_rand 64 --hash_log2_size 12 --hash_levels 8 --march_step 0.015625
@@ -42,8 +40,4 @@ for bb in hash mlp; do
         echo "     $bb backbone: --threads 1 and 2 differ (expected: per-thread partial sums)"
 done
 
-if [ $FAILS -ne 0 ]; then
-    echo "cli_determinism: $FAILS failure(s)"
-    exit 1
-fi
-echo "cli_determinism: all passed"
+cli_finish

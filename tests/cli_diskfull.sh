@@ -12,17 +12,9 @@ TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_diskfull.XXXXXX")
 MNT=
 trap '[ -n "$MNT" ] && umount "$MNT" 2>/dev/null; chmod -R u+w "$TMP" 2>/dev/null; rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
-FAILS=0
-fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
-ok() { echo "ok   $*"; }
+. "$SRC/tests/lib/cli_common.sh"
 
-CFG=$SRC/configs/demo_room1_motion_mlp.txt
-SCENE=$SRC/demo/room1_motion
-E=demo_room1_motion_mlp
-TINY="--N_rand 32 --N_samples 4 --N_importance 4 --netdepth 2 --netdepth_fine 2 --netwidth 16 --netwidth_fine 16
-      --kernel_num_hidden 1 --kernel_num_wide 16 --kernel_start_iter 2 --llffhold 100 --i_print 1 --i_weights 10
-      --i_testset 100000"
-args() { echo --config "$CFG" --datadir "$SCENE" --basedir "$1" $TINY; }
+tiny_mlp 10
 one_line() { [ "$(wc -l <"$1")" -eq 1 ]; }
 
 # --- a basedir that cannot be created (its parent is a file) -----------------
@@ -114,8 +106,4 @@ DN_MEM_AVAILABLE_MIB=1 "$BIN" train $(args "$TMP/mem") --N_iters 2 >/dev/null 2>
 rc=$?
 [ $rc -eq 2 ] && grep -q '0.0 GiB available' "$TMP/mem1.err" || fail "1 MiB available: status $rc: $(cat "$TMP/mem1.err")"
 
-if [ $FAILS -ne 0 ]; then
-    echo "cli_diskfull: $FAILS failure(s)"
-    exit 1
-fi
-echo "cli_diskfull: all passed"
+cli_finish

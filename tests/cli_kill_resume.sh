@@ -14,9 +14,7 @@ PID=
 trap '[ -n "$PID" ] && kill -9 $PID 2>/dev/null; rm -rf "$TMP"' EXIT
 # bit-identity holds for a fixed thread count
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
-FAILS=0
-fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
-ok() { echo "ok   $*"; }
+. "$SRC/tests/lib/cli_common.sh"
 
 CFG=$SRC/configs/demo_room1_motion.txt
 SCENE=$SRC/demo/room1_motion
@@ -121,8 +119,20 @@ mkdir -p "$TMP/ob" && mv "$TMP/occbad" "$TMP/ob/$E" && rm -rf "$TMP/ob/$E"/tests
 grep -q 'Resuming from .*(iteration 50)' "$TMP/o.out" && cmp -s "$REF/ckpt_000060.bin" "$TMP/ob/$E/ckpt_000060.bin" ||
     fail "corrupt ckpt_000060.occ: expected a resume from 50 reaching the same final checkpoint: $(cat "$TMP/o.err")"
 
-if [ $FAILS -ne 0 ]; then
-    echo "cli_kill_resume: $FAILS failure(s)"
-    exit 1
-fi
-echo "cli_kill_resume: all passed"
+# --- render: the grid saved beside the checkpoint, and the same fallback -----
+# (read-only: a corrupt newest checkpoint is reported and passed over, not renamed)
+R=$TMP/rend
+mkdir -p "$R" && cp -r "$REF" "$R/$E"
+"$BIN" render $(args "$R") --test >"$TMP/r.out" 2>"$TMP/r.err" || fail "render --test: $(head -c 300 "$TMP/r.err")"
+T=$(ls -d "$R/$E"/testset_000060 2>/dev/null)
+[ -n "$T" ] && cmp -s "$T/000.png" "$R/$E/renderonly_test_000060/000.png" ||
+    fail "render --test from ckpt_000060 differs from the run's own test render (grid not the saved one?)"
+head -c $((sz / 2)) "$REF/ckpt_000060.bin" >"$R/$E/ckpt_000060.bin"
+"$BIN" render $(args "$R") --test >"$TMP/r2.out" 2>"$TMP/r2.err"
+rc=$?
+[ $rc -eq 0 ] && grep -q 'ckpt_000060.bin: checksum mismatch.*using the previous checkpoint' "$TMP/r2.err" &&
+    [ -d "$R/$E/renderonly_test_000050" ] && [ -f "$R/$E/ckpt_000060.bin" ] && [ ! -e "$R/$E/ckpt_000060.bin.corrupt" ] ||
+    fail "render past a truncated checkpoint: status $rc, expected ckpt_000050 used and nothing renamed: $(cat "$TMP/r2.err")"
+[ $FAILS -eq 0 ] && ok "render: same pixels as training's test render; truncated newest passed over: $(cat "$TMP/r2.err")"
+
+cli_finish

@@ -11,18 +11,10 @@ TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_nan.XXXXXX")
 trap 'rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 unset DN_INJECT_NAN
-FAILS=0
-fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
-ok() { echo "ok   $*"; }
+. "$SRC/tests/lib/cli_common.sh"
 
-CFG=$SRC/configs/demo_room1_motion_mlp.txt
-SCENE=$SRC/demo/room1_motion
-E=demo_room1_motion_mlp
-TINY="--N_rand 32 --N_samples 4 --N_importance 4 --netdepth 2 --netdepth_fine 2 --netwidth 16 --netwidth_fine 16
-      --kernel_num_hidden 1 --kernel_num_wide 16 --kernel_start_iter 2 --llffhold 100 --i_print 1 --i_weights 10
-      --i_testset 100000"
+tiny_mlp 10
 T=mlp_fine.pts_linears.1.weight
-args() { echo --config "$CFG" --datadir "$SCENE" --basedir "$1" $TINY; }
 
 # --- two poisoned steps: skipped, the run goes on ------------------------------
 DN_INJECT_NAN=12:2:$T "$BIN" train $(args "$TMP/two") --N_iters 20 >"$TMP/two.out" 2>"$TMP/two.err"
@@ -71,8 +63,4 @@ for bad in "x" "3:0" "3:2:no_such_tensor" "0"; do
         fail "DN_INJECT_NAN=$bad: status $rc: $(cat "$TMP/bad.err")"
 done
 
-if [ $FAILS -ne 0 ]; then
-    echo "cli_nan: $FAILS failure(s)"
-    exit 1
-fi
-echo "cli_nan: all passed"
+cli_finish

@@ -10,9 +10,7 @@ SRC=$2
 TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_outputs.XXXXXX")
 trap 'rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
-FAILS=0
-fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
-ok() { echo "ok   $*"; }
+. "$SRC/tests/lib/cli_common.sh"
 png_size() { od -An -tu1 -j16 -N8 "$1" | awk '{printf "%dx%d", $1*16777216+$2*65536+$3*256+$4, $5*16777216+$6*65536+$7*256+$8}'; }
 # colour type byte of the IHDR chunk: 2 RGB, 0 grey
 png_type() { od -An -tu1 -j25 -N1 "$1" | tr -d ' '; }
@@ -122,8 +120,4 @@ else
     [ $FAILS -eq 0 ] && ok "render --path: video.mp4 and video_depth.mp4 (h264, 22x14, 120 frames)"
 fi
 
-if [ $FAILS -ne 0 ]; then
-    echo "cli_outputs: $FAILS failure(s)"
-    exit 1
-fi
-echo "cli_outputs: all passed"
+cli_finish

@@ -6,9 +6,7 @@ SRC=$2
 TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_report.XXXXXX")
 trap 'rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
-FAILS=0
-fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
-ok() { echo "ok   $*"; }
+. "$SRC/tests/lib/cli_common.sh"
 
 EXP=$TMP/logs/demo
 # not trained yet: a missing folder or config.txt is one line and status 2
@@ -73,8 +71,4 @@ diff <(grep -v '<footer>' "$TMP/first.html") <(grep -v '<footer>' "$H") >/dev/nu
     fail "report --config wrote a different page than report EXPDIR"
 [ $FAILS -eq 0 ] && ok "report --config FILE gives the same page"
 
-if [ $FAILS -ne 0 ]; then
-    echo "cli_report: $FAILS failure(s)"
-    exit 1
-fi
-echo "cli_report: all passed"
+cli_finish

@@ -10,9 +10,7 @@ trap 'rm -rf "$TMP"' EXIT
 # Bit-identity holds for a fixed OpenMP thread count (the MLP backward sums
 # per-thread partial gradients); one thread is also the fastest on 2 shared cores.
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
-FAILS=0
-fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
-ok() { echo "ok   $*"; }
+. "$SRC/tests/lib/cli_common.sh"
 
 CFG=$SRC/configs/demo_room1_motion_mlp.txt
 SCENE=$SRC/demo/room1_motion
@@ -82,8 +80,4 @@ cmp -s "$TMP/config_9.txt" "$TMP/split/$E/config.txt" || fail "a failed resume r
 [ -e "$TMP/split/$E/ckpt_000012.bin" ] && fail "a failed resume wrote a checkpoint"
 [ $FAILS -eq 0 ] && ok "resume with another netwidth fails cleanly: $(cat "$TMP/bad.err")"
 
-if [ $FAILS -ne 0 ]; then
-    echo "cli_resume: $FAILS failure(s)"
-    exit 1
-fi
-echo "cli_resume: all passed"
+cli_finish

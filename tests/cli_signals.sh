@@ -10,17 +10,9 @@ TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_signals.XXXXXX")
 PID=
 trap '[ -n "$PID" ] && kill -9 $PID 2>/dev/null; rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
-FAILS=0
-fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
-ok() { echo "ok   $*"; }
+. "$SRC/tests/lib/cli_common.sh"
 
-CFG=$SRC/configs/demo_room1_motion_mlp.txt
-SCENE=$SRC/demo/room1_motion
-E=demo_room1_motion_mlp
-TINY="--N_rand 32 --N_samples 4 --N_importance 4 --netdepth 2 --netdepth_fine 2 --netwidth 16 --netwidth_fine 16
-      --kernel_num_hidden 1 --kernel_num_wide 16 --kernel_start_iter 2 --llffhold 100 --i_print 1 --i_weights 100000
-      --i_testset 100000"
-args() { echo --config "$CFG" --datadir "$SCENE" --basedir "$1" $TINY; }
+tiny_mlp 100000
 
 # start a long run, wait for iteration $2, send the signals ($3...), wait for it
 signal_run() {
@@ -106,8 +98,4 @@ else
     fail "three SIGINTs: exit status $rc, expected 130 or 0"
 fi
 
-if [ $FAILS -ne 0 ]; then
-    echo "cli_signals: $FAILS failure(s)"
-    exit 1
-fi
-echo "cli_signals: all passed"
+cli_finish

@@ -8,9 +8,7 @@ trap 'rm -rf "$TMP"' EXIT
 # One thread: the outputs depend on the OpenMP thread count, and on 2 shared
 # cores spinning OpenMP barriers are much slower than one thread.
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
-FAILS=0
-fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
-ok() { echo "ok   $*"; }
+. "$SRC/tests/lib/cli_common.sh"
 
 CFG=$SRC/configs/demo_room1_motion_mlp.txt
 SCENE=$SRC/demo/room1_motion
@@ -166,8 +164,4 @@ else
     [ $FAILS -eq 0 ] && ok "eval A A: inf PSNR"
 fi
 
-if [ $FAILS -ne 0 ]; then
-    echo "cli_train: $FAILS failure(s)"
-    exit 1
-fi
-echo "cli_train: all passed"
+cli_finish

@@ -161,5 +161,6 @@ int main(void) {
     adam_free(&opt);
     step_work_free(&w);
     model_free(&m);
+    free(HW), free(K), free(idx), free(rx), free(ry), free(target), free(poses), free(img);
     return tu_finish("test32_train_step");
 }

@@ -298,7 +298,7 @@ static void errors(void) {
         {"transforms_train.json", "[1, 2]", "transforms_train.json: ", "expected a JSON object"},
         {"transforms_test.json", NULL, "transforms_test.json: ", "cannot open"},
         {"transforms_train.json", NULL, "no transforms_train.json or transforms.json", ""},
-        {"train/r_1.png", "", "train/r_1.png: ", "cannot read image"},
+        {"train/r_1.png", "", "train/r_1.png: ", "cannot decode image: not a PNG or JPEG file"},
         {"train/r_1.png", "resize", "r_1.png: image is 2x2 but", "r_0.png is 4x4"},
         {"transforms_test.json", "{\"camera_angle_x\": 0.5, \"frames\": [{\"file_path\": \"./test/r_0\", "
                                  "\"transform_matrix\": [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]}]}",

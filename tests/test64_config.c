@@ -297,6 +297,46 @@ static void round_trip(void) {
     CHECK(a.threads == b.threads);
 }
 
+/* Every string of up to 5 characters over the characters the reader treats
+ * specially: either set refuses it, or write + load gives it back exactly. */
+static void string_round_trip_exhaustive(void) {
+    static const char alpha[] = "a #;'\"\t";
+    const int na = (int)sizeof alpha - 1;
+    int tried = 0, refused = 0, bad = 0;
+    for (int len = 0; len <= 5; len++) {
+        int total = 1;
+        for (int i = 0; i < len; i++) total *= na;
+        for (int code = 0; code < total; code++) {
+            char v[8];
+            for (int i = 0, x = code; i < len; i++, x /= na) v[i] = alpha[x % na];
+            v[len] = 0;
+            Config a, b;
+            config_defaults(&a);
+            config_defaults(&b);
+            DnErr err;
+            tried++;
+            if (config_set(&a, "expname", v, "t", NULL, &err) != 0) {
+                refused++;
+                continue;
+            }
+            FILE *f = fopen("cfgtest_str.txt", "w");
+            config_write(&a, f);
+            fclose(f);
+            if (config_load_file(&b, "cfgtest_str.txt", NULL, &err) != 0 || strcmp(b.expname, v) != 0) {
+                if (bad++ < 5) fprintf(stderr, "round trip of [%s] gave [%s]\n", v, b.expname);
+            }
+        }
+    }
+    fprintf(stderr, "string round trip: %d values, %d refused\n", tried, refused);
+    CHECK(bad == 0);
+    /* Refusals are rare (both quote kinds needed) and never for plain text. */
+    CHECK(refused * 50 < tried);
+    Config c;
+    config_defaults(&c);
+    DnErr err;
+    CHECK(config_set(&c, "expname", "a\nb", "t", NULL, &err) != 0 && strstr(err.msg, "expname"));
+}
+
 int main(void) {
     published();
     blurball();
@@ -305,5 +345,6 @@ int main(void) {
     errors();
     validation();
     round_trip();
+    string_round_trip_exhaustive();
     return tu_finish("test64_config");
 }

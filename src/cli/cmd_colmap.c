@@ -16,7 +16,6 @@
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
-#include <stb_image.h>
 #include "../core/err.h"
 #include "../data/colmap_to_llff.h"
 #include "../io/colmap_model.h"
@@ -321,9 +320,13 @@ static int write_images(const char *src_dir, const LlffPoses *lp, int factor, co
     }
     for (int i = 0; i < n; i++) {
         snprintf(sp, sizeof sp, "%s/%s", src_dir, lp->names[i]);
-        int w, h, comp;
-        if (!stbi_info(sp, &w, &h, &comp)) {
-            dn_fail(err, "%s: %s", sp, exists(sp) ? "cannot decode image" : "registered image is missing");
+        int w, h;
+        if (!exists(sp)) {
+            dn_fail(err, "%s: registered image is missing", sp);
+            rc = -2;
+            goto done;
+        }
+        if (image_info(sp, &w, &h, err) != 0) {
             rc = -2;
             goto done;
         }

@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "../train/checkpoint.h"
+#include "../train/resume.h"
 #include "../train/experiment.h"
 #include "../train/kernel_viz.h"
 #include "../train/optim.h"
@@ -123,18 +124,19 @@ int cmd_render(int argc, char **argv) {
         return 2;
     }
     char ck[2600];
-    if (checkpoint_latest(e.dir, ck, sizeof ck) != 0) {
-        fprintf(stderr, "deblur-nerf render: %s: no checkpoint (train first)\n", e.dir);
-        experiment_close(&e);
-        return 2;
-    }
     CkptState st;
-    if (checkpoint_load(ck, &e.model.ps, NULL, &st, &err) != 0) {
-        fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
+    int occ_missing = 0;
+    OccGrid *occ = e.model.has_hash ? &e.model.occ : NULL;
+    int got = load_newest_intact(e.dir, &e.model.ps, &st, occ, &occ_missing, ck, sizeof ck, &err);
+    if (got <= 0) {
+        if (got == 0) fprintf(stderr, "deblur-nerf render: %s: no intact checkpoint (train first)\n", e.dir);
+        else fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
         experiment_close(&e);
         return 2;
     }
-    if (st.step >= c.occ_warmup) model_rebuild_occupancy(&e.model, (uint64_t)c.seed, st.step);
+    /* The grid training saved beside the checkpoint; rebuilt from the densities
+     * only for checkpoints written before .occ files existed. */
+    if (occ && occ_missing && st.step >= c.occ_warmup) model_rebuild_occupancy(&e.model, (uint64_t)c.seed, st.step);
     char dir[2700];
     int rc = 0;
     if (kernels) {

@@ -9,7 +9,7 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <cJSON.h>
-#include <stb_image.h>
+#include "../io/image.h"
 
 #define BL_PI 3.14159265358979323846
 
@@ -279,11 +279,11 @@ static void area_resize(const float *in, int W, int H, double *out, int W2, int 
 /* Decodes one image into dst (H2 x W2 x 3), compositing as NeRF's run_nerf. */
 static int load_frame_image(const char *path, int W, int H, int W2, int H2, const BlenderOptions *opt, float *dst,
                             DnErr *err) {
-    int w, h, n;
-    unsigned char *px = stbi_load(path, &w, &h, &n, 4); /* no alpha: a = 1 */
-    if (!px) return dn_fail(err, "%s: cannot decode image: %s", path, stbi_failure_reason());
+    int w, h;
+    unsigned char *px; /* no alpha: a = 1 */
+    if (image_load_rgba8(path, &px, &w, &h, err) != 0) return -1;
     if (w != W || h != H) {
-        stbi_image_free(px);
+        image_free_rgba8(px);
         return dn_fail(err, "%s: image changed size while loading", path);
     }
     const size_t np = (size_t)W * H;
@@ -296,7 +296,7 @@ static int load_frame_image(const char *path, int W, int H, int W2, int H2, cons
                 dst[3 * i + k] = opt->white_bkgd ? c * a + (1.0f - a) : c;
             }
         }
-        stbi_image_free(px);
+        image_free_rgba8(px);
         return 0;
     }
     float *rgba = malloc(np * 4 * sizeof *rgba);
@@ -304,11 +304,11 @@ static int load_frame_image(const char *path, int W, int H, int W2, int H2, cons
     if (!rgba || !half) {
         free(rgba);
         free(half);
-        stbi_image_free(px);
+        image_free_rgba8(px);
         return dn_fail(err, "%s: out of memory", path);
     }
     for (size_t i = 0; i < np * 4; i++) rgba[i] = (float)(px[i] / 255.0);
-    stbi_image_free(px);
+    image_free_rgba8(px);
     /* NeRF resizes the RGBA image (into float64) and composites afterwards */
     area_resize(rgba, W, H, half, W2, H2);
     for (size_t i = 0; i < (size_t)W2 * H2; i++) {
@@ -357,11 +357,8 @@ int blender_load(const char *datadir, const BlenderOptions *opt, Scene *s, DnErr
     /* Sizes from the headers: every image must match the first. */
     int W = 0, H = 0;
     for (int i = 0; i < fs.n; i++) {
-        int w, h, c;
-        if (!stbi_info(fs.f[i].path, &w, &h, &c)) {
-            dn_fail(err, "%s: cannot read image: %s", fs.f[i].path, stbi_failure_reason());
-            goto done;
-        }
+        int w, h;
+        if (image_info(fs.f[i].path, &w, &h, err) != 0) goto done;
         if (i == 0) {
             W = w;
             H = h;

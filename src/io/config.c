@@ -243,6 +243,8 @@ static int in_choices(const char *const *ch, const char *s) {
 }
 
 /* Sets k from text. Returns 0, or -1 with the error in err. */
+static int str_written_form(const char *v, char *out, size_t cap);
+
 static int set_key(Config *c, const Key *k, const char *value, const char *where, FILE *notes, DnErr *err) {
     char *base = (char *)c;
     long long ll = 0;
@@ -278,6 +280,14 @@ static int set_key(Config *c, const Key *k, const char *value, const char *where
         }
         if (strlen(value) >= CFG_STR)
             return dn_fail(err, "%s: value for %s is too long (at most %d characters)", where, k->key, CFG_STR - 1);
+        {
+            char form[CFG_STR + 8];
+            if (str_written_form(value, form, sizeof form) != 0)
+                return dn_fail(err,
+                               "%s: value for %s cannot be written back to a config file (a control character, "
+                               "or both quote kinds before a comment)",
+                               where, k->key);
+        }
         if (k->off >= 0) strcpy(base + k->off, value);
         break;
     }
@@ -523,13 +533,33 @@ int config_validate(const Config *c, DnErr *err) {
 
 /* ---- writing ---- */
 
+/* The written form of a string value: bare, "..." or '...', whichever the
+ * reader gives back unchanged (checked by parsing it as load does). Returns 0
+ * and fills out, or -1 when no form reads back (e.g. a newline in the value). */
+static int str_written_form(const char *v, char *out, size_t cap) {
+    static const char *const fmt[] = {"%s", "\"%s\"", "'%s'"};
+    for (const char *p = v; *p; p++)
+        if ((unsigned char)*p < 32 && *p != '\t') return -1;
+    for (int i = 0; i < 3; i++) {
+        char line[CFG_STR + 16];
+        int n = snprintf(out, cap, fmt[i], v);
+        if (n < 0 || (size_t)n >= cap) return -1;
+        snprintf(line, sizeof line, "k = %s", out);
+        /* load_file strips each line first */
+        char *s = line, *e = s + strlen(s);
+        while (e > s && is_ws(e[-1])) *--e = 0;
+        char *key, *value;
+        int bare;
+        if (split_line(s, &key, &value, &bare) == 0 && !bare && strcmp(value, v) == 0) return 0;
+    }
+    return -1;
+}
+
 static void write_str(FILE *f, const char *key, const char *v) {
-    /* Quote when the reader would otherwise cut or strip the value. */
-    int quote = v[0] == '\'' || v[0] == '"' || (v[0] && (is_ws(v[0]) || is_ws(v[strlen(v) - 1])));
-    for (const char *p = v; *p && !quote; p++)
-        if ((*p == '#' || *p == ';') && p > v && is_ws(p[-1])) quote = 1;
-    if (quote) fprintf(f, "%s = %c%s%c\n", key, strchr(v, '"') ? '\'' : '"', v, strchr(v, '"') ? '\'' : '"');
-    else fprintf(f, "%s = %s\n", key, v);
+    char buf[CFG_STR + 8];
+    /* set_key refuses values with no written form, so this always succeeds */
+    if (str_written_form(v, buf, sizeof buf) != 0) snprintf(buf, sizeof buf, "%s", v);
+    fprintf(f, "%s = %s\n", key, buf);
 }
 
 static void write_double(FILE *f, const char *key, double v) {

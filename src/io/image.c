@@ -86,10 +86,12 @@ static int read_all(const char *path, unsigned char **buf, size_t *size, DnErr *
     return 0;
 }
 
-int image_load(const char *path, int white_bkgd, float **rgb, int *W, int *H, DnErr *err) {
-    *rgb = NULL;
-    unsigned char *file;
-    size_t fsize;
+/* Reads and checks a file: PNG or JPEG, a sane JPEG, a supported size. With
+ * px, decodes it too (req_comp as stbi_load; 0: the file's channels). */
+static int guarded_open(const char *path, int req_comp, unsigned char **px, int *W, int *H, int *N, DnErr *err) {
+    unsigned char *file = NULL;
+    size_t fsize = 0;
+    if (px) *px = NULL;
     if (read_all(path, &file, &fsize, err) != 0) return -1;
     /* PNG and JPEG only: the other stb decoders are not needed for the datasets
      * and have had more bugs (HDR, PNM, PSD, PIC, GIF, TGA, BMP). */
@@ -105,9 +107,45 @@ int image_load(const char *path, int white_bkgd, float **rgb, int *W, int *H, Dn
         return dn_fail(err, "%s: image of %dx%d pixels is larger than supported (%ld pixels)", path, w, h,
                        (long)DN_IMAGE_MAX_PIXELS);
     }
-    unsigned char *px = why ? NULL : stbi_load_from_memory(file, (int)fsize, &w, &h, &n, 0);
+    if (why) {
+        free(file);
+        return dn_fail(err, "%s: cannot decode image: %s", path, why);
+    }
+    if (!px) {
+        free(file);
+        *W = w, *H = h, *N = n;
+        return 0;
+    }
+    int w2, h2;
+    *px = stbi_load_from_memory(file, (int)fsize, &w2, &h2, &n, req_comp);
     free(file);
-    if (!px) return dn_fail(err, "%s: cannot decode image: %s", path, why ? why : stbi_failure_reason());
+    if (!*px) return dn_fail(err, "%s: cannot decode image: %s", path, stbi_failure_reason());
+    if (w2 != w || h2 != h) { /* the header and the decoder disagree: trust neither */
+        stbi_image_free(*px);
+        *px = NULL;
+        return dn_fail(err, "%s: cannot decode image: inconsistent size", path);
+    }
+    *W = w, *H = h, *N = n;
+    return 0;
+}
+
+int image_info(const char *path, int *W, int *H, DnErr *err) {
+    int n;
+    return guarded_open(path, 0, NULL, W, H, &n, err);
+}
+
+int image_load_rgba8(const char *path, unsigned char **px, int *W, int *H, DnErr *err) {
+    int n;
+    return guarded_open(path, 4, px, W, H, &n, err);
+}
+
+void image_free_rgba8(unsigned char *px) { stbi_image_free(px); }
+
+int image_load(const char *path, int white_bkgd, float **rgb, int *W, int *H, DnErr *err) {
+    *rgb = NULL;
+    unsigned char *px;
+    int w, h, n;
+    if (guarded_open(path, 0, &px, &w, &h, &n, err) != 0) return -1;
     if (w <= 0 || h <= 0 || n < 1 || n > 4) {
         stbi_image_free(px);
         return dn_fail(err, "%s: unsupported image layout (%dx%d, %d channels)", path, w, h, n);

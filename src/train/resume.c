@@ -98,8 +98,13 @@ static void set_aside(const char *path, const char *why, const char *occ_path) {
     }
 }
 
-int resume_newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *st, OccGrid *occ, int *occ_missing,
-                         char *path, size_t n, DnErr *err) {
+/* Only reported (read-only users such as render must not rename files). */
+static void pass_over(const char *path, const char *why) {
+    fprintf(stderr, "deblur-nerf: %s: %s; using the previous checkpoint\n", path, why);
+}
+
+static int newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *st, OccGrid *occ, int *occ_missing,
+                         char *path, size_t n, int rename_bad, DnErr *err) {
     int count;
     long long *steps = ckpt_list_steps(dir, &count);
     int rc = 0;
@@ -111,7 +116,8 @@ int resume_newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *s
         /* ckpt_1.bin: not a name this program writes; a directory is no checkpoint */
         if (stat(p, &sb) != 0 || !S_ISREG(sb.st_mode)) continue;
         if (!ckpt_file_intact(p)) {
-            set_aside(p, "checksum mismatch (truncated or corrupted)", NULL);
+            if (rename_bad) set_aside(p, "checksum mismatch (truncated or corrupted)", NULL);
+            else pass_over(p, "checksum mismatch (truncated or corrupted)");
             continue;
         }
         int has_occ = 0;
@@ -120,7 +126,9 @@ int resume_newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *s
             has_occ = access(op, F_OK) == 0;
             DnErr oe;
             if (has_occ && occ_file_load(op, occ, steps[i], &oe) != 0) {
-                set_aside(p, oe.msg, op); /* the pair is one state: fall back to the previous pair */
+                /* the pair is one state: fall back to the previous pair */
+                if (rename_bad) set_aside(p, oe.msg, op);
+                else pass_over(p, oe.msg);
                 continue;
             }
         }
@@ -135,4 +143,14 @@ int resume_newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *s
     }
     free(steps);
     return rc;
+}
+
+int resume_newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *st, OccGrid *occ, int *occ_missing,
+                         char *path, size_t n, DnErr *err) {
+    return newest_intact(dir, ps, adam, st, occ, occ_missing, path, n, 1, err);
+}
+
+int load_newest_intact(const char *dir, ParamSet *ps, CkptState *st, OccGrid *occ, int *occ_missing, char *path,
+                       size_t n, DnErr *err) {
+    return newest_intact(dir, ps, NULL, st, occ, occ_missing, path, n, 0, err);
 }

@@ -1,0 +1,29 @@
+# Shared by the tests/cli_*.sh scripts (sourced after BIN and SRC are set; not
+# itself a test: only tests/cli_*.sh become ctest entries).
+FAILS=0
+fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
+ok() { echo "ok   $*"; }
+
+# Exit status 1 after any fail(), with a count; otherwise "NAME: all passed".
+cli_finish() {
+    local name
+    name=$(basename "$0" .sh)
+    if [ $FAILS -ne 0 ]; then
+        echo "$name: $FAILS failure(s)"
+        exit 1
+    fi
+    echo "$name: all passed"
+}
+
+# The demo scene with a tiny mlp model (a run of tens of iterations takes
+# seconds): sets CFG, SCENE, E and TINY; $1: i_weights. args BASEDIR prints
+# the train/render arguments.
+tiny_mlp() {
+    CFG=$SRC/configs/demo_room1_motion_mlp.txt
+    SCENE=$SRC/demo/room1_motion
+    E=demo_room1_motion_mlp
+    TINY="--N_rand 32 --N_samples 4 --N_importance 4 --netdepth 2 --netdepth_fine 2 --netwidth 16 --netwidth_fine 16
+          --kernel_num_hidden 1 --kernel_num_wide 16 --kernel_start_iter 2 --llffhold 100 --i_print 1 --i_weights $1
+          --i_testset 100000"
+}
+args() { echo --config "$CFG" --datadir "$SCENE" --basedir "$1" $TINY; }
