@@ -38,13 +38,18 @@ defs_of() {
   case $1 in
     src/train/*|src/core/params.c) echo "-DDN_REAL=float" ;;
     src/io/image.c) echo "-DDN_IMAGE_MAX_PIXELS=1048576" ;;  # keeps decode bombs out of the time budget
-    fuzz/stb_impl.c) echo "-Wno-sign-compare" ;;
+    # stb 2.27 computes NULL + 0 and memcpy(NULL, p, 0) for an empty first IDAT chunk
+    # (stb_image.h:5130 and 1663, found by fuzz_image): undefined in C, harmless in practice
+    # (the program links Debian's uninstrumented libstb); those two checks are off for stb's
+    # code only.
+    fuzz/stb_impl.c) echo "-Wno-sign-compare -fno-sanitize=pointer-overflow,nonnull-attribute" ;;
     src/data/*|fuzz/fuzz_blender.c) echo "-I$cjinc" ;;
   esac
 }
 mkdir -p "$out/obj"
 compile() { # source -> prints the object path
-  local s=$1 o="$out/obj/$(echo "$1" | tr / _).o"
+  # the flags are part of the name: changing them rebuilds
+  local s=$1 o="$out/obj/$(echo "$1" | tr / _).$(echo "$cflags $(defs_of "$1")" | cksum | cut -d' ' -f1).o"
   local stale=1 d
   if [ -f "$o" ] && [ -f "$o.d" ]; then
     stale=0

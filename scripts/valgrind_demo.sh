@@ -15,11 +15,15 @@ cmake --build "$dir" -j"${JOBS:-2}" --target deblur-nerf
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/valgrind_demo.XXXXXX")
 trap 'rm -rf "$tmp"' EXIT
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 OPENBLAS_CORETYPE=Haswell DN_NO_REEXEC=1
+# --track-origins=yes (where an uninitialised value came from) doubles the time: add it
+# through VALGRIND_EXTRA when an error needs explaining.
 vg=(valgrind --tool=memcheck --error-exitcode=1 --leak-check=full --errors-for-leak-kinds=definite
-    --show-leak-kinds=definite --track-origins=yes --num-callers=30 -q)
-# Fewer rays and a coarser march than the demo: memcheck runs ~50x slower; the
-# code paths (hash grid, occupancy, DSK, tone mapping, Adam, checkpoint) are the same.
-small=(--N_rand 64 --march_step 0.03 --i_print 1 --i_weights "$iters" --i_testset 1000000 --i_video 1000000)
+    --show-leak-kinds=definite --num-callers=30 -q ${VALGRIND_EXTRA:-})
+# Fewer rays, a coarser march and one held-out view (llffhold 100: a 210x140 view
+# takes minutes under memcheck) instead of the demo's 5; the code paths (hash grid,
+# occupancy, DSK, tone mapping, Adam, checkpoint, test render) are the same.
+small=(--N_rand 64 --march_step 0.03 --llffhold 100 --i_print 1 --i_weights "$iters" --i_testset 1000000
+       --i_video 1000000)
 t0=$(date +%s)
 echo "valgrind_demo.sh: train $iters iterations"
 "${vg[@]}" "$dir/deblur-nerf" train --config configs/demo_room1_motion.txt --basedir "$tmp/logs" \
@@ -27,6 +31,6 @@ echo "valgrind_demo.sh: train $iters iterations"
 ls "$tmp/logs/demo_room1_motion/" | grep -q '^ckpt_.*\.bin$' || { echo "valgrind_demo.sh: train wrote no checkpoint"; exit 1; }
 echo "valgrind_demo.sh: render --test"
 "${vg[@]}" "$dir/deblur-nerf" render --config configs/demo_room1_motion.txt --basedir "$tmp/logs" --test \
-    --march_step 0.03 > "$tmp/render.out"
+    --march_step 0.03 --llffhold 100 > "$tmp/render.out"
 ls "$tmp/logs/demo_room1_motion/"renderonly_test_*/000.png >/dev/null
 echo "valgrind_demo.sh: no memcheck errors, no definite leaks ($(( $(date +%s) - t0 )) s)"

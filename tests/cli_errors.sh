@@ -13,6 +13,8 @@ fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
 CFG=$SRC/configs/demo_room1_motion_mlp.txt
 SCENE=$SRC/demo/room1_motion
 OUT=$TMP/out              # basedir: must not exist after any of these runs
+# an 8x8 RGB PNG
+PNG8='\x89\x50\x4e\x47\x0d\x0a\x1a\x0a\x00\x00\x00\x0d\x49\x48\x44\x52\x00\x00\x00\x08\x00\x00\x00\x08\x08\x02\x00\x00\x00\x4b\x6d\x29\xdc\x00\x00\x00\x11\x49\x44\x41\x54\x78\xda\x63\x68\x70\x50\xc0\x8a\x18\x86\x96\x04\x00\xfa\x03\x38\x01\xb7\x01\x44\xe4\x00\x00\x00\x00\x49\x45\x4e\x44\xae\x42\x60\x82'
 TINY="--N_rand 32 --N_samples 4 --N_importance 4 --netdepth 2 --netdepth_fine 2 --netwidth 16 --netwidth_fine 16"
 
 # expect_err NAME REGEX CMD...: status 2, one stderr line matching REGEX, no $OUT.
@@ -79,9 +81,52 @@ echo "not an npy file at all, just text" >"$TMP/truncated/poses_bounds.npy"
 expect_err "not an npy file" "truncated/poses_bounds.npy" \
     "$BIN" train --config "$CFG" --datadir "$TMP/truncated" --basedir "$OUT"
 
+# --- values inside the scene -------------------------------------------------
+# poses_bounds.npy of the demo: a 128-byte header, then (34, 17) float64
+patch8() { printf "$3" | dd of="$1" bs=1 seek=$((128 + 8 * $2)) conv=notrunc 2>/dev/null; }
+fresh() { rm -rf "$TMP/$1" && mkdir -p "$TMP/$1" && cp -r "$SCENE"/images_2 "$SCENE"/poses_bounds.npy "$TMP/$1/"; }
+fresh nanpose && patch8 "$TMP/nanpose/poses_bounds.npy" 20 '\x00\x00\x00\x00\x00\x00\xf8\x7f'
+expect_err "NaN pose" "nanpose/poses_bounds.npy: non-finite value in row 1, column 3" \
+    "$BIN" train --config "$CFG" --datadir "$TMP/nanpose" --basedir "$OUT"
+fresh focal0 && patch8 "$TMP/focal0/poses_bounds.npy" 14 '\x00\x00\x00\x00\x00\x00\x00\x00'
+expect_err "zero focal" "focal0/poses_bounds.npy: focal length of row 0.*positive" \
+    "$BIN" train --config "$CFG" --datadir "$TMP/focal0" --basedir "$OUT"
+fresh negbound && patch8 "$TMP/negbound/poses_bounds.npy" $((17 * 2 + 15)) '\x00\x00\x00\x00\x00\x00\xf0\xbf'
+expect_err "negative near bound" "negbound/poses_bounds.npy: bounds of row 2 must be positive" \
+    "$BIN" train --config "$CFG" --datadir "$TMP/negbound" --basedir "$OUT"
+fresh garbage && echo "not a png" >"$TMP/garbage/images_2/005.png"
+expect_err "corrupt scene image" "garbage/images_2/005.png.*not a PNG or JPEG" \
+    "$BIN" train --config "$CFG" --datadir "$TMP/garbage" --basedir "$OUT"
+fresh tiny8 && printf "$PNG8" >"$TMP/tiny8/images_2/007.png"
+expect_err "image of another size" "tiny8/images_2/007.png: image is 8x8 but" \
+    "$BIN" train --config "$CFG" --datadir "$TMP/tiny8" --basedir "$OUT"
+expect_err "llffhold 0" "llffhold" "$BIN" train --config "$CFG" --datadir "$SCENE" --basedir "$OUT" --llffhold 0
+expect_err "factor -1" "factor" "$BIN" train --config "$CFG" --datadir "$SCENE" --basedir "$OUT" --factor -1
+BL=$SRC/tests/data/blender_tiny
+rm -rf "$TMP/bl" && cp -r "$BL" "$TMP/bl" && printf '{"camera_angle_x": 0.7,\n "frames": [}\n' >"$TMP/bl/transforms_train.json"
+expect_err "blender: broken JSON" "bl/transforms_train.json: invalid JSON at line 2" \
+    "$BIN" train --config "$CFG" --dataset_type blender --datadir "$TMP/bl" --basedir "$OUT"
+rm -rf "$TMP/bl" && cp -r "$BL" "$TMP/bl" && echo "not a png" >"$TMP/bl/train/r_3.png"
+expect_err "blender: corrupt image" "bl/train/r_3.png: cannot decode image" \
+    "$BIN" train --config "$CFG" --dataset_type blender --datadir "$TMP/bl" --basedir "$OUT"
+CT=$SRC/tests/data/colmap_tiny
+rm -rf "$TMP/sp" && cp -r "$CT/sparse_bin" "$TMP/sp" && head -c 30 "$CT/sparse_bin/images.bin" >"$TMP/sp/images.bin"
+OUT=$TMP/colmap_out
+expect_err "colmap: truncated images.bin" "sp/images.bin" "$BIN" colmap --convert "$TMP/sp" "$OUT" --images "$CT/images"
+OUT=$TMP/out
+
 # --- render / eval ---------------------------------------------------------
 expect_err "render without checkpoint" "$OUT/demo_room1_motion.*checkpoint" \
     "$BIN" render --config "$CFG" --datadir "$SCENE" --basedir "$OUT" --test
+mkdir -p "$OUT/demo_room1_motion_mlp" && echo "garbage" >"$OUT/demo_room1_motion_mlp/ckpt_000010.bin"
+cp "$OUT/demo_room1_motion_mlp/ckpt_000010.bin" "$TMP/ck_before"
+timeout 60 "$BIN" render --config "$CFG" --datadir "$SCENE" --basedir "$OUT" --test >"$TMP/stdout" 2>"$TMP/stderr"
+rc=$?
+[ $rc -eq 2 ] && [ "$(wc -l <"$TMP/stderr")" -eq 1 ] && grep -q "no intact checkpoint (.*ckpt_000010.bin: checksum mismatch" "$TMP/stderr" &&
+    cmp -s "$TMP/ck_before" "$OUT/demo_room1_motion_mlp/ckpt_000010.bin" && [ -z "$(ls -d "$OUT/demo_room1_motion_mlp"/renderonly_* 2>/dev/null)" ] &&
+    echo "ok   render with only a corrupt checkpoint: $(cat "$TMP/stderr")" ||
+    fail "render with only a corrupt checkpoint: status $rc: $(cat "$TMP/stderr")"
+rm -rf "$OUT"
 expect_err "render --test --path" "--test.*--path|--path.*--test" \
     "$BIN" render --config "$CFG" --datadir "$SCENE" --basedir "$OUT" --test --path
 mkdir -p "$TMP/three" "$TMP/two"
@@ -92,8 +137,6 @@ expect_err "eval missing dir (B)" "$TMP/nonexistent_dir" "$BIN" eval "$TMP/three
 expect_err "eval image counts" "three.*3.*two.*2" "$BIN" eval "$TMP/three" "$TMP/two"
 mkdir -p "$TMP/empty" "$TMP/small"
 expect_err "eval no images" "$TMP/empty.*no png" "$BIN" eval "$TMP/empty" "$TMP/empty"
-# an 8x8 RGB PNG against 210x140 views
-PNG8='\x89\x50\x4e\x47\x0d\x0a\x1a\x0a\x00\x00\x00\x0d\x49\x48\x44\x52\x00\x00\x00\x08\x00\x00\x00\x08\x08\x02\x00\x00\x00\x4b\x6d\x29\xdc\x00\x00\x00\x11\x49\x44\x41\x54\x78\xda\x63\x68\x70\x50\xc0\x8a\x18\x86\x96\x04\x00\xfa\x03\x38\x01\xb7\x01\x44\xe4\x00\x00\x00\x00\x49\x45\x4e\x44\xae\x42\x60\x82'
 for v in 000 001 002; do printf "$PNG8" >"$TMP/small/$v.png"; done
 expect_err "eval image sizes" "small/000.png.*8x8.*210x140" "$BIN" eval "$TMP/three" "$TMP/small"
 echo "not a png" >"$TMP/small/001.png"

@@ -130,7 +130,7 @@ T=$(ls -d "$R/$E"/testset_000060 2>/dev/null)
 head -c $((sz / 2)) "$REF/ckpt_000060.bin" >"$R/$E/ckpt_000060.bin"
 "$BIN" render $(args "$R") --test >"$TMP/r2.out" 2>"$TMP/r2.err"
 rc=$?
-[ $rc -eq 0 ] && grep -q 'ckpt_000060.bin: checksum mismatch.*using the previous checkpoint' "$TMP/r2.err" &&
+[ $rc -eq 0 ] && grep -q 'ckpt_000060.bin: checksum mismatch.*; using .*ckpt_000050.bin$' "$TMP/r2.err" &&
     [ -d "$R/$E/renderonly_test_000050" ] && [ -f "$R/$E/ckpt_000060.bin" ] && [ ! -e "$R/$E/ckpt_000060.bin.corrupt" ] ||
     fail "render past a truncated checkpoint: status $rc, expected ckpt_000050 used and nothing renamed: $(cat "$TMP/r2.err")"
 [ $FAILS -eq 0 ] && ok "render: same pixels as training's test render; truncated newest passed over: $(cat "$TMP/r2.err")"

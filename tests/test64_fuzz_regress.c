@@ -8,6 +8,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include "../fuzz/ckpt_layout.h"
+#include "../fuzz/fuzz_inputs.h"
+#include "../src/io/colmap_model.h"
 #include "../src/io/config.h"
 #include "../src/io/image.h"
 #include "../src/io/npy.h"
@@ -62,7 +64,48 @@ static void check_ckpt(const char *path) {
     params_free(&ps);
 }
 
+static uint8_t *slurp(const char *path, size_t *n) {
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    uint8_t *b = malloc(1 << 20);
+    *n = b ? fread(b, 1, 1 << 20, f) : 0;
+    fclose(f);
+    return b;
+}
+
+/* Multi-file inputs (fuzz_inputs.h): unpacked as the fuzzer did; the load must
+ * fail with one line naming the scene folder, or succeed. */
+static void check_colmap(const char *path, const char *tmp) {
+    size_t n;
+    uint8_t *b = slurp(path, &n);
+    CHECK(b != NULL);
+    int bin = b ? fz_colmap_unpack(tmp, b, n) : -1;
+    free(b);
+    CHECK(bin >= 0);
+    ColmapModel m;
+    DnErr e = {{0}};
+    int rc = bin ? colmap_model_read_bin(tmp, &m, &e) : colmap_model_read_txt(tmp, &m, &e);
+    if (rc == 0) colmap_model_free(&m);
+    else CHECK(one_line_naming(&e, tmp));
+}
+
+static void check_blender(const char *path, const char *tmp) {
+    size_t n;
+    uint8_t *b = slurp(path, &n);
+    CHECK(b != NULL);
+    BlenderOptions o;
+    int rc = b ? fz_blender_unpack(tmp, b, n, &o) : -1;
+    free(b);
+    CHECK(rc == 0);
+    Scene sc;
+    DnErr e = {{0}};
+    if (blender_load(tmp, &o, &sc, &e) == 0) scene_free(&sc);
+    else CHECK(one_line_naming(&e, tmp));
+}
+
 int main(void) {
+    char tmp[] = "/tmp/dn_fuzz_regress_XXXXXX";
+    CHECK(mkdtemp(tmp) != NULL);
     const char *dir = DN_SOURCE_DIR "/tests/data/fuzz_regress";
     DIR *d = opendir(dir);
     CHECK(d != NULL);
@@ -77,14 +120,19 @@ int main(void) {
         else if (!strncmp(f, "image_", 6)) check_image(path);
         else if (!strncmp(f, "config_", 7)) check_config(path);
         else if (!strncmp(f, "ckpt_", 5)) check_ckpt(path);
+        else if (!strncmp(f, "colmap_", 7)) check_colmap(path, tmp);
+        else if (!strncmp(f, "blender_", 8)) check_blender(path, tmp);
         else {
-            fprintf(stderr, "%s: unknown parser prefix (npy_, image_, config_, ckpt_)\n", path);
+            fprintf(stderr, "%s: unknown parser prefix (npy_, image_, config_, ckpt_, colmap_, blender_)\n", path);
             CHECK(0);
         }
         n++;
     }
     if (d) closedir(d);
+    char cmd[200];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmp);
+    if (system(cmd) != 0) fprintf(stderr, "could not remove %s\n", tmp);
     printf("%d regression inputs\n", n);
-    CHECK(n >= 2);
+    CHECK(n >= 6);
     return tu_finish("fuzz_regress");
 }

@@ -7,7 +7,8 @@ typedef struct {
     char msg[1024];
 } DnErr;
 
-/* Formats the message into err (if non-NULL) and returns -1. */
+/* Formats the message into err (if non-NULL; control characters become '?') and
+ * returns -1. */
 int dn_fail(DnErr *err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
 #endif

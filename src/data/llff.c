@@ -152,6 +152,11 @@ static int read_poses_bounds(const char *path, double **raw, int *n_out, DnErr *
             free(r);
             return dn_fail(err, "%s: bounds of row %d must be positive (got %g, %g)", path, i, nb, fb);
         }
+        if (!(r[i * 17 + 14] > 0)) { /* hwf's focal: rays would divide by it */
+            double fo = r[i * 17 + 14];
+            free(r);
+            return dn_fail(err, "%s: focal length of row %d (column 14) must be positive (got %g)", path, i, fo);
+        }
     }
     *raw = r;
     *n_out = n;

@@ -86,6 +86,16 @@ static int read_all(const char *path, unsigned char **buf, size_t *size, DnErr *
     return 0;
 }
 
+/* stb's reason, or a plain one where stb has none that reads as text (v2.27
+ * gives "\n" for some corrupt PNGs). */
+static const char *stb_reason(void) {
+    const char *r = stbi_failure_reason();
+    if (!r || !r[0]) return "corrupt data";
+    for (const char *p = r; *p; p++)
+        if ((unsigned char)*p < 0x20) return "corrupt data";
+    return r;
+}
+
 /* Reads and checks a file: PNG or JPEG, a sane JPEG, a supported size. With
  * px, decodes it too (req_comp as stbi_load; 0: the file's channels). */
 static int guarded_open(const char *path, int req_comp, unsigned char **px, int *W, int *H, int *N, DnErr *err) {
@@ -101,7 +111,7 @@ static int guarded_open(const char *path, int req_comp, unsigned char **px, int 
     const char *why = NULL;
     if (!png && !jpeg) why = "not a PNG or JPEG file";
     else if (jpeg && !jpeg_dht_ok(file, fsize)) why = "corrupt JPEG (Huffman table of more than 256 codes)";
-    else if (!stbi_info_from_memory(file, (int)fsize, &w, &h, &n)) why = stbi_failure_reason();
+    else if (!stbi_info_from_memory(file, (int)fsize, &w, &h, &n)) why = stb_reason();
     else if (w <= 0 || h <= 0 || (double)w * h > (double)DN_IMAGE_MAX_PIXELS) {
         free(file);
         return dn_fail(err, "%s: image of %dx%d pixels is larger than supported (%ld pixels)", path, w, h,
@@ -119,7 +129,7 @@ static int guarded_open(const char *path, int req_comp, unsigned char **px, int 
     int w2, h2;
     *px = stbi_load_from_memory(file, (int)fsize, &w2, &h2, &n, req_comp);
     free(file);
-    if (!*px) return dn_fail(err, "%s: cannot decode image: %s", path, stbi_failure_reason());
+    if (!*px) return dn_fail(err, "%s: cannot decode image: %s", path, stb_reason());
     if (w2 != w || h2 != h) { /* the header and the decoder disagree: trust neither */
         stbi_image_free(*px);
         *px = NULL;

@@ -98,9 +98,10 @@ static void set_aside(const char *path, const char *why, const char *occ_path) {
     }
 }
 
-/* Only reported (read-only users such as render must not rename files). */
-static void pass_over(const char *path, const char *why) {
-    fprintf(stderr, "deblur-nerf: %s: %s; using the previous checkpoint\n", path, why);
+/* Read-only users (render) must not rename files: the first bad one is
+ * remembered and reported once the outcome is known. */
+static void pass_over(const char *path, const char *why, char *first, size_t n) {
+    if (!first[0]) snprintf(first, n, "%s: %s", path, why);
 }
 
 static int newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *st, OccGrid *occ, int *occ_missing,
@@ -108,6 +109,7 @@ static int newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *s
     int count;
     long long *steps = ckpt_list_steps(dir, &count);
     int rc = 0;
+    char first_bad[5400] = "";
     if (occ_missing) *occ_missing = 0;
     for (int i = 0; i < count; i++) {
         char p[4200], op[4200];
@@ -117,7 +119,7 @@ static int newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *s
         if (stat(p, &sb) != 0 || !S_ISREG(sb.st_mode)) continue;
         if (!ckpt_file_intact(p)) {
             if (rename_bad) set_aside(p, "checksum mismatch (truncated or corrupted)", NULL);
-            else pass_over(p, "checksum mismatch (truncated or corrupted)");
+            else pass_over(p, "checksum mismatch (truncated or corrupted)", first_bad, sizeof first_bad);
             continue;
         }
         int has_occ = 0;
@@ -128,7 +130,7 @@ static int newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *s
             if (has_occ && occ_file_load(op, occ, steps[i], &oe) != 0) {
                 /* the pair is one state: fall back to the previous pair */
                 if (rename_bad) set_aside(p, oe.msg, op);
-                else pass_over(p, oe.msg);
+                else pass_over(p, oe.msg, first_bad, sizeof first_bad);
                 continue;
             }
         }
@@ -142,6 +144,8 @@ static int newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *s
         break;
     }
     free(steps);
+    if (first_bad[0] && rc == 1) fprintf(stderr, "deblur-nerf: %s; using %s\n", first_bad, path);
+    if (first_bad[0] && rc == 0) rc = dn_fail(err, "%s: no intact checkpoint (%s)", dir, first_bad);
     return rc;
 }
 

@@ -28,8 +28,9 @@ long long *ckpt_list_steps(const char *dir, int *count);
 int resume_newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *st, OccGrid *occ, int *occ_missing,
                          char *path, size_t n, DnErr *err);
 
-/* The same choice without touching the files (render): a corrupt checkpoint is
- * reported on stderr and passed over; no Adam state is read. */
+/* The same choice without touching the files (render): no Adam state is read;
+ * a corrupt checkpoint is passed over, and the first one is reported in one
+ * line on stderr when an older one loads, or in err (-1) when none does. */
 int load_newest_intact(const char *dir, ParamSet *ps, CkptState *st, OccGrid *occ, int *occ_missing, char *path,
                        size_t n, DnErr *err);
 
