@@ -19,7 +19,7 @@
 #define ATOL 1e-6
 
 static LlffOptions default_opts(int factor, int load_images) {
-    LlffOptions o = {factor, 8, 1.0, 1.0, load_images};
+    LlffOptions o = {factor, 8, 1.0, 1.0, load_images, 0};
     return o;
 }
 
@@ -283,8 +283,97 @@ static void test_fern_and_errors(void) {
     rm_tree(tmp);
 }
 
+static void v_norm(double *v) {
+    double n = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    for (int k = 0; k < 3; k++) v[k] /= n;
+}
+
+/* spherify: 20 cameras at distance 3 from a point C, all looking at it, bounds
+ * 0.5 and 1.5 times that distance. Recentring, the bound rescale and spherify
+ * are similarities, so afterwards every camera is at distance 1 from the origin
+ * looking at it, the bounds are 0.5 / 1.5, and the render circle lies on the
+ * unit sphere at the cameras' mean height, looking at the origin. */
+static void test_spherify(void) {
+    char tmp[] = "/tmp/dn_llff_sph_XXXXXX";
+    CHECK(mkdtemp(tmp) != NULL);
+    char d[4200], p[4300];
+    snprintf(d, sizeof d, "%s/images_8", tmp);
+    mkdir(d, 0755);
+    const int n = 20;
+    float px[3 * 8 * 6] = {0};
+    DnErr err;
+    for (int i = 0; i < n; i++) {
+        snprintf(p, sizeof p, "%s/%03d.png", d, i);
+        CHECK(image_save_png(p, px, 8, 6, &err) == 0);
+    }
+    const double C[3] = {0.4, -1.2, 2.0}, r = 3.0;
+    double raw[20 * 17];
+    for (int i = 0; i < n; i++) {
+        double th = 2.3 * i, el = 0.2 + 0.05 * (i % 7); /* a spread over the upper sphere */
+        double u[3] = {cos(th) * cos(el), sin(th) * cos(el), sin(el)}, pos[3], z[3], x[3], y[3];
+        double up[3] = {0, 0, 1};
+        for (int k = 0; k < 3; k++) pos[k] = C[k] + r * u[k], z[k] = u[k]; /* z: backward */
+        x[0] = up[1] * z[2] - up[2] * z[1], x[1] = up[2] * z[0] - up[0] * z[2], x[2] = up[0] * z[1] - up[1] * z[0];
+        v_norm(x);
+        y[0] = z[1] * x[2] - z[2] * x[1], y[1] = z[2] * x[0] - z[0] * x[2], y[2] = z[0] * x[1] - z[1] * x[0];
+        for (int k = 0; k < 3; k++) { /* LLFF's raw columns: [-y, x, z, pos, hwf] */
+            double *row = raw + i * 17 + k * 5;
+            row[0] = -y[k], row[1] = x[k], row[2] = z[k], row[3] = pos[k];
+        }
+        raw[i * 17 + 4] = 6, raw[i * 17 + 9] = 8, raw[i * 17 + 14] = 10;
+        raw[i * 17 + 15] = 0.5 * r, raw[i * 17 + 16] = 1.5 * r;
+    }
+    CHECK(write_npy(tmp, raw, n, 17) == 0);
+    LlffOptions o = default_opts(8, 0);
+    o.spherify = 1;
+    Scene s;
+    CHECK(llff_load(tmp, &o, &s, &err) == 0);
+    double worst_r = 0, worst_dir = 0, worst_b = 0, worst_orth = 0, zh = 0;
+    for (int i = 0; i < s.n; i++) {
+        const double *q = s.poses + i * 12;
+        double t[3] = {q[3], q[7], q[11]}, len = sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+        zh += t[2] / s.n;
+        worst_r = fmax(worst_r, fabs(len - 1));
+        for (int k = 0; k < 3; k++) worst_dir = fmax(worst_dir, fabs(q[k * 4 + 2] - t[k] / len));
+        worst_b = fmax(worst_b, fmax(fabs(s.bds[2 * i] - 0.5), fabs(s.bds[2 * i + 1] - 1.5)));
+        for (int a = 0; a < 3; a++)
+            for (int b = 0; b < 3; b++) {
+                double dot = q[a] * q[b] + q[4 + a] * q[4 + b] + q[8 + a] * q[8 + b];
+                worst_orth = fmax(worst_orth, fabs(dot - (a == b)));
+            }
+    }
+    printf("spherify: |t|-1 %.2e, z axis %.2e, bounds %.2e, orthonormality %.2e\n", worst_r, worst_dir, worst_b,
+           worst_orth);
+    CHECK(worst_r < 1e-9 && worst_dir < 1e-9 && worst_b < 1e-9 && worst_orth < 1e-9);
+    CHECK(fabs(s.near - 0.45) < 1e-9 && fabs(s.far - 1.5) < 1e-9);
+    CHECK(s.n_render == 120);
+    double worst_path = 0;
+    for (int j = 0; j < s.n_render; j++) {
+        const double *m = s.render_poses + j * 12;
+        double t[3] = {m[3], m[7], m[11]}, len = sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+        worst_path = fmax(worst_path, fabs(len - 1) + fabs(t[2] - zh));
+        for (int k = 0; k < 3; k++) worst_path = fmax(worst_path, fabs(m[k * 4 + 2] - t[k]));
+    }
+    /* np.linspace(0, 2 pi, 120): the last pose repeats the first */
+    const double *f = s.render_poses, *l = s.render_poses + 119 * 12;
+    for (int k = 0; k < 12; k++) worst_path = fmax(worst_path, fabs(f[k] - l[k]));
+    printf("spherify: render circle error %.2e (height %.4f)\n", worst_path, zh);
+    CHECK(worst_path < 1e-9);
+    scene_free(&s);
+    /* all optical axes parallel: refused */
+    for (int i = 0; i < n; i++)
+        for (int k = 0; k < 3; k++) {
+            double *row = raw + i * 17 + k * 5;
+            row[0] = -(k == 1), row[1] = (k == 0), row[2] = (k == 2), row[3] = 0.1 * i * (k + 1);
+        }
+    CHECK(write_npy(tmp, raw, n, 17) == 0);
+    CHECK(llff_load(tmp, &o, &s, &err) != 0 && strstr(err.msg, "parallel") && strstr(err.msg, tmp));
+    rm_tree(tmp);
+}
+
 int main(void) {
     test_room1();
     test_fern_and_errors();
+    test_spherify();
     return tu_finish("test64_llff");
 }

@@ -123,7 +123,8 @@ int cmd_info(int argc, char **argv) {
         scene_free(&s);
         return rcb;
     }
-    LlffOptions lo = {c.factor, c.llffhold > 0 ? c.llffhold : 8, c.render_focuspoint_scale, c.render_radius_scale, 1};
+    LlffOptions lo = {c.factor, c.llffhold > 0 ? c.llffhold : 8, c.render_focuspoint_scale, c.render_radius_scale, 1,
+                      c.spherify};
     if (llff_load(c.datadir, &lo, &s, &err) != 0) {
         fprintf(stderr, "deblur-nerf info: %s\n", err.msg);
         return 2;

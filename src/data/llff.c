@@ -1,5 +1,5 @@
 /* LLFF loader, following the published load_llff_data (recenter=True,
- * bd_factor=0.75, spherify=False, path_epi=False) but in double throughout.
+ * bd_factor=0.75, spherify as configured, path_epi=False) but in double throughout.
  * The published code rounds poses/bounds to float32 after the reorder; we do
  * not (differences are ~1e-7 relative). */
 #include "llff.h"
@@ -103,6 +103,96 @@ static void poses_avg(const double *poses, int n, double *c2w) {
     for (int r = 0; r < 3; r++) c[r] /= n;
     normalize(z);
     viewmatrix(z, up, c, c2w);
+}
+
+/* Published spherify_poses: the point nearest to all optical axes becomes the
+ * origin, the mean direction from it to the cameras the z axis, the cameras'
+ * RMS distance 1 (bounds scaled alike); the render path is a circle of 120
+ * poses (np.linspace(0, 2 pi, 120), both ends included) at the cameras' mean
+ * height, looking at the origin. Returns -1 when the optical axes are all
+ * parallel (no nearest point). */
+static int spherify_poses(double *poses, double *bds, int n, double *render /* 120 x 12 */) {
+    /* min_line_dist: inv(mean(A^T A)) mean(A o), A = I - d d^T */
+    double M[9] = {0}, b[3] = {0};
+    for (int i = 0; i < n; i++) {
+        const double *q = poses + i * 12;
+        double d[3] = {q[2], q[6], q[10]}, o[3] = {q[3], q[7], q[11]}, A[9], Ao[3] = {0, 0, 0};
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++) A[r * 3 + c] = (r == c) - d[r] * d[c];
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 3; c++) {
+                double v = 0;
+                for (int k = 0; k < 3; k++) v += A[k * 3 + r] * A[k * 3 + c];
+                M[r * 3 + c] += v / n;
+                Ao[r] += A[r * 3 + c] * o[c];
+            }
+        for (int r = 0; r < 3; r++) b[r] += Ao[r] / n;
+    }
+    double det = M[0] * (M[4] * M[8] - M[5] * M[7]) - M[1] * (M[3] * M[8] - M[5] * M[6]) +
+                 M[2] * (M[3] * M[7] - M[4] * M[6]);
+    double tr = M[0] + M[4] + M[8];
+    if (!(fabs(det) > 1e-12 * tr * tr * tr)) return -1;
+    double inv[9] = {(M[4] * M[8] - M[5] * M[7]) / det, (M[2] * M[7] - M[1] * M[8]) / det,
+                     (M[1] * M[5] - M[2] * M[4]) / det, (M[5] * M[6] - M[3] * M[8]) / det,
+                     (M[0] * M[8] - M[2] * M[6]) / det, (M[2] * M[3] - M[0] * M[5]) / det,
+                     (M[3] * M[7] - M[4] * M[6]) / det, (M[1] * M[6] - M[0] * M[7]) / det,
+                     (M[0] * M[4] - M[1] * M[3]) / det};
+    double center[3];
+    for (int r = 0; r < 3; r++) center[r] = inv[r * 3] * b[0] + inv[r * 3 + 1] * b[1] + inv[r * 3 + 2] * b[2];
+
+    double up[3] = {0, 0, 0};
+    for (int i = 0; i < n; i++)
+        for (int r = 0; r < 3; r++) up[r] += (poses[i * 12 + r * 4 + 3] - center[r]) / n;
+    double vec0[3] = {up[0], up[1], up[2]}, vec1[3], vec2[3], t[3] = {.1, .2, .3};
+    normalize(vec0);
+    cross(t, vec0, vec1);
+    normalize(vec1);
+    cross(vec0, vec1, vec2);
+    normalize(vec2);
+    /* poses = inv([vec1 vec2 vec0 | center]) @ poses; the rotation is orthonormal */
+    const double *R[3] = {vec1, vec2, vec0};
+    double ss = 0;
+    for (int i = 0; i < n; i++) {
+        double *q = poses + i * 12, out[12];
+        for (int r = 0; r < 3; r++)
+            for (int c = 0; c < 4; c++) {
+                double v = 0;
+                for (int k = 0; k < 3; k++) v += R[r][k] * (q[k * 4 + c] - (c == 3 ? center[k] : 0));
+                out[r * 4 + c] = v;
+            }
+        memcpy(q, out, sizeof out);
+        ss += q[3] * q[3] + q[7] * q[7] + q[11] * q[11];
+    }
+    double rad = sqrt(ss / n), sc = 1.0 / rad;
+    double centroid[3] = {0, 0, 0};
+    for (int i = 0; i < n; i++) {
+        for (int r = 0; r < 3; r++) {
+            poses[i * 12 + r * 4 + 3] *= sc;
+            centroid[r] += poses[i * 12 + r * 4 + 3] / n;
+        }
+        bds[i * 2] *= sc;
+        bds[i * 2 + 1] *= sc;
+    }
+    rad *= sc;
+    const double zh = centroid[2], radcircle = sqrt(rad * rad - zh * zh);
+    for (int j = 0; j < 120; j++) {
+        double th = 2.0 * LLFF_PI * j / 119.0;
+        double o[3] = {radcircle * cos(th), radcircle * sin(th), zh}, upv[3] = {0, 0, -1.0};
+        double v2[3] = {o[0], o[1], o[2]}, v0[3], v1[3];
+        normalize(v2);
+        cross(v2, upv, v0);
+        normalize(v0);
+        cross(v2, v0, v1);
+        normalize(v1);
+        double *m = render + j * 12;
+        for (int r = 0; r < 3; r++) {
+            m[r * 4 + 0] = v0[r];
+            m[r * 4 + 1] = v1[r];
+            m[r * 4 + 2] = v2[r];
+            m[r * 4 + 3] = o[r];
+        }
+    }
+    return 0;
 }
 
 /* np.percentile(v, q) with the default linear method (sorts v in place). */
@@ -295,6 +385,24 @@ int llff_load(const char *datadir, const LlffOptions *opt, Scene *s, DnErr *err)
         memcpy(q, out, sizeof out);
     }
 
+    if (opt->spherify) {
+        s->n_render = 120;
+        s->render_poses = malloc(120 * 12 * sizeof(double));
+        if (!s->render_poses) { dn_fail(err, "%s: out of memory", datadir); goto fail; }
+        if (spherify_poses(s->poses, s->bds, n, s->render_poses) != 0) {
+            dn_fail(err, "%s: spherify: the cameras' optical axes are parallel (no centre to orbit)", datadir);
+            goto fail;
+        }
+        bmin = INFINITY, bmax = -INFINITY;
+        for (int i = 0; i < 2 * n; i++) {
+            if (s->bds[i] < bmin) bmin = s->bds[i];
+            if (s->bds[i] > bmax) bmax = s->bds[i];
+        }
+        s->near = 0.9 * bmin;
+        s->far = bmax;
+        goto split;
+    }
+
     /* Spiral render path (render_path_spiral, N 120, rots 2, zrate 0.5). */
     double c2w[12], up[3] = {0, 0, 0};
     poses_avg(s->poses, n, c2w);
@@ -333,6 +441,7 @@ int llff_load(const char *datadir, const LlffOptions *opt, Scene *s, DnErr *err)
         viewmatrix(z, up, c, s->render_poses + j * 12);
     }
 
+split:
     /* Hold-out split as run_nerf.py: i_test = arange(n)[::llffhold]. */
     s->i_test = malloc((size_t)n * sizeof(int));
     s->i_train = malloc((size_t)n * sizeof(int));

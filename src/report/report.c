@@ -819,7 +819,7 @@ static int build(Buf *b, const char *expdir, const Config *c, FILE *notes, Repor
     DnErr serr = {{0}};
     memset(&scene, 0, sizeof scene);
     if (!strcmp(c->dataset_type, "llff")) {
-        LlffOptions lo = {c->factor, c->llffhold, c->render_focuspoint_scale, c->render_radius_scale, 0};
+        LlffOptions lo = {c->factor, c->llffhold, c->render_focuspoint_scale, c->render_radius_scale, 0, c->spherify};
         if (llff_load(c->datadir, &lo, &scene, &serr) == 0) s = &scene;
     } else {
         snprintf(serr.msg, sizeof serr.msg, "dataset_type %s: only llff scenes are read", c->dataset_type);

@@ -32,7 +32,8 @@ int experiment_open(Experiment *e, const Config *c, int load_images, DnErr *err)
         BlenderOptions bo = {c->half_res, c->white_bkgd, c->testskip, c->llffhold, load_images};
         if (blender_load(c->datadir, &bo, &e->scene, err) != 0) return -1;
     } else {
-        LlffOptions lo = {c->factor, c->llffhold, c->render_focuspoint_scale, c->render_radius_scale, load_images};
+        LlffOptions lo = {c->factor, c->llffhold, c->render_focuspoint_scale, c->render_radius_scale, load_images,
+                          c->spherify};
         if (llff_load(c->datadir, &lo, &e->scene, err) != 0) return -1;
     }
     const Scene *s = &e->scene;
