@@ -32,6 +32,7 @@ train "$TMP/full" full --N_iters 9 || exit 1
 train "$TMP/split" first --N_iters 6 || exit 1
 [ -f "$TMP/split/$E/ckpt_000006.bin" ] || fail "first run did not save ckpt_000006.bin"
 cp "$TMP/split/$E/config.txt" "$TMP/config_6.txt"
+cp "$TMP/split/$E/ckpt_000006.bin" "$TMP/ft6.bin"
 train "$TMP/split" second --N_iters 9 || exit 1
 
 # the second run says where it resumes and runs 7..9 only
@@ -53,6 +54,22 @@ else
 fi
 cmp -s "$TMP/full/$E/testset_000009/000.png" "$TMP/split/$E/testset_000009/000.png" ||
     fail "test render at 9 differs between resumed and uninterrupted runs"
+
+# ft_path (published: the checkpoint to start from): a new experiment starts
+# there and reaches the same bytes; rerun, it resumes its own newest checkpoint
+train "$TMP/ft" ft --N_iters 9 --ft_path "$TMP/ft6.bin" || exit 1
+grep -q "Resuming from $TMP/ft6.bin (iteration 6)" "$TMP/ft.out" || fail "ft_path: no 'Resuming from ft6.bin (iteration 6)'"
+cmp -s "$TMP/full/$E/ckpt_000009.bin" "$TMP/ft/$E/ckpt_000009.bin" || fail "ft_path 6 + 3 iterations differ from 9 uninterrupted"
+train "$TMP/ft" ft2 --N_iters 12 --ft_path "$TMP/ft6.bin" || exit 1
+grep -q "Resuming from .*/ckpt_000009.bin (iteration 9)" "$TMP/ft2.out" && grep -q "ft_path .* is used only to start" "$TMP/ft2.out" ||
+    fail "ft_path with checkpoints in the folder: expected a resume from its own ckpt_000009.bin and a note"
+"$BIN" render --config "$CFG" --datadir "$SCENE" --basedir "$TMP/ft" $TINY --test --ft_path "$TMP/ft6.bin" >"$TMP/r.out" 2>&1 &&
+    [ -d "$TMP/ft/$E/renderonly_test_000006" ] || fail "render --ft_path did not render from iteration 6: $(tail -3 "$TMP/r.out")"
+"$BIN" render --config "$CFG" --datadir "$SCENE" --basedir "$TMP/ft" $TINY --test --ft_path "$TMP/nope.bin" >/dev/null 2>"$TMP/r.err"
+rc=$?
+[ $rc -eq 2 ] && [ "$(wc -l <"$TMP/r.err")" -eq 1 ] && grep -q "nope.bin" "$TMP/r.err" ||
+    fail "render --ft_path of a missing file: status $rc: $(cat "$TMP/r.err")"
+[ $FAILS -eq 0 ] && ok "ft_path starts a new experiment from a checkpoint (same bytes), render --ft_path renders it"
 
 # same seed again: identical; another seed: different
 train "$TMP/again" again --N_iters 9 || exit 1

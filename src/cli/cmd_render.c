@@ -127,7 +127,13 @@ int cmd_render(int argc, char **argv) {
     CkptState st;
     int occ_missing = 0;
     OccGrid *occ = e.model.has_hash ? &e.model.occ : NULL;
-    int got = load_newest_intact(e.dir, &e.model.ps, &st, occ, &occ_missing, ck, sizeof ck, &err);
+    int got;
+    if (c.ft_path[0]) { /* published: ft_path names the checkpoint to render from */
+        got = load_checkpoint_file(c.ft_path, &e.model.ps, NULL, &st, occ, &occ_missing, &err) == 0 ? 1 : -1;
+        snprintf(ck, sizeof ck, "%s", c.ft_path);
+    } else {
+        got = load_newest_intact(e.dir, &e.model.ps, &st, occ, &occ_missing, ck, sizeof ck, &err);
+    }
     if (got <= 0) {
         if (got == 0) fprintf(stderr, "deblur-nerf render: %s: no intact checkpoint (train first)\n", e.dir);
         else fprintf(stderr, "deblur-nerf render: %s\n", err.msg);

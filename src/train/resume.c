@@ -158,3 +158,26 @@ int load_newest_intact(const char *dir, ParamSet *ps, CkptState *st, OccGrid *oc
                        size_t n, DnErr *err) {
     return newest_intact(dir, ps, NULL, st, occ, occ_missing, path, n, 0, err);
 }
+
+int load_checkpoint_file(const char *path, ParamSet *ps, Adam *adam, CkptState *st, OccGrid *occ, int *occ_missing,
+                         DnErr *err) {
+    struct stat sb;
+    if (occ_missing) *occ_missing = 0;
+    if (stat(path, &sb) != 0) return dn_fail(err, "%s: cannot open: %s", path, strerror(errno));
+    if (!S_ISREG(sb.st_mode)) return dn_fail(err, "%s: not a checkpoint file", path);
+    if (!ckpt_file_intact(path)) return dn_fail(err, "%s: checksum mismatch (truncated or corrupted)", path);
+    CkptState s0;
+    if (checkpoint_load(path, ps, adam, &s0, err) != 0) return -1;
+    *st = s0;
+    if (!occ) return 0;
+    /* its grid: the same name with .occ for .bin */
+    char op[4200];
+    size_t n = strlen(path);
+    if (n > 4 && strcmp(path + n - 4, ".bin") == 0) snprintf(op, sizeof op, "%.*s.occ", (int)(n - 4), path);
+    else snprintf(op, sizeof op, "%s.occ", path);
+    if (access(op, F_OK) != 0) {
+        if (occ_missing) *occ_missing = 1;
+        return 0;
+    }
+    return occ_file_load(op, occ, s0.step, err);
+}

@@ -34,4 +34,10 @@ int resume_newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *s
 int load_newest_intact(const char *dir, ParamSet *ps, CkptState *st, OccGrid *occ, int *occ_missing, char *path,
                        size_t n, DnErr *err);
 
+/* One named checkpoint (ft_path): intact, fits the model, and its grid beside
+ * it (PATH with .occ for .bin; *occ_missing set when there is none). 0 or -1
+ * with err set. */
+int load_checkpoint_file(const char *path, ParamSet *ps, Adam *adam, CkptState *st, OccGrid *occ, int *occ_missing,
+                         DnErr *err);
+
 #endif

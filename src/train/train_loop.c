@@ -248,6 +248,21 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             rc = 2;
             goto done;
         }
+        /* ft_path (published: the checkpoint to start from): used when this
+         * experiment has none yet, so that rerunning the command still resumes
+         * the run's own newest checkpoint. */
+        if (r == 0 && c->ft_path[0]) {
+            if (load_checkpoint_file(c->ft_path, &m->ps, &opt, &st, m->has_hash ? &m->occ : NULL, &occ_missing,
+                                     err) != 0) {
+                rc = 2;
+                goto done;
+            }
+            snprintf(last_ckpt, sizeof last_ckpt, "%s", c->ft_path);
+            r = 1;
+        } else if (r == 1 && c->ft_path[0]) {
+            printf("Note: %s already has checkpoints; ft_path %s is used only to start a new experiment\n", e.dir,
+                   c->ft_path);
+        }
         if (r == 1) {
             start = st.step;
             epoch = st.epoch;
