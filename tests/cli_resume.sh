@@ -83,6 +83,14 @@ cp "$TMP/split/$E/ckpt_000009.bin" "$TMP/ck9.bin"
 train "$TMP/split" third --N_iters 9 || exit 1
 grep -q '^\[TRAIN\]' "$TMP/third.out" && fail "run at N_iters == checkpoint step trained again"
 cmp -s "$TMP/ck9.bin" "$TMP/split/$E/ckpt_000009.bin" || fail "run at N_iters == checkpoint step changed the checkpoint"
+# a run stopped on its last step (Ctrl-C) saved it without the final test views:
+# the rerun renders them (the same pixels), without training or saving
+mv "$TMP/split/$E/testset_000009" "$TMP/testset_9_before"
+train "$TMP/split" fourth --N_iters 9 || exit 1
+grep -q '^\[TRAIN\]' "$TMP/fourth.out" && fail "rerun at N_iters without test views trained again"
+cmp -s "$TMP/testset_9_before/000.png" "$TMP/split/$E/testset_000009/000.png" ||
+    fail "rerun at N_iters did not render the missing test views (or other pixels): $(tail -3 "$TMP/fourth.out")"
+cmp -s "$TMP/ck9.bin" "$TMP/split/$E/ckpt_000009.bin" || fail "rerun for the test views changed the checkpoint"
 
 # resume with other model settings: exit 2, one line naming the checkpoint,
 # and config.txt still the one that matches the checkpoints

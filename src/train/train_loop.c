@@ -544,6 +544,18 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         printf("\n");
         bar_shown = 0;
     }
+    /* Already at N_iters: a run interrupted on its last step saved it and left
+     * without the final test views; render them now. */
+    if (rc == 0 && !interrupted && start > 0 && start >= c->N_iters && s->n_test > 0) {
+        char dir[2600], last_png[2700];
+        snprintf(dir, sizeof dir, "%s/testset_%06lld", e.dir, start);
+        snprintf(last_png, sizeof last_png, "%s/%03d.png", dir, s->n_test - 1);
+        if (access(last_png, F_OK) != 0) {
+            printf("Test views at iteration %lld (not rendered by the run that reached it) -> %s\n", start, dir);
+            if (experiment_eval_test(&e, start, dir, NULL, NULL, err) != 0) rc = 1;
+            fflush(stdout);
+        }
+    }
     if (rc == 0 && !interrupted) printf("Done: %.1f s of training (%.1f s in all).\n", train_time, now_s() - t_start);
 done:
     if (signals_on) train_signals_restore();
