@@ -14,33 +14,17 @@
 #include "../src/render/render_rays.h"
 #include "../src/train/model.h"
 #include "../src/train/optim.h"
+#include "hash_fixture.h"
 #include "testutil.h"
 
 #define NR 48
 
 static void run(int ndc) {
     Config c;
-    config_defaults(&c);
-    snprintf(c.backbone, sizeof c.backbone, "hash");
-    c.no_ndc = !ndc;
-    c.hash_levels = 4;
-    c.hash_log2_size = 10;
-    c.hash_base_res = 4;
-    c.hash_finest_res = 64;
-    c.density_hidden = 16;
-    c.color_hidden = 16;
-    c.march_step = 1.0 / 40;
-    c.box_min = -2;
-    c.box_max = 2;
+    hash_fixture_config(&c, ndc, 1.0 / 40);
     c.perturb = 1;
-    ModelScene sc = {1, 40, 60, 50, 0.5, 3.5};
     Model m;
-    DnErr err;
-    if (model_build(&m, &c, &sc, &err) != 0) {
-        fprintf(stderr, "%s\n", err.msg);
-        exit(1);
-    }
-    model_init_params(&m, 3);
+    hash_fixture_build(&m, &c);
     const HashField *f = &m.field;
     /* large features: densities high enough that some rays terminate early */
     for (size_t i = 0; i < f->grid.table_floats; i++) m.ps.data[f->grid.table + i] = (real)(3.0 * rng_normal(1, 2, i));

@@ -12,6 +12,7 @@
 #include "../src/core/rng.h"
 #include "../src/render/render_rays.h"
 #include "../src/train/model.h"
+#include "hash_fixture.h"
 #include "testutil.h"
 
 #define NR 6
@@ -36,27 +37,10 @@ static int check(const char *what, double g, double fd, double scale) {
 
 static void run(int ndc, int white) {
     Config c;
-    config_defaults(&c);
-    snprintf(c.backbone, sizeof c.backbone, "hash");
-    c.no_ndc = !ndc;
+    hash_fixture_config(&c, ndc, 1.0 / 24);
     c.white_bkgd = white;
-    c.hash_levels = 4;
-    c.hash_log2_size = 10; /* small: the finer levels are hashed */
-    c.hash_base_res = 4;
-    c.hash_finest_res = 64;
-    c.density_hidden = 16;
-    c.color_hidden = 16;
-    c.march_step = 1.0 / 24;
-    c.box_min = -2;
-    c.box_max = 2;
-    ModelScene sc = {1, 40, 60, 50, 0.5, 3.5};
     Model m;
-    DnErr err;
-    if (model_build(&m, &c, &sc, &err) != 0) {
-        fprintf(stderr, "%s\n", err.msg);
-        exit(1);
-    }
-    model_init_params(&m, 3);
+    hash_fixture_build(&m, &c);
     /* features large enough that densities and colours vary along the rays */
     const HashField *f = &m.field;
     for (size_t i = 0; i < f->grid.table_floats; i++)

@@ -353,6 +353,10 @@ static void test_spherify(void) {
         double t[3] = {m[3], m[7], m[11]}, len = sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
         worst_path = fmax(worst_path, fabs(len - 1) + fabs(t[2] - zh));
         for (int k = 0; k < 3; k++) worst_path = fmax(worst_path, fabs(m[k * 4 + 2] - t[k]));
+        /* the published x axis: normalize(z x (0, 0, -1)) */
+        double x[3] = {-t[1], t[0], 0};
+        v_norm(x);
+        for (int k = 0; k < 3; k++) worst_path = fmax(worst_path, fabs(m[k * 4] - x[k]));
     }
     /* np.linspace(0, 2 pi, 120): the last pose repeats the first */
     const double *f = s.render_poses, *l = s.render_poses + 119 * 12;

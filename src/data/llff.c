@@ -177,20 +177,10 @@ static int spherify_poses(double *poses, double *bds, int n, double *render /* 1
     const double zh = centroid[2], radcircle = sqrt(rad * rad - zh * zh);
     for (int j = 0; j < 120; j++) {
         double th = 2.0 * LLFF_PI * j / 119.0;
-        double o[3] = {radcircle * cos(th), radcircle * sin(th), zh}, upv[3] = {0, 0, -1.0};
-        double v2[3] = {o[0], o[1], o[2]}, v0[3], v1[3];
-        normalize(v2);
-        cross(v2, upv, v0);
-        normalize(v0);
-        cross(v2, v0, v1);
-        normalize(v1);
-        double *m = render + j * 12;
-        for (int r = 0; r < 3; r++) {
-            m[r * 4 + 0] = v0[r];
-            m[r * 4 + 1] = v1[r];
-            m[r * 4 + 2] = v2[r];
-            m[r * 4 + 3] = o[r];
-        }
+        /* published: vec2 = o, vec0 = vec2 x (0, 0, -1), vec1 = vec2 x vec0; that is
+         * viewmatrix(o, up = (0, 0, 1), o) */
+        double o[3] = {radcircle * cos(th), radcircle * sin(th), zh}, upv[3] = {0, 0, 1.0};
+        viewmatrix(o, upv, o, render + j * 12);
     }
     return 0;
 }

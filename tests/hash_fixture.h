@@ -1,0 +1,34 @@
+/* The small hash-backbone model the hash renderer tests share: 4 levels of a
+ * 2^10 table (the finer ones hashed), 16-wide MLPs, a [-2, 2] box, one 60x40
+ * view; parameters from seed 3. Tests tweak the Config between the two calls. */
+#ifndef DN_TEST_HASH_FIXTURE_H
+#define DN_TEST_HASH_FIXTURE_H
+#include <stdio.h>
+#include <stdlib.h>
+#include "../src/train/model.h"
+
+static void hash_fixture_config(Config *c, int ndc, double march_step) {
+    config_defaults(c);
+    snprintf(c->backbone, sizeof c->backbone, "hash");
+    c->no_ndc = !ndc;
+    c->hash_levels = 4;
+    c->hash_log2_size = 10;
+    c->hash_base_res = 4;
+    c->hash_finest_res = 64;
+    c->density_hidden = 16;
+    c->color_hidden = 16;
+    c->march_step = march_step;
+    c->box_min = -2;
+    c->box_max = 2;
+}
+
+static void hash_fixture_build(Model *m, const Config *c) {
+    ModelScene sc = {1, 40, 60, 50, 0.5, 3.5};
+    DnErr err;
+    if (model_build(m, c, &sc, &err) != 0) {
+        fprintf(stderr, "%s\n", err.msg);
+        exit(1);
+    }
+    model_init_params(m, 3);
+}
+#endif
