@@ -23,12 +23,12 @@ ckpt_src="src/train/checkpoint.c src/train/adam.c src/core/params.c src/core/err
 declare -A src=(
   [npy]="fuzz/fuzz_npy.c src/io/npy.c src/core/err.c"
   [config]="fuzz/fuzz_config.c src/io/config.c src/core/err.c"
-  [image]="fuzz/fuzz_image.c fuzz/stb_impl.c src/io/image.c src/core/err.c"
+  [image]="fuzz/fuzz_image.c fuzz/stb_impl.c src/io/image.c src/io/read_file.c src/core/err.c"
   [checkpoint]="fuzz/fuzz_checkpoint.c $ckpt_src"
 )
 # Parsers that other work adds: fuzzed once their headers exist.
-[ -f src/io/colmap_model.h ] && src[colmap]="fuzz/fuzz_colmap.c src/io/colmap_model.c src/core/err.c"
-[ -f src/data/blender.h ] && src[blender]="fuzz/fuzz_blender.c src/data/blender.c src/data/llff.c src/io/image.c
+[ -f src/io/colmap_model.h ] && src[colmap]="fuzz/fuzz_colmap.c src/io/colmap_model.c src/io/read_file.c src/core/err.c"
+[ -f src/data/blender.h ] && src[blender]="fuzz/fuzz_blender.c src/data/blender.c src/data/llff.c src/io/image.c src/io/read_file.c
   src/io/npy.c src/core/err.c fuzz/stb_impl.c"
 cjinc=$(for d in /usr/include/cjson /usr/local/include/cjson; do [ -f $d/cJSON.h ] && echo $d && break; done)
 declare -A libs=([blender]="-lcjson -lm" [image]="-lm" [config]="-lm" [checkpoint]="-lm" [colmap]="-lm")

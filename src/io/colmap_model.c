@@ -2,6 +2,7 @@
  * reconstruction.cc): little-endian, counts as uint64, ids as int32 (points
  * as uint64), image names NUL-terminated. */
 #include "colmap_model.h"
+#include "read_file.h"
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -216,28 +217,6 @@ static int rd(Cur *c, void *dst, size_t n) {
     return 0;
 }
 
-static int slurp(const char *path, unsigned char **buf, size_t *len, DnErr *err) {
-    FILE *f = fopen(path, "rb");
-    if (!f) return dn_fail(err, "%s: cannot open: %s", path, strerror(errno));
-    size_t cap = 1 << 16, n = 0;
-    unsigned char *b = malloc(cap);
-    for (;;) {
-        if (!b) { fclose(f); return dn_fail(err, "%s: out of memory", path); }
-        n += fread(b + n, 1, cap - n, f);
-        if (n < cap) break;
-        cap *= 2;
-        unsigned char *nb = realloc(b, cap);
-        if (!nb) free(b);
-        b = nb;
-    }
-    int bad = ferror(f);
-    fclose(f);
-    if (bad) { free(b); return dn_fail(err, "%s: read error", path); }
-    *buf = b;
-    *len = n;
-    return 0;
-}
-
 /* A count read from a file, bounded by what the remaining bytes can hold. */
 static int rd_count(Cur *c, size_t min_rec, uint64_t *out) {
     if (rd(c, out, 8)) return -1;
@@ -248,7 +227,7 @@ static int rd_count(Cur *c, size_t min_rec, uint64_t *out) {
 static int read_cameras_bin(const char *path, ColmapModel *m, DnErr *err) {
     unsigned char *buf;
     size_t len;
-    if (slurp(path, &buf, &len, err)) return -1;
+    if (read_whole_file(path, 0, NULL, &buf, &len, err)) return -1;
     Cur c = {buf, buf + len};
     uint64_t n;
     int r = rd_count(&c, 24, &n);
@@ -296,7 +275,7 @@ static int read_cameras_bin(const char *path, ColmapModel *m, DnErr *err) {
 static int read_images_bin(const char *path, ColmapModel *m, DnErr *err) {
     unsigned char *buf;
     size_t len;
-    if (slurp(path, &buf, &len, err)) return -1;
+    if (read_whole_file(path, 0, NULL, &buf, &len, err)) return -1;
     Cur c = {buf, buf + len};
     uint64_t n;
     int r = rd_count(&c, 73, &n);
@@ -359,7 +338,7 @@ static int read_images_bin(const char *path, ColmapModel *m, DnErr *err) {
 static int read_points_bin(const char *path, ColmapModel *m, DnErr *err) {
     unsigned char *buf;
     size_t len;
-    if (slurp(path, &buf, &len, err)) return -1;
+    if (read_whole_file(path, 0, NULL, &buf, &len, err)) return -1;
     Cur c = {buf, buf + len};
     uint64_t n;
     int r = rd_count(&c, 51, &n);

@@ -1,6 +1,7 @@
 /* Image I/O through stb (Debian's libstb.so already holds the implementations,
  * so no STB_*_IMPLEMENTATION here). */
 #include "image.h"
+#include "read_file.h"
 #include <errno.h>
 #include <limits.h>
 #include <math.h>
@@ -53,39 +54,6 @@ static int jpeg_dht_ok(const unsigned char *b, size_t n) {
     return 1;
 }
 
-static int read_all(const char *path, unsigned char **buf, size_t *size, DnErr *err) {
-    FILE *f = fopen(path, "rb");
-    if (!f) return dn_fail(err, "%s: cannot open: %s", path, strerror(errno));
-    size_t cap = 1 << 16, n = 0;
-    unsigned char *b = malloc(cap);
-    for (;;) {
-        if (!b) {
-            fclose(f);
-            return dn_fail(err, "%s: out of memory reading the file", path);
-        }
-        n += fread(b + n, 1, cap - n, f);
-        if (n < cap) break;
-        if (cap >= (size_t)INT_MAX / 2) { /* stb takes an int length */
-            free(b);
-            fclose(f);
-            return dn_fail(err, "%s: file too large for an image", path);
-        }
-        unsigned char *nb = realloc(b, cap * 2);
-        if (!nb) free(b);
-        b = nb;
-        cap *= 2;
-    }
-    int bad = ferror(f);
-    fclose(f);
-    if (bad) {
-        free(b);
-        return dn_fail(err, "%s: read error", path);
-    }
-    *buf = b;
-    *size = n;
-    return 0;
-}
-
 /* stb's reason, or a plain one where stb has none that reads as text (v2.27
  * gives "\n" for some corrupt PNGs). */
 static const char *stb_reason(void) {
@@ -102,7 +70,8 @@ static int guarded_open(const char *path, int req_comp, unsigned char **px, int 
     unsigned char *file = NULL;
     size_t fsize = 0;
     if (px) *px = NULL;
-    if (read_all(path, &file, &fsize, err) != 0) return -1;
+    /* stb takes an int length */
+    if (read_whole_file(path, (size_t)INT_MAX / 2, "file too large for an image", &file, &fsize, err) != 0) return -1;
     /* PNG and JPEG only: the other stb decoders are not needed for the datasets
      * and have had more bugs (HDR, PNM, PSD, PIC, GIF, TGA, BMP). */
     int png = fsize >= 8 && memcmp(file, "\x89PNG\r\n\x1a\n", 8) == 0;
