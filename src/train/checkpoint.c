@@ -64,7 +64,7 @@ static void w_reals(Writer *w, const real *x, size_t n) {
 }
 
 /* Directory part of path ("." if none) for the fsync that makes the rename durable. */
-static void fsync_parent(const char *path) {
+void ckpt_fsync_parent(const char *path) {
     char dir[4096];
     const char *slash = strrchr(path, '/');
     if (!slash) snprintf(dir, sizeof dir, ".");
@@ -125,7 +125,7 @@ int checkpoint_save(const char *path, const ParamSet *ps, const Adam *adam, cons
         remove(tmp);
         return dn_fail(err, "ckpt %s: cannot rename into place (%s)", path, strerror(saved_errno));
     }
-    fsync_parent(path);
+    ckpt_fsync_parent(path);
     return 0;
 }
 

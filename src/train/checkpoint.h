@@ -52,6 +52,9 @@ typedef struct {
 
 /* Writes ps->data and the Adam state (adam->n must equal ps->total). */
 int checkpoint_save(const char *path, const ParamSet *ps, const Adam *adam, const CkptState *st, DnErr *err);
+/* fsync of path's directory, after a rename into it (best effort; also used
+ * for the occupancy files beside checkpoints). */
+void ckpt_fsync_parent(const char *path);
 /* Loads into a ParamSet already registered (and allocated) with the same
  * layout; names, shapes and offsets must match (the error names the first
  * tensor that differs). adam may be NULL (parameters only: render, eval);

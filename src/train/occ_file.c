@@ -1,7 +1,7 @@
 #include "occ_file.h"
+#include "checkpoint.h"
 #include <dirent.h>
 #include <errno.h>
-#include <fcntl.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -33,18 +33,6 @@ static uint64_t get_u(const unsigned char *p, int nb) {
 
 void occ_file_path(const char *dir, long long step, char *out, size_t n) {
     snprintf(out, n, "%s/ckpt_%06lld.occ", dir, step);
-}
-
-static void fsync_dir_of(const char *path) {
-    char dir[4096];
-    const char *slash = strrchr(path, '/');
-    if (!slash) snprintf(dir, sizeof dir, ".");
-    else snprintf(dir, sizeof dir, "%.*s", (int)(slash - path) > 0 ? (int)(slash - path) : 1, path);
-    int fd = open(dir, O_RDONLY);
-    if (fd >= 0) {
-        fsync(fd); /* best effort, as checkpoint.c */
-        close(fd);
-    }
 }
 
 int occ_file_save(const char *path, const OccGrid *g, long long step, DnErr *err) {
@@ -93,7 +81,7 @@ int occ_file_save(const char *path, const OccGrid *g, long long step, DnErr *err
         remove(tmp);
         return dn_fail(err, "%s: cannot rename into place (%s)", path, strerror(e));
     }
-    fsync_dir_of(path);
+    ckpt_fsync_parent(path);
     return 0;
 }
 
