@@ -1,7 +1,10 @@
 # SIGINT / SIGTERM: the step in progress finishes, a checkpoint is written, a
 # message says where, exit status 0; resuming from it gives the same final
 # checkpoint as an uninterrupted run. Two quick SIGINTs still save cleanly; a
-# second train in the same folder is refused while the first runs.
+# second train in the same folder is refused while the first runs. A signal
+# during a render (train's final test views, render --test / --path) stops it
+# within seconds: train as above (status 0, the checkpoint), render with 128 +
+# the signal; the views done are whole PNGs, nothing half-written is left.
 # usage: bash cli_signals.sh PATH/TO/deblur-nerf SOURCE_DIR
 set -u
 BIN=$1
@@ -96,6 +99,124 @@ if [ $rc -eq 130 ] || [ $rc -eq 0 ]; then
         fail "three SIGINTs: resume after them: status $r: $(cat "$TMP/int3.r.err")"
 else
     fail "three SIGINTs: exit status $rc, expected 130 or 0"
+fi
+
+# --- a signal during a render ------------------------------------------------
+# The demo's own network (8 x 64) with 16 + 16 samples: a test view takes
+# seconds here, so each signal below lands inside a view.
+RB=$TMP/render
+RA="--config $CFG --datadir $SCENE --basedir $RB --N_rand 32 --N_samples 16 --N_importance 16 --i_print 1
+    --i_testset 100000 --kernel_start_iter 2 --N_iters 2"
+TD=$RB/$E/testset_000002
+CK=$RB/$E/ckpt_000002.bin
+
+# wait_for SECONDS TEST...: until TEST holds (0) or the process $PID ends / time is up (1)
+wait_for() {
+    local n=$(($1 * 20))
+    shift
+    until "$@"; do
+        kill -0 $PID 2>/dev/null || return 1
+        n=$((n - 1))
+        [ $n -le 0 ] && return 1
+        sleep 0.05
+    done
+}
+# stop SIG: sends it to $PID, waits (a watchdog kills it after 20 s); sets RC and DT (ms)
+stop() {
+    local t0 t1 w
+    t0=$(date +%s%N)
+    kill -s "$1" $PID
+    (sleep 20; kill -9 $PID 2>/dev/null) &
+    w=$!
+    wait $PID
+    RC=$?
+    t1=$(date +%s%N)
+    kill $w 2>/dev/null
+    wait $w 2>/dev/null
+    PID=
+    DT=$(((t1 - t0) / 1000000))
+}
+# whole_pngs DIR: every PNG there ends with its IEND chunk, and no temporary file is left
+whole_pngs() {
+    local f bad=0
+    for f in "$1"/*.png; do
+        [ -e "$f" ] || continue
+        [ "$(tail -c 8 "$f" | od -An -tx1 | tr -d ' \n')" = 49454e44ae426082 ] || { echo "    not a whole PNG: $f"; bad=1; }
+    done
+    if [ -n "$(find "$1" -name '*.tmp*' 2>/dev/null)" ]; then echo "    left behind: $(find "$1" -name '*.tmp*')"; bad=1; fi
+    return $bad
+}
+npng() { find "$1" -maxdepth 1 -name '[0-9][0-9][0-9].png' 2>/dev/null | wc -l; }
+
+# (1) train: SIGTERM during the final test views (the last checkpoint is on disk)
+"$BIN" train $RA >"$TMP/rt.out" 2>"$TMP/rt.err" &
+PID=$!
+if wait_for 300 test -s "$CK" && wait_for 60 grep -q '^Test views at iteration 2 ' "$TMP/rt.out"; then
+    sleep 0.5
+    stop TERM
+    line=$(grep '^Interrupted' "$TMP/rt.out")
+    want="Interrupted at iteration 2; checkpoint $CK; run the same command again to resume."
+    if [ $RC -eq 0 ] && [ $DT -le 3000 ] && [ "$line" = "$want" ] && [ "$(npng "$TD")" -lt 5 ] && whole_pngs "$TD" &&
+        ! grep -q '^Done' "$TMP/rt.out"; then
+        ok "train, SIGTERM during the final test views: exit 0 after $DT ms, $(npng "$TD") of 5 views kept, '$line'"
+    else
+        fail "train, SIGTERM during the final test views: status $RC after $DT ms (want 0, <= 3000), $(npng "$TD") views, '$line': $(head -c 300 "$TMP/rt.err")"
+    fi
+    # the same command again renders the missing views; SIGINT during that render:
+    # status 0 again, the same checkpoint (not rewritten)
+    cp "$CK" "$TMP/ck_before"
+    "$BIN" train $RA >"$TMP/rt2.out" 2>"$TMP/rt2.err" &
+    PID=$!
+    if wait_for 120 grep -q '^Test views at iteration 2 (not rendered' "$TMP/rt2.out"; then
+        sleep 0.5
+        stop INT
+        line=$(grep '^Interrupted' "$TMP/rt2.out")
+        [ $RC -eq 0 ] && [ $DT -le 3000 ] && [ "$line" = "$want" ] && cmp -s "$CK" "$TMP/ck_before" && whole_pngs "$TD" &&
+            ok "train rerun, SIGINT while it renders the missing views: exit 0 after $DT ms, checkpoint unchanged" ||
+            fail "train rerun, SIGINT during its render: status $RC after $DT ms, '$line': $(head -c 300 "$TMP/rt2.err")"
+    else
+        fail "train rerun: did not start the missing test views: $(head -c 300 "$TMP/rt2.out") $(head -c 300 "$TMP/rt2.err")"
+        kill -9 $PID 2>/dev/null; PID=
+    fi
+else
+    fail "train: never reached the final test views: $(tail -c 300 "$TMP/rt.out") $(head -c 300 "$TMP/rt.err")"
+    kill -9 $PID 2>/dev/null; PID=
+fi
+
+# (2) render --test: SIGTERM after the first view; status 143, the views done kept
+if [ -s "$CK" ]; then
+    RD=$RB/$E/renderonly_test_000002
+    "$BIN" render $RA --test >"$TMP/rr.out" 2>"$TMP/rr.err" &
+    PID=$!
+    if wait_for 300 test -e "$RD/000.png"; then
+        sleep 0.3
+        stop TERM
+        n=$(npng "$RD")
+        [ $RC -eq 143 ] && [ $DT -le 3000 ] && [ "$n" -ge 1 ] && [ "$n" -lt 5 ] && whole_pngs "$RD" &&
+            [ "$(wc -l <"$TMP/rr.err")" -eq 1 ] && grep -q "interrupted by SIGTERM after $n of 5 views" "$TMP/rr.err" &&
+            [ ! -e "$RB/$E/test_metrics.json" ] &&
+            ok "render --test, SIGTERM: exit 143 after $DT ms, $n of 5 whole views: $(cat "$TMP/rr.err")" ||
+            fail "render --test, SIGTERM: status $RC after $DT ms (want 143, <= 3000), $n views: $(head -c 300 "$TMP/rr.err")"
+    else
+        fail "render --test: no first view: $(head -c 300 "$TMP/rr.err")"
+        kill -9 $PID 2>/dev/null; PID=
+    fi
+
+    # (3) render --path (frames, depth maps, video.mp4 with ffmpeg): SIGINT, status 130, no video
+    RP=$RB/$E/renderonly_path_000002
+    "$BIN" render $RA --path --render_factor 2 >"$TMP/rp.out" 2>"$TMP/rp.err" &
+    PID=$!
+    if wait_for 300 test -e "$RP/000.png"; then
+        sleep 0.3
+        stop INT
+        [ $RC -eq 130 ] && [ $DT -le 3000 ] && whole_pngs "$RP" && [ ! -e "$RP/video.mp4" ] &&
+            [ ! -e "$RP/video_depth.mp4" ] && [ "$(npng "$RP")" -lt 120 ] &&
+            ok "render --path, SIGINT: exit 130 after $DT ms, $(npng "$RP") whole frames, no video: $(cat "$TMP/rp.err")" ||
+            fail "render --path, SIGINT: status $RC after $DT ms (want 130, <= 3000): $(head -c 300 "$TMP/rp.err")"
+    else
+        fail "render --path: no first frame: $(head -c 300 "$TMP/rp.err")"
+        kill -9 $PID 2>/dev/null; PID=
+    fi
 fi
 
 cli_finish

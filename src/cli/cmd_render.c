@@ -8,6 +8,7 @@
 #include "../train/experiment.h"
 #include "../train/kernel_viz.h"
 #include "../train/optim.h"
+#include "../train/signals.h"
 #include "args.h"
 #include "commands.h"
 
@@ -155,6 +156,9 @@ int cmd_render(int argc, char **argv) {
         experiment_close(&e);
         return rc;
     }
+    /* SIGINT / SIGTERM: the render stops between chunks of rays (the views done
+     * stay, the one in progress is not written) and exits with 128 + signal */
+    train_signals_install();
     if (set[1]) {
         snprintf(dir, sizeof dir, "%s/renderonly_path_%06lld", e.dir, (long long)st.step);
         /* render_factor > 0: a downscaled preview (published: H // f, W // f).
@@ -181,9 +185,12 @@ int cmd_render(int argc, char **argv) {
             printf("Note: render_factor applies to --path only (test views are scored at full size)\n");
         snprintf(dir, sizeof dir, "%s/renderonly_test_%06lld", e.dir, (long long)st.step);
         printf("Rendering the %d held-out views from %s -> %s\n", e.scene.n_test, ck, dir);
+        fflush(stdout);
         rc = experiment_eval_test(&e, st.step, dir, NULL, NULL, &err);
     }
+    const int sig = rc == EXPERIMENT_INTERRUPTED ? train_signals_pending() : 0;
+    train_signals_restore();
     if (rc != 0) fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
     experiment_close(&e);
-    return rc ? 1 : 0;
+    return sig ? 128 + sig : rc ? 1 : 0;
 }

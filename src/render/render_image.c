@@ -2,14 +2,19 @@
 #include <stdlib.h>
 #include "rays.h"
 
-void render_image(const RenderSetup *s, const Tonemap *tm, const real *P, RenderWork *work, const real *c2w,
-                  const double *K, int H, int W, float *rgb, float *depth) {
+int render_image_until(const RenderSetup *s, const Tonemap *tm, const real *P, RenderWork *work, const real *c2w,
+                       const double *K, int H, int W, float *rgb, float *depth, int (*stop)(void)) {
     const int R = work->R;
     const long npix = (long)H * W;
     real o[3 * 256], d[3 * 256];
     const int R2 = R < 256 ? R : 256;
     real *tm_act = malloc(sizeof(real) * (tonemap_act_floats(tm, 3 * 256) + 1));
+    int stopped = 0;
     for (long p0 = 0; p0 < npix; p0 += R2) {
+        if (stop && stop()) {
+            stopped = 1;
+            break;
+        }
         int nr = npix - p0 < R2 ? (int)(npix - p0) : R2;
         for (int i = 0; i < nr; i++) {
             long p = p0 + i;
@@ -26,4 +31,10 @@ void render_image(const RenderSetup *s, const Tonemap *tm, const real *P, Render
         }
     }
     free(tm_act);
+    return stopped;
+}
+
+void render_image(const RenderSetup *s, const Tonemap *tm, const real *P, RenderWork *work, const real *c2w,
+                  const double *K, int H, int W, float *rgb, float *depth) {
+    render_image_until(s, tm, P, work, c2w, K, H, W, rgb, depth, NULL);
 }

@@ -9,5 +9,10 @@
  * rgb: H x W x 3 tone-mapped colour; depth (may be NULL): H x W NDC/metric depth. */
 void render_image(const RenderSetup *s, const Tonemap *tm, const real *P, RenderWork *work, const real *c2w,
                   const double *K, int H, int W, float *rgb, float *depth);
+/* The same, calling stop() (if non-NULL) before each chunk of rays (at most 256,
+ * a fraction of a second): when it returns non-zero, render_image_until returns 1
+ * at once, rgb and depth then incomplete. 0: the whole view was rendered. */
+int render_image_until(const RenderSetup *s, const Tonemap *tm, const real *P, RenderWork *work, const real *c2w,
+                       const double *K, int H, int W, float *rgb, float *depth, int (*stop)(void));
 
 #endif

@@ -1,6 +1,7 @@
 #include "experiment.h"
 #include <errno.h>
 #include <math.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -11,6 +12,7 @@
 #include "../eval/metrics.h"
 #include "../io/image.h"
 #include "../render/render_image.h"
+#include "signals.h"
 
 int make_dirs(const char *path, DnErr *err) {
     char tmp[2048];
@@ -133,6 +135,7 @@ int experiment_render_views(Experiment *e, const double *poses, int n, const cha
      * colour is one depth in every frame and the video does not flicker. */
     const int H = e->scene.H, W = e->scene.W;
     const size_t np = (size_t)W * H;
+    fflush(stdout); /* the caller's heading, before a render that may take minutes */
     if (outdir && make_dirs(outdir, err) != 0) return -1;
     RenderSetup rs = model_test_setup(&e->model);
     RenderWork work;
@@ -150,7 +153,15 @@ int experiment_render_views(Experiment *e, const double *poses, int n, const cha
         for (int i = 0; i < 12; i++) c2w[i] = (real)poses[12 * v + i];
         struct timespec t0, t1;
         clock_gettime(CLOCK_MONOTONIC, &t0);
-        render_image(&rs, &e->model.tm, e->model.ps.data, &work, c2w, e->K, H, W, rgb, depth);
+        /* SIGINT / SIGTERM: stop between chunks of rays, keep nothing of this view */
+        if (render_image_until(&rs, &e->model.tm, e->model.ps.data, &work, c2w, e->K, H, W, rgb, depth,
+                               train_signals_pending)) {
+            int sig = train_signals_pending();
+            dn_fail(err, "interrupted by %s after %d of %d views%s%s", sig == SIGINT ? "SIGINT" : "SIGTERM", v, n,
+                    outdir ? " in " : "", outdir ? outdir : "");
+            rc = EXPERIMENT_INTERRUPTED;
+            break;
+        }
         clock_gettime(CLOCK_MONOTONIC, &t1);
         if (rgb_out) memcpy(rgb_out + (size_t)v * 3 * np, rgb, sizeof(float) * 3 * np);
         if (outdir) {

@@ -24,12 +24,18 @@ Cameras experiment_cameras(const Experiment *e);
 
 /* Renders n views (3x4 poses, double) with the test settings into outdir as
  * NNN.png (+ NNN_depth.png if depth); if rgb_out is non-NULL, keeps the colour
- * of each view (n x H x W x 3). Returns 0 or -1. */
+ * of each view (n x H x W x 3). Returns 0 or -1; or EXPERIMENT_INTERRUPTED when
+ * a SIGINT / SIGTERM is pending (train_signals_pending, polled between chunks of
+ * rays): then the views before the one in progress are on disk, that one is not
+ * (PNGs are renamed into place when complete, a partial video is deleted), and
+ * err says how far it got. */
+#define EXPERIMENT_INTERRUPTED (-2)
 int experiment_render_views(Experiment *e, const double *poses, int n, const char *outdir, int save_depth,
                             float *rgb_out, int quiet, DnErr *err);
 
 /* Renders the held-out views, writes outdir/NNN.png and appends the metrics to
- * dir/test_metrics.txt and writes dir/test_metrics.json; prints the table. */
+ * dir/test_metrics.txt and writes dir/test_metrics.json; prints the table.
+ * 0, -1, or EXPERIMENT_INTERRUPTED (as experiment_render_views; no metrics then). */
 int experiment_eval_test(Experiment *e, long long iter, const char *outdir, double *mean_psnr, double *mean_ssim,
                          DnErr *err);
 

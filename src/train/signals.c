@@ -13,7 +13,7 @@ static void on_signal(int sig) {
     if (!g_first) g_first = sig;
     g_count = g_count + 1;
     if (g_count >= 3) {
-        static const char msg[] = "deblur-nerf train: third interrupt, exiting without waiting for the checkpoint\n";
+        static const char msg[] = "deblur-nerf: third interrupt, exiting at once\n";
         ssize_t r = write(STDERR_FILENO, msg, sizeof msg - 1);
         (void)r;
         _exit(130);

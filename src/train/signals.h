@@ -1,5 +1,8 @@
-/* SIGINT / SIGTERM during training: the handler only records the signal; the
- * loop polls it after each step, saves a checkpoint and returns cleanly. */
+/* SIGINT / SIGTERM during training and rendering: the handler only records the
+ * signal; the training loop polls it after each step, saves a checkpoint and
+ * returns cleanly; renders (experiment_render_views) poll it between chunks of
+ * rays and stop (train: the step's checkpoint is kept, as for a step; render:
+ * exit status 128 + the signal, as a shell reports a process killed by it). */
 #ifndef DN_SIGNALS_H
 #define DN_SIGNALS_H
 

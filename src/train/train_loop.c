@@ -99,6 +99,21 @@ static void save_failed(DnErr *err, const char *last_ckpt) {
     else dn_fail(err, "%s; no checkpoint was written", msg);
 }
 
+/* SIGINT / SIGTERM: save step iter (unless its checkpoint is the last one
+ * written) and say how to go on. 0, or 1 if the save failed (err says why). */
+static int save_interrupted(const Experiment *e, const Adam *opt, long long iter, uint64_t epoch, long long ibatch,
+                            char *last_ckpt, size_t n, DnErr *err) {
+    char path[2600];
+    checkpoint_path(e->dir, iter, path, sizeof path);
+    if (strcmp(path, last_ckpt) != 0 && save_ckpt(e, opt, iter, epoch, ibatch, last_ckpt, n, err) != 0) {
+        save_failed(err, last_ckpt);
+        return 1;
+    }
+    printf("Interrupted at iteration %lld; checkpoint %s; run the same command again to resume.\n", iter, last_ckpt);
+    fflush(stdout);
+    return 0;
+}
+
 /* One `train` per run folder: a second one would interleave checkpoints. The
  * lock goes with the process (flock), so a killed run leaves nothing to clean. */
 static int lock_dir(const char *dir, int *fd, DnErr *err) {
@@ -364,6 +379,17 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     char bad_what[160] = "";
     train_signals_install();
     signals_on = 1;
+    /* a render stopped by SIGINT / SIGTERM (it polls them between chunks of rays)
+     * ends the run as an interrupted step does; any other failure: status 1 */
+#define RENDER_FAILED(r, step)                                                                 \
+    do {                                                                                       \
+        if ((r) == EXPERIMENT_INTERRUPTED) {                                                   \
+            r = save_interrupted(&e, &opt, step, epoch, ibatch, last_ckpt, sizeof last_ckpt, err); \
+            interrupted = r == 0;                                                              \
+        } else {                                                                               \
+            r = 1;                                                                             \
+        }                                                                                      \
+    } while (0)
     for (it = start; it < c->N_iters; it++) {
         /* published: iter_data = pool[i_batch : i_batch + N_rand]; reshuffle after an epoch */
         int nb = (int)((pool.n - ibatch) < B ? (pool.n - ibatch) : B);
@@ -471,15 +497,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
                 printf("\n");
                 bar_shown = 0;
             }
-            if (save_ckpt(&e, &opt, iter, epoch, ibatch, last_ckpt, sizeof last_ckpt, err) != 0) {
-                save_failed(err, last_ckpt);
-                rc = 1;
-                break;
-            }
-            printf("Interrupted at iteration %lld; checkpoint %s; run the same command again to resume.\n", iter,
-                   last_ckpt);
-            fflush(stdout);
-            interrupted = 1;
+            rc = save_interrupted(&e, &opt, iter, epoch, ibatch, last_ckpt, sizeof last_ckpt, err);
+            interrupted = rc == 0;
             break;
         }
         int out_of_time = o->time_budget_min > 0 && train_time > 60.0 * o->time_budget_min;
@@ -490,8 +509,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             }
             double ps, ss;
             printf("Test views after %.1f minutes of training (iteration %lld)\n", train_time / 60.0, iter);
-            if (experiment_eval_test(&e, iter, NULL, &ps, &ss, err) != 0) {
-                rc = 1;
+            if ((rc = experiment_eval_test(&e, iter, NULL, &ps, &ss, err)) != 0) {
+                RENDER_FAILED(rc, iter);
                 break;
             }
             fprintf(quality, "%.3f,%lld,%.4f,%.5f\n", train_time / 60.0, iter, ps, ss);
@@ -515,8 +534,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             snprintf(dir, sizeof dir, "%s/testset_%06lld", e.dir, iter);
             printf("Test views at iteration %lld -> %s\n", iter, dir);
             double ps, ss;
-            if (experiment_eval_test(&e, iter, dir, &ps, &ss, err) != 0) {
-                rc = 1;
+            if ((rc = experiment_eval_test(&e, iter, dir, &ps, &ss, err)) != 0) {
+                RENDER_FAILED(rc, iter);
                 break;
             }
             if (quality && last) fprintf(quality, "%.3f,%lld,%.4f,%.5f\n", train_time / 60.0, iter, ps, ss);
@@ -530,8 +549,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             char dir[2600];
             snprintf(dir, sizeof dir, "%s/spiral_%06lld", e.dir, iter);
             printf("Spiral path (%d frames) -> %s\n", s->n_render, dir);
-            if (experiment_render_views(&e, s->render_poses, s->n_render, dir, 1, NULL, 1, err) != 0) {
-                rc = 1;
+            if ((rc = experiment_render_views(&e, s->render_poses, s->n_render, dir, 1, NULL, 1, err)) != 0) {
+                RENDER_FAILED(rc, iter);
                 break;
             }
         }
@@ -552,7 +571,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         snprintf(last_png, sizeof last_png, "%s/%03d.png", dir, s->n_test - 1);
         if (access(last_png, F_OK) != 0) {
             printf("Test views at iteration %lld (not rendered by the run that reached it) -> %s\n", start, dir);
-            if (experiment_eval_test(&e, start, dir, NULL, NULL, err) != 0) rc = 1;
+            if ((rc = experiment_eval_test(&e, start, dir, NULL, NULL, err)) != 0) RENDER_FAILED(rc, start);
+#undef RENDER_FAILED
             fflush(stdout);
         }
     }
