@@ -1,8 +1,9 @@
-/* Tone mapping: golden gamma case (float64), gamma edge cases, and finite-difference
- * checks of the gamma and learned tone maps. */
+/* Tone mapping: golden gamma and learned-curve cases (float64), gamma edge cases,
+ * and finite-difference checks of the gamma and learned tone maps. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include "../src/core/rng.h"
 #include "../src/model/tonemap.h"
 #include "testutil.h"
@@ -125,10 +126,86 @@ static void test_learn(void) {
     params_free(&ps);
 }
 
+/* Golden tonemap_learn: the published ToneMapping('learn') with its parameters,
+ * y and the gradients of loss = sum(y * G) w.r.t. every parameter and x, for the
+ * PyTorch init ('init') and weights x25 / shifted biases ('big', where 0.1 *
+ * MLP(x) is far from zero, so a wrong residual scale or layer order shows).
+ * Tolerances: the reference is float64 and we compute the same expression in
+ * double; only summation order in the 16-wide dot products differs, i.e. a few
+ * ulp (1e-16) times the condition of each value (sums of up to 16 x 96 terms of
+ * both signs for a weight gradient). 1e-10 relative to each tensor's largest
+ * entry leaves a margin of ~1e5 over that round-off, while a wrong layout (W vs
+ * W^T), activation or scale gives errors of order 1. y is compared per element
+ * (values in (0, 1), no cancellation). */
+static void test_learn_golden(const char *gc) {
+    char name[128], label[192];
+    size_t n, m;
+    Tonemap t;
+    ParamSet ps;
+    params_init(&ps);
+    tonemap_register(&t, &ps, TONEMAP_LEARN);
+    CHECK(params_alloc(&ps) == 0);
+    /* PyTorch linear.K.weight is (out, in) row-major, as our Linear: copied as is */
+    for (int k = 0; k < 8; k++) {
+        const char *kind = k % 2 ? "bias" : "weight";
+        snprintf(name, sizeof name, "%s.param.linear.%d.%s", gc, 2 * (k / 2), kind);
+        double *g = tu_load_f64("tonemap_learn", name, &m);
+        snprintf(name, sizeof name, "tonemapping.linear.%d.%s", 2 * (k / 2), kind);
+        const ParamTensor *pt = params_find(&ps, name);
+        CHECK(pt != NULL && pt->count == m);
+        if (pt && pt->count == m)
+            for (size_t i = 0; i < m; i++) ps.data[pt->offset + i] = (real)g[i];
+        free(g);
+    }
+    snprintf(name, sizeof name, "%s.x", gc);
+    real *x = tu_load("tonemap_learn", name, &n);
+    snprintf(name, sizeof name, "%s.G", gc);
+    real *G = tu_load("tonemap_learn", name, &m);
+    CHECK(m == n);
+    snprintf(name, sizeof name, "%s.y", gc);
+    double *yw = tu_load_f64("tonemap_learn", name, &m);
+    CHECK(m == n);
+    snprintf(name, sizeof name, "%s.grad.x", gc);
+    double *dxw = tu_load_f64("tonemap_learn", name, &m);
+    CHECK(m == n);
+    real *act = malloc(tonemap_act_floats(&t, (int)n) * sizeof(real));
+    real *y = malloc(n * sizeof(real)), *dx = malloc(n * sizeof(real));
+    tonemap_forward(&t, ps.data, x, (int)n, act, y);
+    snprintf(label, sizeof label, "learn golden %s: y", gc);
+    tu_close(label, y, yw, n, 1e-10, 0);
+    /* how far the curve is from sigmoid(x), i.e. how much the MLP contributes */
+    double maxdev = 0;
+    for (size_t i = 0; i < n; i++) {
+        double d = fabs(yw[i] - 1 / (1 + exp(-(double)x[i])));
+        if (d > maxdev) maxdev = d;
+    }
+    printf("    (%s: max |y - sigmoid(x)| = %.3g over %zu values)\n", gc, maxdev, n);
+    params_zero_grad(&ps);
+    tonemap_backward(&t, ps.data, ps.grad, x, (int)n, act, G, dx);
+    snprintf(label, sizeof label, "learn golden %s: dloss/dx", gc);
+    tu_close_norm(label, dx, dxw, n, 1e-10);
+    for (int k = 0; k < 8; k++) {
+        const char *kind = k % 2 ? "bias" : "weight";
+        snprintf(name, sizeof name, "%s.grad.linear.%d.%s", gc, 2 * (k / 2), kind);
+        double *g = tu_load_f64("tonemap_learn", name, &m);
+        snprintf(name, sizeof name, "tonemapping.linear.%d.%s", 2 * (k / 2), kind);
+        const ParamTensor *pt = params_find(&ps, name);
+        if (pt && pt->count == m) {
+            snprintf(label, sizeof label, "learn golden %s: grad %s", gc, name + 12);
+            tu_close_norm(label, ps.grad + pt->offset, g, m, 1e-10);
+        }
+        free(g);
+    }
+    free(act); free(y); free(dx); free(x); free(G); free(yw); free(dxw);
+    params_free(&ps);
+}
+
 int main(void) {
     test_gamma_golden();
     test_gamma_edges();
     test_none();
     test_learn();
+    test_learn_golden("init");
+    test_learn_golden("big");
     return tu_finish("test64_tonemap");
 }
