@@ -1,5 +1,5 @@
 /* LLFF loader against the published load_llff_data (golden cases
- * llff_room1_motion_f2 and llff_fern), plus its error cases. */
+ * llff_room1_motion_f2, llff_fern and llff_fern_rows), plus its error cases. */
 #include <dirent.h>
 #include <math.h>
 #include <stdio.h>
@@ -375,9 +375,60 @@ static void test_spherify(void) {
     rm_tree(tmp);
 }
 
+/* The fern photos (images_8) from ../shared beside the checkout (DN_SHARED_DATA
+ * overrides the data folder), read-only: rows of two images against the
+ * published loader's (llff_fern_rows), which catch flipped rows, swapped
+ * channels or a wrong image order. The fern photos are not in the project, so
+ * without them this fails (it does not skip): they are part of the test set-up. */
+static void test_fern_rows(void) {
+    const char *sd = getenv("DN_SHARED_DATA");
+    char dir[4096];
+    snprintf(dir, sizeof dir, "%s/fern", sd && *sd ? sd : DN_SOURCE_DIR "/../shared/data");
+    char probe[4200];
+    snprintf(probe, sizeof probe, "%s/images_8", dir);
+    struct stat sb;
+    if (stat(probe, &sb) != 0 || !S_ISDIR(sb.st_mode)) {
+        printf("FAIL fern rows: no fern photos at %s (the shared data beside the checkout; set DN_SHARED_DATA "
+               "to its data folder)\n", probe);
+        tu_failures++;
+        return;
+    }
+    Scene s;
+    DnErr err;
+    LlffOptions o = default_opts(8, 1);
+    int rc = llff_load(dir, &o, &s, &err);
+    if (rc) printf("fern rows: %s\n", err.msg);
+    CHECK(rc == 0);
+    if (rc) return;
+    CHECK(s.n == 20 && s.W == 504 && s.H == 378);
+    static const struct {
+        const char *name;
+        int image, row0;
+    } cases[] = {{"image0_rows_0_4", 0, 0}, {"image7_rows_100_104", 7, 100}};
+    for (int c = 0; c < 2 && s.n == 20 && s.W == 504 && s.H == 378; c++) {
+        size_t n;
+        double *g = tu_load_f64("llff_fern_rows", cases[c].name, &n);
+        CHECK(n == (size_t)4 * s.W * 3);
+        if (n == (size_t)4 * s.W * 3) {
+            real *mine = malloc(n * sizeof(real));
+            const float *src = s.images + ((size_t)cases[c].image * s.H + cases[c].row0) * s.W * 3;
+            for (size_t i = 0; i < n; i++) mine[i] = (real)src[i];
+            /* bytes / 255 in float32 both sides: 1e-6 absolute covers the rounding
+             * (6e-8 for values <= 1); one grey level is 3.9e-3 */
+            char label[128];
+            snprintf(label, sizeof label, "llff_fern_rows %s (%s)", cases[c].name, s.names[cases[c].image]);
+            tu_close(label, mine, g, n, 0, 1e-6);
+            free(mine);
+        }
+        free(g);
+    }
+    scene_free(&s);
+}
+
 int main(void) {
     test_room1();
     test_fern_and_errors();
+    test_fern_rows();
     test_spherify();
     return tu_finish("test64_llff");
 }
