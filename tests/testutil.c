@@ -16,7 +16,9 @@ double *tu_load_f64(const char *gcase, const char *name, size_t *count) {
     NpyArray a;
     DnErr err;
     if (npy_load(tu_golden_path(gcase, name), &a, &err) != 0) {
-        fprintf(stderr, "cannot load golden %s/%s: %s\n", gcase, name, err.msg);
+        /* a missing golden file fails the test (never a skip) */
+        fprintf(stderr, "FAIL: cannot load golden %s/%s: %s\n", gcase, name, err.msg);
+        printf("FAIL: golden file missing or unreadable: %s\n", tu_golden_path(gcase, name));
         exit(1);
     }
     double *d = malloc((a.count ? a.count : 1) * sizeof(double));

@@ -17,7 +17,8 @@ extern int tu_failures;
 
 /* Path of a golden file: DN_GOLDEN_DIR/<case>/<name>.npy (static buffer). */
 const char *tu_golden_path(const char *gcase, const char *name);
-/* Loads a golden array converted to real; aborts the test (exit 1) if missing.
+/* Loads a golden array converted to real; a missing or unreadable file fails
+ * the test at once (message, exit 1), never skips it.
  * If count is non-NULL, stores the element count. Caller frees. */
 real *tu_load(const char *gcase, const char *name, size_t *count);
 /* Same, as doubles. */
