@@ -108,6 +108,9 @@ RB=$TMP/render
 RA="--config $CFG --datadir $SCENE --basedir $RB --N_rand 32 --N_samples 16 --N_importance 16 --i_print 1
     --i_testset 100000 --kernel_start_iter 2 --N_iters 2"
 TD=$RB/$E/testset_000002
+# how soon a stopped render must exit (ms): a chunk of rays takes ~0.05 s here;
+# the rest is margin for a loaded machine (raise it for sanitizer builds)
+LIMIT=${DN_SIGNAL_STOP_MS:-3000}
 CK=$RB/$E/ckpt_000002.bin
 
 # wait_for SECONDS TEST...: until TEST holds (0) or the process $PID ends / time is up (1)
@@ -156,11 +159,11 @@ if wait_for 300 test -s "$CK" && wait_for 60 grep -q '^Test views at iteration 2
     stop TERM
     line=$(grep '^Interrupted' "$TMP/rt.out")
     want="Interrupted at iteration 2; checkpoint $CK; run the same command again to resume."
-    if [ $RC -eq 0 ] && [ $DT -le 3000 ] && [ "$line" = "$want" ] && [ "$(npng "$TD")" -lt 5 ] && whole_pngs "$TD" &&
+    if [ $RC -eq 0 ] && [ $DT -le $LIMIT ] && [ "$line" = "$want" ] && [ "$(npng "$TD")" -lt 5 ] && whole_pngs "$TD" &&
         ! grep -q '^Done' "$TMP/rt.out"; then
         ok "train, SIGTERM during the final test views: exit 0 after $DT ms, $(npng "$TD") of 5 views kept, '$line'"
     else
-        fail "train, SIGTERM during the final test views: status $RC after $DT ms (want 0, <= 3000), $(npng "$TD") views, '$line': $(head -c 300 "$TMP/rt.err")"
+        fail "train, SIGTERM during the final test views: status $RC after $DT ms (want 0, <= $LIMIT), $(npng "$TD") views, '$line': $(head -c 300 "$TMP/rt.err")"
     fi
     # the same command again renders the missing views; SIGINT during that render:
     # status 0 again, the same checkpoint (not rewritten)
@@ -171,7 +174,7 @@ if wait_for 300 test -s "$CK" && wait_for 60 grep -q '^Test views at iteration 2
         sleep 0.5
         stop INT
         line=$(grep '^Interrupted' "$TMP/rt2.out")
-        [ $RC -eq 0 ] && [ $DT -le 3000 ] && [ "$line" = "$want" ] && cmp -s "$CK" "$TMP/ck_before" && whole_pngs "$TD" &&
+        [ $RC -eq 0 ] && [ $DT -le $LIMIT ] && [ "$line" = "$want" ] && cmp -s "$CK" "$TMP/ck_before" && whole_pngs "$TD" &&
             ok "train rerun, SIGINT while it renders the missing views: exit 0 after $DT ms, checkpoint unchanged" ||
             fail "train rerun, SIGINT during its render: status $RC after $DT ms, '$line': $(head -c 300 "$TMP/rt2.err")"
     else
@@ -192,11 +195,11 @@ if [ -s "$CK" ]; then
         sleep 0.3
         stop TERM
         n=$(npng "$RD")
-        [ $RC -eq 143 ] && [ $DT -le 3000 ] && [ "$n" -ge 1 ] && [ "$n" -lt 5 ] && whole_pngs "$RD" &&
+        [ $RC -eq 143 ] && [ $DT -le $LIMIT ] && [ "$n" -ge 1 ] && [ "$n" -lt 5 ] && whole_pngs "$RD" &&
             [ "$(wc -l <"$TMP/rr.err")" -eq 1 ] && grep -q "interrupted by SIGTERM after $n of 5 views" "$TMP/rr.err" &&
             [ ! -e "$RB/$E/test_metrics.json" ] &&
             ok "render --test, SIGTERM: exit 143 after $DT ms, $n of 5 whole views: $(cat "$TMP/rr.err")" ||
-            fail "render --test, SIGTERM: status $RC after $DT ms (want 143, <= 3000), $n views: $(head -c 300 "$TMP/rr.err")"
+            fail "render --test, SIGTERM: status $RC after $DT ms (want 143, <= $LIMIT), $n views: $(head -c 300 "$TMP/rr.err")"
     else
         fail "render --test: no first view: $(head -c 300 "$TMP/rr.err")"
         kill -9 $PID 2>/dev/null; PID=
@@ -209,10 +212,10 @@ if [ -s "$CK" ]; then
     if wait_for 300 test -e "$RP/000.png"; then
         sleep 0.3
         stop INT
-        [ $RC -eq 130 ] && [ $DT -le 3000 ] && whole_pngs "$RP" && [ ! -e "$RP/video.mp4" ] &&
+        [ $RC -eq 130 ] && [ $DT -le $LIMIT ] && whole_pngs "$RP" && [ ! -e "$RP/video.mp4" ] &&
             [ ! -e "$RP/video_depth.mp4" ] && [ "$(npng "$RP")" -lt 120 ] &&
             ok "render --path, SIGINT: exit 130 after $DT ms, $(npng "$RP") whole frames, no video: $(cat "$TMP/rp.err")" ||
-            fail "render --path, SIGINT: status $RC after $DT ms (want 130, <= 3000): $(head -c 300 "$TMP/rp.err")"
+            fail "render --path, SIGINT: status $RC after $DT ms (want 130, <= $LIMIT): $(head -c 300 "$TMP/rp.err")"
     else
         fail "render --path: no first frame: $(head -c 300 "$TMP/rp.err")"
         kill -9 $PID 2>/dev/null; PID=
