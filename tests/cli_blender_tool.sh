@@ -1,29 +1,23 @@
 # tools/blender/make_blur_scene.py --quick: the scene it renders loads with
 # `deblur-nerf info`, its held-out views are the sharp renders, its blurry views differ.
 # usage: bash cli_blender_tool.sh PATH/TO/deblur-nerf SOURCE_DIR
-# Needs blender (3.4); exit 77 (skipped) without it. Opt-in (DN_SLOW_TESTS=1): Blender's
+# Needs blender (3.4) with numpy (python3-numpy); exit 77 (skipped) without it, a failure
+# under CI (CI=true). Opt-in (DN_SLOW_TESTS=1): Blender's
 # start-up and 22 small renders take well over a minute on 2 shared, busy cores.
 set -u
 BIN=$1
 SRC=$2
-if ! command -v blender >/dev/null 2>&1; then
-    echo "skip: blender is not installed (tools/blender/make_blur_scene.py not tested)"
-    exit 77
-fi
-if [ "${DN_SLOW_TESTS:-0}" != 1 ]; then
-    echo "skip: slow test, set DN_SLOW_TESTS=1 to render tools/blender/make_blur_scene.py --quick"
-    exit 77
-fi
+. "$SRC/tests/lib/cli_common.sh"
+command -v blender >/dev/null 2>&1 ||
+    cli_skip "skip: blender is not installed (tools/blender/make_blur_scene.py not tested)"
+[ "${DN_SLOW_TESTS:-0}" = 1 ] ||
+    cli_skip "skip: slow test, set DN_SLOW_TESTS=1 to render tools/blender/make_blur_scene.py --quick"
 TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_blender.XXXXXX")
 trap 'rm -rf "$TMP"' EXIT
-FAILS=0
-fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
-ok() { echo "ok   $*"; }
-since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
 
 OUT=$TMP/scene
 t0=$(date +%s.%N)
-blender -b -noaudio --factory-startup --python "$SRC/tools/blender/make_blur_scene.py" -- --out "$OUT" --quick \
+blender -b -noaudio --factory-startup --python-exit-code 1 --python "$SRC/tools/blender/make_blur_scene.py" -- --out "$OUT" --quick \
     >"$TMP/blender.out" 2>&1
 rc=$?
 echo "     blender --quick (8 views, 80x60, 8 spp, 22 renders): $(since "$t0") s"
@@ -45,6 +39,7 @@ sz=$(wc -c <"$OUT/motion/poses_bounds.npy")
 [ "$sz" -eq $((128 + 8 * 17 * 8)) ] || fail "poses_bounds.npy is $sz bytes, expected $((128 + 8 * 17 * 8))"
 
 # --- the loader reads it -------------------------------------------------------
+f0=$FAILS
 "$BIN" info "$OUT/motion" --factor 1 >"$TMP/info1.out" 2>&1 || fail "info --factor 1: exit status $?"
 grep -q 'views      8, 80x60, focal 66.667 px' "$TMP/info1.out" && grep -q 'test views 0  (llffhold 8)' "$TMP/info1.out" ||
     { fail "info --factor 1: expected 8 views of 80x60, focal 66.667, test view 0:"; cat "$TMP/info1.out"; }
@@ -52,7 +47,7 @@ grep -q 'views      8, 80x60, focal 66.667 px' "$TMP/info1.out" && grep -q 'test
 grep -q 'views      8, 40x30' "$TMP/info2.out" || { fail "info: expected 8 views of 40x30 (images_2):"; cat "$TMP/info2.out"; }
 grep -q '^blur ' "$TMP/info2.out" && grep -Eq '^  7 +007\.png +train +[0-9.]+' "$TMP/info2.out" ||
     { fail "info: no per-view blur estimate:"; cat "$TMP/info2.out"; }
-ok "info loads motion/ (8 views, 80x60 and 40x30)"
+[ $FAILS -eq $f0 ] && ok "info loads motion/ (8 views, 80x60 and 40x30)"
 
 # --- sharp views are the sharp renders, blurry ones differ ----------------------
 # PSNR of each view against sharp_all: view 000 (held out) identical (inf), the
@@ -76,13 +71,12 @@ done
 
 # --- bad input: one line, exit 2, nothing written ---------------------------------
 mkdir -p "$TMP/full" && touch "$TMP/full/x"
-blender -b -noaudio --factory-startup --python "$SRC/tools/blender/make_blur_scene.py" -- --out "$TMP/full" --quick \
+f0=$FAILS
+blender -b -noaudio --factory-startup --python-exit-code 1 --python "$SRC/tools/blender/make_blur_scene.py" -- --out "$TMP/full" --quick \
     >"$TMP/bad.out" 2>"$TMP/bad.err"
 rc=$?
 [ $rc -eq 2 ] && grep -q 'make_blur_scene.py: .*full: folder is not empty' "$TMP/bad.err" ||
     { fail "non-empty --out: exit status $rc (expected 2 and one line):"; cat "$TMP/bad.err"; }
 [ "$(ls "$TMP/full")" = x ] || fail "non-empty --out was modified"
-ok "non-empty --out refused with exit status 2"
-
-[ $FAILS -eq 0 ] && echo "cli_blender_tool: PASS" || echo "cli_blender_tool: $FAILS FAILED"
-[ $FAILS -eq 0 ]
+[ $FAILS -eq $f0 ] && ok "non-empty --out refused with exit status 2"
+cli_finish

@@ -12,9 +12,7 @@ TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_colmap.XXXXXX")
 trap 'rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 . "$SRC/tests/lib/cli_common.sh"
-since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
 FIX=$SRC/tests/data/colmap_tiny
-png_size() { od -An -tu1 -j16 -N8 "$1" | awk '{printf "%dx%d", $1*16777216+$2*65536+$3*256+$4, $5*16777216+$6*65536+$7*256+$8}'; }
 one_line_err() { [ "$(wc -l <"$1")" -eq 1 ]; }
 
 # --- (1) --convert on the fixture ------------------------------------------------
@@ -88,18 +86,12 @@ fi
 
 # --- (2) the whole pipeline on fern ------------------------------------------------
 FERN=${DN_SHARED_DATA:-$SRC/../shared/data}/fern
-if ! command -v colmap >/dev/null; then
-    echo "cli_colmap: conversion tests passed; skipped the COLMAP pipeline: colmap is not installed"
-    exit 77
-fi
-if [ ! -d "$FERN/images_8" ] || [ ! -f "$FERN/poses_bounds.npy" ]; then
-    echo "cli_colmap: conversion tests passed; skipped the COLMAP pipeline: no fern photos at $FERN/images_8 (set DN_SHARED_DATA)"
-    exit 77
-fi
-if [ "${DN_SLOW_TESTS:-0}" != 1 ]; then
-    echo "cli_colmap: conversion tests passed; skipped the COLMAP pipeline on fern (minutes of CPU): set DN_SLOW_TESTS=1"
-    exit 77
-fi
+command -v colmap >/dev/null ||
+    cli_skip "cli_colmap: conversion tests passed; skipped the COLMAP pipeline: colmap is not installed"
+[ -d "$FERN/images_8" ] && [ -f "$FERN/poses_bounds.npy" ] ||
+    cli_skip "cli_colmap: conversion tests passed; skipped the COLMAP pipeline: no fern photos at $FERN/images_8 (set DN_SHARED_DATA)"
+[ "${DN_SLOW_TESTS:-0}" = 1 ] ||
+    cli_skip "cli_colmap: conversion tests passed; skipped the COLMAP pipeline on fern (minutes of CPU): set DN_SLOW_TESTS=1"
 t0=$(date +%s.%N)
 "$BIN" colmap "$FERN/images_8" "$TMP/fern" --factor 4 --threads 2 --max_features 2048 >"$TMP/p.out" 2>"$TMP/p.err"
 rc=$?

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Outputs people look at: kernel pictures (render --kernels), the published
 # render_multipoints (render --multipoints), colour-mapped depth and the MP4
-# videos of render --path (skipped, exit 77, where ffmpeg is missing; the PNG
-# frames without ffmpeg are checked in any case).
+# videos of render --path (skipped, exit 77, where ffmpeg is missing, a failure
+# under CI; the PNG frames without ffmpeg are checked in any case).
 # usage: bash cli_outputs.sh PATH/TO/deblur-nerf SOURCE_DIR
 set -u
 BIN=$1
@@ -11,7 +11,6 @@ TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_outputs.XXXXXX")
 trap 'rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 . "$SRC/tests/lib/cli_common.sh"
-png_size() { od -An -tu1 -j16 -N8 "$1" | awk '{printf "%dx%d", $1*16777216+$2*65536+$3*256+$4, $5*16777216+$6*65536+$7*256+$8}'; }
 # colour type byte of the IHDR chunk: 2 RGB, 0 grey
 png_type() { od -An -tu1 -j25 -N1 "$1" | tr -d ' '; }
 
@@ -97,9 +96,8 @@ fi
 
 # --- with ffmpeg: video.mp4 and video_depth.mp4 -------------------------------
 if ! command -v ffmpeg >/dev/null; then
-    echo "skip video.mp4: no ffmpeg installed"
     [ $FAILS -eq 0 ] || { echo "cli_outputs: $FAILS failure(s)"; exit 1; }
-    exit 77
+    cli_skip "skip video.mp4: no ffmpeg installed"
 fi
 rm -rf "$P"
 "$BIN" render $ARGS --path --render_factor 10 >"$TMP/p.out" 2>"$TMP/p.err"

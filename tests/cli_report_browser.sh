@@ -5,18 +5,16 @@ set -u
 BIN=$1
 SRC=$2
 SHOT=${3:-}
+. "$SRC/tests/lib/cli_common.sh"
 CHROMIUM=
 if [ -x /usr/bin/chromium ]; then CHROMIUM=/usr/bin/chromium
 elif command -v chromium >/dev/null; then CHROMIUM=$(command -v chromium)
 else
-    echo "skip: no chromium (/usr/bin/chromium or on PATH): report not checked in a browser"
-    exit 77
+    cli_skip "skip: no chromium (/usr/bin/chromium or on PATH): report not checked in a browser"
 fi
 TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_report_browser.XXXXXX")
 trap 'rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
-FAILS=0
-fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
 
 EXP=$TMP/logs/demo
 "$BIN" train --config "$SRC/configs/demo_room1_motion.txt" --datadir "$SRC/demo/room1_motion" --basedir "$TMP/logs" \
@@ -39,18 +37,14 @@ if [ $rc -ne 0 ]; then
 elif [ "$got" != "$want" ]; then
     fail "self-check in the browser says '$got', expected '$want'"
 else
-    echo "ok   chromium self-check: $got"
+    ok "chromium self-check: $got"
 fi
 timeout 60 "$CHROMIUM" $FLAGS --hide-scrollbars --window-size=1280,2000 --screenshot="$TMP/report.png" \
     "file://$EXP/report.html" >/dev/null 2>"$TMP/shot.err"
 if [ -s "$TMP/report.png" ]; then
-    echo "ok   screenshot $(od -An -tu1 -j16 -N8 "$TMP/report.png" | awk '{printf "%dx%d", $1*16777216+$2*65536+$3*256+$4, $5*16777216+$6*65536+$7*256+$8}')"
+    ok "screenshot $(png_size "$TMP/report.png")"
     [ -n "$SHOT" ] && cp "$TMP/report.png" "$SHOT"
 else
     fail "chromium --screenshot wrote nothing: $(tail -2 "$TMP/shot.err")"
 fi
-if [ $FAILS -ne 0 ]; then
-    echo "cli_report_browser: $FAILS failure(s)"
-    exit 1
-fi
-echo "cli_report_browser: all passed"
+cli_finish

@@ -15,10 +15,7 @@ SCENE=$SRC/demo/room1_motion
 TINY="--N_rand 32 --N_samples 4 --N_importance 4 --netdepth 2 --netdepth_fine 2 --netwidth 16 --netwidth_fine 16
       --kernel_num_hidden 1 --kernel_num_wide 16 --kernel_start_iter 2"
 EXP=$TMP/logs/demo_room1_motion_mlp
-since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
 has_cr() { LC_ALL=C grep -q $'\r' "$1"; }
-# png_size FILE: "WxH" from the IHDR chunk.
-png_size() { od -An -tu1 -j16 -N8 "$1" | awk '{printf "%dx%d", $1*16777216+$2*65536+$3*256+$4, $5*16777216+$6*65536+$7*256+$8}'; }
 
 # --- info ---------------------------------------------------------------------
 "$BIN" info "$SCENE" >"$TMP/info.out" 2>&1 || fail "info $SCENE: exit status $?"

@@ -15,6 +15,11 @@ cli_finish() {
     echo "$name: all passed"
 }
 
+# Seconds since $1 (a `date +%s.%N`), one decimal.
+since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
+# WIDTHxHEIGHT of a PNG, from its IHDR chunk.
+png_size() { od -An -tu1 -j16 -N8 "$1" | awk '{printf "%dx%d", $1*16777216+$2*65536+$3*256+$4, $5*16777216+$6*65536+$7*256+$8}'; }
+
 # The demo scene with a tiny mlp model (a run of tens of iterations takes
 # seconds): sets CFG, SCENE, E and TINY; $1: i_weights. args BASEDIR prints
 # the train/render arguments.
@@ -27,3 +32,15 @@ tiny_mlp() {
           --i_testset 100000"
 }
 args() { echo --config "$CFG" --datadir "$SCENE" --basedir "$1" $TINY; }
+
+# An optional tool, the shared data or DN_SLOW_TESTS=1 is missing: exit 77
+# (ctest: "Skipped"). Under CI (CI=true) it is a failure instead, so that CI
+# cannot pass while a test it ships did not run.
+cli_skip() {
+    if [ "${CI:-}" = true ]; then
+        echo "FAIL (CI=true: not skipped): $*"
+        exit 1
+    fi
+    echo "$*"
+    exit 77
+}
