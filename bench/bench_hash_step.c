@@ -58,7 +58,7 @@ int main(int argc, char **argv) {
         StepStats st;
         double t0 = omp_get_wtime();
         train_step_grad(m, &cam, &pb, it, 1, 1, &w, &st);
-        model_optimizer_step(m, &c, &opt, it);
+        model_optimizer_step(m, &c, &opt, it, st.used_kernel);
         double t1 = omp_get_wtime();
         model_update_occupancy(m, it, 1);
         double t2 = omp_get_wtime();

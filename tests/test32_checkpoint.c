@@ -87,6 +87,7 @@ int main(void) {
     ps.data[2] = (real)3e38;
     ps.data[3] = (real)NAN;
     adam.t = 4242;
+    for (int i = 0; i < ps.ntensors; i++) adam.tensor_t[i] = 4000 + 17 * i; /* per-tensor counts (torch) */
     CkptState st = {123456, 0xDEADBEEFCAFEF00Dull, 17, 98765};
     DnErr err;
     CHECK(checkpoint_save(path, &ps, &adam, &st, &err) == 0);
@@ -107,6 +108,7 @@ int main(void) {
     CHECK(memcmp(adam.m, adam2.m, nb) == 0);
     CHECK(memcmp(adam.v, adam2.v, nb) == 0);
     CHECK(adam2.t == 4242);
+    for (int i = 0; i < ps.ntensors; i++) CHECK(adam2.tensor_t[i] == 4000 + 17 * i);
     CHECK(st2.step == st.step && st2.seed == st.seed && st2.epoch == st.epoch && st2.batch_pos == st.batch_pos);
     /* Parameters only (render/eval). */
     memset(ps2.data, 0, nb);
@@ -126,19 +128,25 @@ int main(void) {
     expect_fail("truncated (checksum)", bad, &ps2, &adam2, "checksum mismatch");
     spit(bad, file, 0);
     expect_fail("empty file", bad, &ps2, &adam2, "bad magic");
-    /* One flipped bit in the parameters, in the table, in the Adam step. */
-    file[n - 8 - 8 - 3 * nb + 5] ^= 0x10;
+    /* One flipped bit in the parameters, in the table, in the Adam step, in a
+     * tensor's Adam count. Tail: arrays, t (8), ntensors counts (8 each), checksum (8). */
+    const size_t counts = 8 * (size_t)ps.ntensors, arrays = n - 8 - counts - 8 - 3 * nb;
+    file[arrays + 5] ^= 0x10;
     spit(bad, file, n);
     expect_fail("flipped bit (params)", bad, &ps2, &adam2, "checksum mismatch");
-    file[n - 8 - 8 - 3 * nb + 5] ^= 0x10;
+    file[arrays + 5] ^= 0x10;
     file[70] ^= 0x01;
     spit(bad, file, n);
     expect_fail("flipped bit (table)", bad, &ps2, &adam2, "checksum mismatch");
     file[70] ^= 0x01;
-    file[n - 12] ^= 0x80;
+    file[n - 8 - counts - 4] ^= 0x80;
     spit(bad, file, n);
     expect_fail("flipped bit (adam t)", bad, &ps2, &adam2, "checksum mismatch");
-    file[n - 12] ^= 0x80;
+    file[n - 8 - counts - 4] ^= 0x80;
+    file[n - 8 - 3] ^= 0x01;
+    spit(bad, file, n);
+    expect_fail("flipped bit (tensor count)", bad, &ps2, &adam2, "checksum mismatch");
+    file[n - 8 - 3] ^= 0x01;
     file[0] = 'X';
     spit(bad, file, n);
     expect_fail("bad magic", bad, &ps2, &adam2, "bad magic");
@@ -146,6 +154,35 @@ int main(void) {
     spit(bad, file, n); /* restored: loads again */
     CHECK(checkpoint_load(bad, &ps2, &adam2, &st2, &err) == 0);
     expect_fail("missing file", "no/such/ckpt.bin", &ps2, &adam2, "cannot open");
+
+    /* Format version 1 (one shared Adam count, no per-tensor counts) still
+     * loads: a tensor with all-zero moments was never stepped (count 0, as
+     * torch's), every other one gets the shared count. */
+    {
+        const size_t n1 = n - counts;
+        unsigned char *v1 = malloc(n1);
+        memcpy(v1, file, n - 8 - counts);
+        v1[8] = 1, v1[9] = v1[10] = v1[11] = 0;
+        /* tensor 2's moments zeroed: m and v arrays start after the parameters */
+        const ParamTensor *t2 = &ps.t[2];
+        for (int a = 1; a <= 2; a++)
+            memset(v1 + (arrays + a * nb) + t2->offset * sizeof(real), 0, t2->count * sizeof(real));
+        uint64_t h = 14695981039346656037ull;
+        for (size_t i = 0; i < n1 - 8; i++) h = (h ^ v1[i]) * 1099511628211ull;
+        for (int i = 0; i < 8; i++) v1[n1 - 8 + i] = (unsigned char)(h >> (8 * i));
+        spit(bad, v1, n1);
+        Adam a1;
+        CHECK(adam_init(&a1, ps.total) == 0);
+        rc = checkpoint_load(bad, &ps2, &a1, &st2, &err);
+        if (rc) printf("v1 load: %s\n", err.msg);
+        CHECK(rc == 0 && a1.t == 4242 && memcmp(ps.data, ps2.data, nb) == 0);
+        CHECK(a1.tensor_t[0] == 4242 && a1.tensor_t[1] == 4242 && a1.tensor_t[2] == 0);
+        v1[8] = 3; /* a future version is refused by name */
+        spit(bad, v1, n1);
+        expect_fail("format version 3", bad, &ps2, &a1, "format version 3, this build reads versions 1 to 2");
+        adam_free(&a1);
+        free(v1);
+    }
 
     /* Other layouts: a shape, a name, a tensor more. */
     ParamSet w1, w2, w3;

@@ -7,10 +7,13 @@
  * are sums of many cancelling terms, so element-wise relative error is not
  * meaningful for them; 5e-3 of the tensor's scale still catches any wrong term
  * (a wrong term moves a gradient by O(1) of its scale). The same code in double
- * (test64_train_step) differs from the float32 reference by up to 9e-3 of a
- * tensor's scale (the reference's own round-off: samples near a surface where
- * weights saturate), so the double build uses 1e-2; exactness of the composed
- * backward is checked separately by finite differences (test64_step_fd). */
+ * (test64_train_step) differs from the float32 reference by up to 8.7e-3 of a
+ * tensor's scale (mlp_coarse.pts_linears.1.weight; the next largest 3.9e-3, all
+ * others < 2.5e-3), where our float32 build is within 3.3e-4 of it: the
+ * difference is the reference's own float32 round-off (samples near a surface
+ * where weights saturate), which a float32 reference cannot resolve further.
+ * So the double build uses 1e-2, and exactness of the composed backward in
+ * double is checked separately against finite differences (test64_step_fd). */
 #ifdef DN_REAL_IS_DOUBLE
 #define GRAD_TOL 1e-2
 #else
@@ -21,6 +24,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include "../src/train/adam.h"
+#include "../src/train/optim.h"
+#include "../src/render/rays.h"
 #include "../src/train/step.h"
 #include "testutil.h"
 
@@ -77,6 +82,110 @@ static void load_params(Model *m) {
     }
 }
 
+/* train_10_steps_kstart4: the same ten steps with the DSK off for steps 0-3.
+ * The golden harness counts its loop variable i from 0 with force_naive =
+ * i < 4; our iterations are 1-based as the published loop's (iteration = step
+ * + 1), so the same steps are plain with kernel_start_iter 5. The DSK's Adam
+ * count must start at 1 on its first step (torch skips a tensor whose .grad is
+ * None); a count shared with the NeRF (5 on that step) makes the first DSK
+ * steps several times smaller in bias correction and misses these losses by
+ * 5-12%. */
+static void kstart4(Config *c0, const Cameras *cam, const PixelBatch *pb, int num_img) {
+    const char *K4 = "train_10_steps_kstart4";
+    Config c = *c0;
+    c.kernel_start_iter = 5;
+    ModelScene sc = {num_img, cam->H, cam->W, cam->K[0], 0, 1};
+    Model m;
+    DnErr err;
+    if (model_build(&m, &c, &sc, &err) != 0) {
+        fprintf(stderr, "model_build: %s\n", err.msg);
+        exit(1);
+    }
+    load_params(&m);
+    StepWork w;
+    if (step_work_alloc(&w, &m, pb->B, 3 * 128 * 5) != 0) exit(1);
+    StepStats st;
+    Adam opt;
+    adam_init(&opt, m.ps.total);
+    size_t n;
+    double *want_dsk_t = tu_load_f64(K4, "dsk_adam_steps", &n);
+    CHECK(n == 10);
+    double *want_nerf_t = tu_load_f64(K4, "nerf_adam_steps", NULL);
+    double *naive = tu_load_f64(K4, "naive_rays", &n);
+    CHECK(n == (size_t)pb->B * 6);
+    const ParamTensor *pat = params_find(&m.ps, "kernelsnet.pattern_pos");
+    const int pat_i = (int)(pat - m.ps.t);
+    real got[10];
+    for (int s = 0; s < 10; s++) {
+        if (s == 0) {
+            /* the plain rays of steps 0-3: the pixels' own world rays */
+            real o[3], d[3], ro[24 * 3], rd[24 * 3], wo[24 * 3], wd[24 * 3];
+            CHECK(pb->B <= 24);
+            for (int b = 0; b < pb->B; b++) {
+                ray_for_pixel(cam->poses + (size_t)pb->img_idx[b] * 12, cam->K, pb->px[b], pb->py[b], o, d);
+                for (int k = 0; k < 3; k++) {
+                    ro[3 * b + k] = o[k];
+                    rd[3 * b + k] = d[k];
+                    wo[3 * b + k] = (real)naive[(b * 3 + k) * 2];
+                    wd[3 * b + k] = (real)naive[(b * 3 + k) * 2 + 1];
+                }
+            }
+            double wod[24 * 3], wdd[24 * 3];
+            for (int i = 0; i < pb->B * 3; i++) wod[i] = wo[i], wdd[i] = wd[i];
+            tu_close("kstart4 naive ray origins", ro, wod, pb->B * 3, 1e-5, 1e-6);
+            tu_close("kstart4 naive ray directions", rd, wdd, pb->B * 3, 1e-5, 1e-6);
+        }
+        train_step_grad(&m, cam, pb, s, 0, 0, &w, &st);
+        CHECK(st.used_kernel == (s >= 4));
+        CHECK(st.used_align == (s >= 4));
+        got[s] = (real)st.loss;
+        model_optimizer_step(&m, &c, &opt, s, st.used_kernel);
+        if (opt.tensor_t[pat_i] != (long long)want_dsk_t[s]) {
+            printf("FAIL kstart4 step %d: DSK Adam count %lld, golden %g\n", s, opt.tensor_t[pat_i], want_dsk_t[s]);
+            tu_failures++;
+        }
+        if (s == 3) {
+            /* not moved while unused */
+            double *p0 = tu_load_f64("train_step", "param.kernelsnet.pattern_pos", &n);
+            tu_close("kstart4 pattern_pos untouched before the start", m.ps.data + pat->offset, p0, n, 0, 0);
+            free(p0);
+        }
+    }
+    for (int ti = m.blur_t0; ti < m.blur_t1; ti++) CHECK(opt.tensor_t[ti] == 6);
+    for (int ti = 0; ti < m.ps.ntensors; ti++)
+        if (ti < m.blur_t0 || ti >= m.blur_t1) CHECK(opt.tensor_t[ti] == (long long)want_nerf_t[0]);
+    double *losses = tu_load_f64(K4, "losses", NULL);
+    tu_close("kstart4 losses", got, losses, 10, 1e-2, 0);
+    free(losses);
+    /* final parameters: loosely, as train_10_steps (the manifest): 5e-2 of the
+     * tensor's scale. The DSK's biases start at 0 and are a few Adam steps (~lr
+     * each) after 6 steps; entries whose gradient is near round-off move by
+     * about lr per step in a direction set by that round-off (linears1.2.bias[4]
+     * shifts every point's weight logit alike, so its true gradient is 0 in the
+     * softmax): those two are compared absolutely, to half of 6 lr. */
+    static const char *fin[] = {"kernelsnet.pattern_pos", "kernelsnet.img_embed", "kernelsnet.linears.0.weight",
+                                "kernelsnet.linears1.0.weight", "kernelsnet.linears1.2.weight",
+                                "mlp_coarse.pts_linears.0.weight", "mlp_fine.rgb_linear.weight",
+                                "kernelsnet.linears.6.bias", "kernelsnet.linears1.2.bias"};
+    const size_t n_norm = 7;
+    for (size_t i = 0; i < sizeof fin / sizeof fin[0]; i++) {
+        char gname[128], lab[160];
+        snprintf(gname, sizeof gname, "final.%s", fin[i]);
+        snprintf(lab, sizeof lab, "kstart4 %s (loose)", gname);
+        const ParamTensor *t = params_find(&m.ps, fin[i]);
+        CHECK(t != NULL);
+        double *g = tu_load_f64(K4, gname, &n);
+        CHECK(n == t->count);
+        if (i < n_norm) tu_close_norm(lab, m.ps.data + t->offset, g, n, 5e-2);
+        else tu_close(lab, m.ps.data + t->offset, g, n, 0, 0.5 * 6 * 5e-4);
+        free(g);
+    }
+    free(want_dsk_t), free(want_nerf_t), free(naive);
+    adam_free(&opt);
+    step_work_free(&w);
+    model_free(&m);
+}
+
 int main(void) {
     Config c;
     setup_config(&c);
@@ -122,19 +231,16 @@ int main(void) {
         const ParamTensor *t = &m.ps.t[i];
         char name[160];
         snprintf(name, sizeof name, "grad.%s", t->name);
-        FILE *f = fopen(tu_golden_path(GC, name), "rb");
-        if (!f) {
-            printf("%-44s (no golden gradient)\n", name);
-            continue;
-        }
-        fclose(f);
-        g = tu_load_f64(GC, name, &n);
+        g = tu_load_f64(GC, name, &n); /* every tensor has one: a missing file fails */
         CHECK(n == t->count);
         tu_close_norm(name, m.ps.grad + t->offset, g, t->count, GRAD_TOL);
         free(g);
     }
 
-    /* Ten Adam steps on the same batch, as the published loop. */
+    /* Ten Adam steps on the same batch, as the published loop, through the
+     * production optimizer step (per-tensor counts, lr set after each update). */
+    c.lrate = 5e-4;
+    c.lrate_decay = 250;
     double *losses = tu_load_f64("train_10_steps", "losses", NULL);
     Adam opt;
     adam_init(&opt, m.ps.total);
@@ -142,9 +248,7 @@ int main(void) {
     for (int s = 0; s < 10; s++) {
         train_step_grad(&m, &cam, &pb, 0, 0, 0, &w, &st);
         got[s] = (real)st.loss;
-        /* the published loop sets lr after each update from the step just done */
-        double lr = s == 0 ? 5e-4 : lr_schedule(5e-4, 250, s - 1);
-        adam_step(&opt, m.ps.data, m.ps.grad, lr);
+        model_optimizer_step(&m, &c, &opt, s, st.used_kernel);
     }
     /* the manifest: compare losses to about 1e-2 relative (sensitive L1 term) */
     tu_close("train_10_steps losses", got, losses, 10, 1e-2, 0);
@@ -157,8 +261,10 @@ int main(void) {
     g = tu_load_f64("train_10_steps", "final.mlp_fine.rgb_linear.weight", &n);
     tu_close_norm("final mlp_fine.rgb_linear.weight (loose)", m.ps.data + pp->offset, g, n, 5e-2);
     free(g);
-
     adam_free(&opt);
+
+    kstart4(&c, &cam, &pb, num_img);
+
     step_work_free(&w);
     model_free(&m);
     free(HW), free(K), free(idx), free(rx), free(ry), free(target), free(poses), free(img);

@@ -2,7 +2,9 @@
  * each ray's world origin and direction (the path by which the DSK learns:
  * sample positions through the hash grid's spatial derivative, the NDC map,
  * the interval lengths |d| and the SH of the view direction), and with respect
- * to parameters, against central finite differences in double.
+ * to parameters, against central finite differences in double; with the
+ * colour activations sigmoid, exp and none (rgb_activate) and with the raw
+ * density noise (raw_noise_std, fixed draws).
  * Tolerance: 1e-6 relative to max(|fd|, the largest gradient of the check) +
  * 1e-10 (eps 1e-6 on smooth functions: truncation ~1e-12, round-off ~1e-10). */
 #include <math.h>
@@ -17,8 +19,11 @@
 
 #define NR 6
 
+/* rng: NULL, or a fixed stream (raw density noise; jitter off), the same draws every call */
+static const RenderRng *loss_rng;
+
 static double loss_of(Model *m, RenderWork *w, const real *o, const real *d, const real *G) {
-    render_forward(&m->rs, m->ps.data, w, NR, o, d, NULL);
+    render_forward(&m->rs, m->ps.data, w, NR, o, d, loss_rng);
     const real *rgb = render_final_rgb(&m->rs, w);
     double L = 0;
     for (int i = 0; i < NR * 3; i++) L += rgb[i] * G[i];
@@ -35,12 +40,19 @@ static int check(const char *what, double g, double fd, double scale) {
     return 1;
 }
 
-static void run(int ndc, int white) {
+/* act: rgb_activate; noise: raw_noise_std (fixed draws, so the loss is smooth in
+ * everything else) */
+static void run(int ndc, int white, const char *act, double noise) {
     Config c;
     hash_fixture_config(&c, ndc, 1.0 / 24);
     c.white_bkgd = white;
+    snprintf(c.rgb_activate, sizeof c.rgb_activate, "%s", act);
     Model m;
     hash_fixture_build(&m, &c);
+    static const RenderRng rr = {7, 3, 0};
+    m.rs.perturb = 0;
+    m.rs.raw_noise_std = noise;
+    loss_rng = noise > 0 ? &rr : NULL;
     /* features large enough that densities and colours vary along the rays */
     const HashField *f = &m.field;
     for (size_t i = 0; i < f->grid.table_floats; i++)
@@ -104,16 +116,44 @@ static void run(int ndc, int white) {
             np++;
         }
     }
-    printf("  ndc=%d white=%d: rays d origin/d direction (%d values) and %d parameter entries: %s\n", ndc, white,
-           NR * 6, np, ok ? "ok" : "FAIL");
+    printf("  ndc=%d white=%d rgb_activate=%s raw_noise_std=%g: rays d origin/d direction (%d values) and %d "
+           "parameter entries: %s\n",
+           ndc, white, act, noise, NR * 6, np, ok ? "ok" : "FAIL");
     free(g);
     render_work_free(&w);
     model_free(&m);
 }
 
 int main(void) {
-    run(1, 0);
-    run(0, 0);
-    run(0, 1);
+    run(1, 0, "sigmoid", 0);
+    run(0, 0, "sigmoid", 0);
+    run(0, 1, "sigmoid", 0);
+    run(1, 0, "none", 1.0);
+    run(0, 0, "exp", 0.5);
+    /* the noise reaches the render: a different loss than without it */
+    {
+        Config c;
+        hash_fixture_config(&c, 1, 1.0 / 24);
+        Model m;
+        hash_fixture_build(&m, &c);
+        for (size_t i = 0; i < m.field.grid.table_floats; i++)
+            m.ps.data[m.field.grid.table + i] = (real)(0.5 * rng_normal(1, 2, i));
+        m.rs.occ = NULL;
+        RenderWork w;
+        if (render_work_alloc(&w, &m.rs, NR, 1) != 0) exit(1);
+        real o[NR * 3] = {0}, d[NR * 3] = {0}, G[NR * 3];
+        for (int r = 0; r < NR; r++) d[3 * r + 2] = -1, d[3 * r] = (real)(0.05 * r);
+        for (int i = 0; i < NR * 3; i++) G[i] = 1;
+        static const RenderRng rr = {7, 3, 0};
+        m.rs.perturb = 0;
+        loss_rng = &rr;
+        double l0 = loss_of(&m, &w, o, d, G);
+        m.rs.raw_noise_std = 1;
+        double l1 = loss_of(&m, &w, o, d, G), l1b = loss_of(&m, &w, o, d, G);
+        printf("  raw noise: loss %.9g without, %.9g with (again %.9g)\n", l0, l1, l1b);
+        CHECK(fabs(l1 - l0) > 1e-9 * fabs(l0) && l1 == l1b); /* double: identical bits without an effect */
+        render_work_free(&w);
+        model_free(&m);
+    }
     return tu_finish("test64_hash_render_fd");
 }

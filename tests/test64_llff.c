@@ -375,23 +375,26 @@ static void test_spherify(void) {
     rm_tree(tmp);
 }
 
-/* The fern photos (images_8) from ../shared beside the checkout (DN_SHARED_DATA
- * overrides the data folder), read-only: rows of two images against the
- * published loader's (llff_fern_rows), which catch flipped rows, swapped
- * channels or a wrong image order. The fern photos are not in the project, so
- * without them this fails (it does not skip): they are part of the test set-up. */
+/* Rows of two fern images (images_8) as loaded, against the published
+ * loader's (llff_fern_rows): they catch flipped rows, swapped channels or a
+ * wrong image order. The project ships those two photos (tests/data/fern/
+ * images_8: image000.png, image007.png); the scene is fern's poses_bounds with
+ * 18 grey placeholders named to sort between and after them, so the photos
+ * load as images 0 and 7 exactly as in the full scene. */
 static void test_fern_rows(void) {
-    const char *sd = getenv("DN_SHARED_DATA");
-    char dir[4096];
-    snprintf(dir, sizeof dir, "%s/fern", sd && *sd ? sd : DN_SOURCE_DIR "/../shared/data");
-    char probe[4200];
-    snprintf(probe, sizeof probe, "%s/images_8", dir);
-    struct stat sb;
-    if (stat(probe, &sb) != 0 || !S_ISDIR(sb.st_mode)) {
-        printf("FAIL fern rows: no fern photos at %s (the shared data beside the checkout; set DN_SHARED_DATA "
-               "to its data folder)\n", probe);
-        tu_failures++;
-        return;
+    char dir[256], p[4096], src[4096];
+    if (make_tmp(dir, sizeof dir)) { CHECK(!"mkdtemp"); return; }
+    snprintf(p, sizeof p, "%s/poses_bounds.npy", dir);
+    CHECK(copy_file(DN_SOURCE_DIR "/tests/data/fern/poses_bounds.npy", p) == 0);
+    CHECK(write_images(dir, "images_8", 20, 504, 378) == 0); /* 000.png ... 019.png */
+    static const char *const photo[2] = {"image000.png", "image007.png"};
+    static const int slot[2] = {0, 7};
+    for (int k = 0; k < 2; k++) {
+        snprintf(p, sizeof p, "%s/images_8/%03d.png", dir, slot[k]);
+        remove(p);
+        snprintf(p, sizeof p, "%s/images_8/%03d_%s", dir, slot[k], photo[k]); /* sorts where NNN.png was */
+        snprintf(src, sizeof src, DN_SOURCE_DIR "/tests/data/fern/images_8/%s", photo[k]);
+        CHECK(copy_file(src, p) == 0);
     }
     Scene s;
     DnErr err;
@@ -423,6 +426,7 @@ static void test_fern_rows(void) {
         free(g);
     }
     scene_free(&s);
+    rm_tree(dir);
 }
 
 int main(void) {

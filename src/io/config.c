@@ -182,6 +182,24 @@ int config_key_is_flag(const char *key) {
     return k && k->kind == K_FLAG;
 }
 
+static int set_key(Config *c, const Key *k, const char *value, const char *where, FILE *notes, DnErr *err);
+
+int config_is_default(const Config *c, const char *key) {
+    const Key *k = find_key(key);
+    if (!k || k->off < 0) return 1;
+    Config d;
+    memset(&d, 0, sizeof d);
+    set_key(&d, k, k->def, "default", NULL, NULL);
+    const char *a = (const char *)c + k->off, *b = (const char *)&d + k->off;
+    switch (k->kind) {
+    case K_INT: case K_FLAG: return *(const int *)a == *(const int *)b;
+    case K_LL: return *(const long long *)a == *(const long long *)b;
+    case K_DBL: return *(const double *)a == *(const double *)b;
+    case K_STR: return strcmp(a, b) == 0;
+    }
+    return 1;
+}
+
 /* ---- value parsing (Python int()/float() and configargparse's flag words) ---- */
 
 static int parse_int_text(const char *s, long long *v) {

@@ -67,6 +67,8 @@ int config_load_file(Config *c, const char *path, FILE *notes, DnErr *err);
 int config_set(Config *c, const char *key, const char *value, const char *where, FILE *notes, DnErr *err);
 /* Whether key is a boolean flag (so `--flag` needs no value on the command line). */
 int config_key_is_flag(const char *key);
+/* Whether key holds its default value (1 also for unknown or unstored keys). */
+int config_is_default(const Config *c, const char *key);
 /* Checks values against each other and their ranges (positive sizes, known enum strings, ...). */
 int config_validate(const Config *c, DnErr *err);
 /* Writes every key as `key = value`, loadable by config_load_file. */

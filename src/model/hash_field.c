@@ -25,6 +25,7 @@ void hash_field_register(HashField *f, ParamSet *ps, const HashFieldOptions *o) 
     tiny_mlp_register(&f->color, ps, "field.color", f->sh_dim + o->geo_features, o->color_hidden, o->color_layers, 3);
     memcpy(f->lo, o->lo, sizeof f->lo);
     memcpy(f->hi, o->hi, sizeof f->hi);
+    f->rgb_act = o->rgb_act;
 }
 
 void hash_field_init(const HashField *f, real *P, uint64_t seed, uint64_t stream) {
@@ -76,7 +77,7 @@ void hash_field_density01(const HashField *f, const real *P, HashFieldWork *w, c
 }
 
 void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n, const real *sh,
-                        int ldsh, real *sigma, real *rgb, int need_dx) {
+                        int ldsh, const real *noise, real *sigma, real *rgb, int need_dx) {
     const int E = f->grid.out_dim, G = f->geo_dim, C = f->color.in, S = f->sh_dim;
     real scale[3], lo[3];
     for (int c = 0; c < 3; c++) {
@@ -93,20 +94,29 @@ void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, con
         real *ci = w->cin + (size_t)i * C;
         memcpy(ci, sh + (size_t)i * ldsh, sizeof(real) * S);
         memcpy(ci + S, w->geo + (size_t)i * G + 1, sizeof(real) * (G - 1));
+        if (noise) w->geo[(size_t)i * G] += noise[i]; /* kept: the backward's trunc_exp sees it */
         sigma[i] = (real)exp((double)w->geo[(size_t)i * G]);
     }
     tiny_mlp_forward(&f->color, P, w->cin, C, n, w->act_c, w->craw, 3);
+    const HashRgbAct act = f->rgb_act;
 #pragma omp parallel for schedule(static)
-    for (int i = 0; i < 3 * n; i++) rgb[i] = (real)(1.0 / (1.0 + exp(-(double)w->craw[i])));
+    for (int i = 0; i < 3 * n; i++) {
+        const double x = w->craw[i];
+        rgb[i] = (real)(act == HASH_RGB_SIGMOID ? 1.0 / (1.0 + exp(-x)) : act == HASH_RGB_EXP ? exp(x) : x);
+    }
 }
 
 void hash_field_backward(const HashField *f, const real *P, real *Gr, HashFieldWork *w, const real *pts, int n,
                          const real *sh, int ldsh, const real *sigma, const real *rgb, const real *dsigma,
                          const real *drgb, real *dpts, real *dsh, int lddsh) {
     const int E = f->grid.out_dim, G = f->geo_dim, C = f->color.in, S = f->sh_dim;
-    /* d craw = d rgb * s (1 - s), kept in craw's buffer (forward values no longer needed) */
+    /* d craw = d rgb * act'(craw) from the outputs (sigmoid s (1 - s), exp e,
+     * none 1), kept in craw's buffer (forward values no longer needed) */
+    const HashRgbAct act = f->rgb_act;
 #pragma omp parallel for schedule(static)
-    for (int i = 0; i < 3 * n; i++) w->craw[i] = drgb[i] * rgb[i] * (1 - rgb[i]);
+    for (int i = 0; i < 3 * n; i++)
+        w->craw[i] = act == HASH_RGB_SIGMOID ? drgb[i] * rgb[i] * (1 - rgb[i]) : act == HASH_RGB_EXP ? drgb[i] * rgb[i]
+                                                                                                      : drgb[i];
     tiny_mlp_backward(&f->color, P, Gr, w->cin, C, n, w->act_c, w->craw, 3, w->dcin, C, w->scratch);
 #pragma omp parallel for schedule(static)
     for (int i = 0; i < n; i++) {

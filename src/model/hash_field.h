@@ -1,6 +1,7 @@
 /* The fast backbone's radiance field (instant-ngp NeRF network): position ->
  * hash encoding -> density MLP (16 outputs; density = trunc_exp(first)) and
- * [SH(view dir), other 15 outputs] -> colour MLP -> sigmoid (linear colour).
+ * [SH(view dir), other 15 outputs] -> colour MLP -> rgb activation (linear
+ * colour; sigmoid as instant-ngp, or the published rgb_activate exp / none).
  * Positions are mapped from the box [lo, hi] (the NDC cube, or a scene box)
  * to [0,1]^3. Backward reaches positions and view directions (for the DSK). */
 #ifndef DN_HASH_FIELD_H
@@ -9,10 +10,14 @@
 #include "hashgrid.h"
 #include "tiny_mlp.h"
 
+/* The colour MLP's output activation (the published rgb_activate). */
+typedef enum { HASH_RGB_SIGMOID = 0, HASH_RGB_EXP, HASH_RGB_NONE } HashRgbAct;
+
 typedef struct HashField {
     HashGrid grid;
     TinyMlp density, color;
     int sh_degree, sh_dim, geo_dim; /* geo_dim: density outputs (first is density) */
+    HashRgbAct rgb_act;
     double lo[3], hi[3];
 } HashField;
 
@@ -22,6 +27,7 @@ typedef struct {
     int density_hidden, density_layers, geo_features; /* geo_features outputs besides density */
     int color_hidden, color_layers, sh_degree;
     double lo[3], hi[3];
+    HashRgbAct rgb_act;
 } HashFieldOptions;
 
 void hash_field_register(HashField *f, ParamSet *ps, const HashFieldOptions *o);
@@ -37,9 +43,12 @@ int hash_field_work_alloc(HashFieldWork *w, const HashField *f, int cap, int for
 void hash_field_work_free(HashFieldWork *w);
 
 /* pts: n x 3 (box coordinates); sh: per-sample SH rows (n x sh_dim, stride ldsh) of the
- * view directions (the caller encodes once per ray). Outputs sigma (n), rgb (n x 3). */
+ * view directions (the caller encodes once per ray). Outputs sigma (n), rgb (n x 3).
+ * noise: NULL, or n values added to the raw density before its activation (the
+ * published raw_noise_std; with trunc_exp it scales sigma by exp(noise)); the
+ * backward then differentiates the noisy density. */
 void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n, const real *sh,
-                        int ldsh, real *sigma, real *rgb, int need_dx);
+                        int ldsh, const real *noise, real *sigma, real *rgb, int need_dx);
 /* Only the density (for the occupancy grid): pts in [0,1]^3 already. */
 void hash_field_density01(const HashField *f, const real *P, HashFieldWork *w, const real *p01, int n, real *sigma);
 /* From d sigma (n), d rgb (n x 3): parameter gradients into G; d pts (n x 3, overwritten)

@@ -42,7 +42,7 @@ int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_traini
     A(h->t, N); A(h->pts, N * 3); A(h->sh_s, N * SD); A(h->sigma, N); A(h->rgb, N * 3);
     A(h->sh, (size_t)R * SD); A(h->ray_T, R);
     if (for_training) {
-        A(h->dsigma, N); A(h->drgb, N * 3); A(h->dpts, N * 3); A(h->dsh_s, N * SD); A(h->dsh, (size_t)R * SD);
+        A(h->noise, N); A(h->dsigma, N); A(h->drgb, N * 3); A(h->dpts, N * 3); A(h->dsh_s, N * SD); A(h->dsh, (size_t)R * SD);
         A(w->don, (size_t)R * 3); A(w->ddn, (size_t)R * 3);
     }
 #undef A
@@ -60,7 +60,7 @@ void hash_render_free(RenderWork *w) {
         free(h->used);
         free(h->off);
         real *p[] = {h->t, h->pts, h->sh_s, h->sigma, h->rgb, h->dsigma, h->drgb, h->dpts, h->dsh_s, h->sh, h->dsh,
-                     h->ray_T};
+                     h->ray_T, h->noise};
         for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) free(p[i]);
         hash_field_work_free(&h->fw);
         free(h);
@@ -104,7 +104,7 @@ static void forward_segmented(const RenderSetup *s, const real *P, RenderWork *w
                 memcpy(h->sh_s + (size_t)q * SD, h->sh + (size_t)r * SD, sizeof(real) * SD);
             }
         }
-        hash_field_forward(f, P, &h->fw, h->pts, n, h->sh_s, SD, h->sigma, h->rgb, 0);
+        hash_field_forward(f, P, &h->fw, h->pts, n, h->sh_s, SD, NULL, h->sigma, h->rgb, 0);
 #pragma omp parallel for schedule(dynamic, 16)
         for (int r = 0; r < nr; r++) {
             const real *dn = w->dn + 3 * r;
@@ -162,6 +162,15 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
          * published renderer's infinite last interval. In a box there is nothing
          * behind the far end: no such sample, so the background (white_bkgd) shows. */
         if (s->ndc) tr[c++] = t1;
+        /* render_rmnearplane (test views): the published mask z[i+1] > rmnear zeroes
+         * the density of the samples next to the near plane; here those samples
+         * are dropped (the far-end sample stays) */
+        if (s->vol.rmnear > 0) {
+            int drop = 0;
+            while (drop < c - (s->ndc ? 1 : 0) && tr[drop] + dt <= s->vol.rmnear) drop++;
+            if (drop) memmove(tr, tr + drop, sizeof(real) * (size_t)(c - drop));
+            c -= drop;
+        }
         h->count[r] = c;
     }
     if (!h->dsigma) {
@@ -186,8 +195,20 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
             memcpy(h->sh_s + (size_t)k * SD, h->sh + (size_t)r * SD, sizeof(real) * SD);
         }
     }
-    /* 3: the field on every kept sample */
-    hash_field_forward(f, P, &h->fw, h->pts, n, h->sh_s, SD, h->sigma, h->rgb, h->dsigma && w->need_ray_grad);
+    /* 3: the field on every kept sample, with the published raw density noise
+     * in training (drawn per ray and marched sample, as the mlp renderer's) */
+    const real *noise = NULL;
+    if (rng && s->raw_noise_std > 0) {
+#pragma omp parallel for schedule(dynamic, 16)
+        for (int r = 0; r < nr; r++) {
+            const uint64_t id = (uint64_t)(rng->ray_base + r) * 2;
+            for (int k = h->off[r]; k < h->off[r + 1]; k++)
+                h->noise[k] = (real)(s->raw_noise_std * rng_normal(rng->seed, RNG_STREAM_NOISE + rng->step,
+                                                                   id * 65536u + (uint64_t)(k - h->off[r])));
+        }
+        noise = h->noise;
+    }
+    hash_field_forward(f, P, &h->fw, h->pts, n, h->sh_s, SD, noise, h->sigma, h->rgb, h->dsigma && w->need_ray_grad);
     /* 4: composite front to back */
 #pragma omp parallel for schedule(dynamic, 16)
     for (int r = 0; r < nr; r++) {

@@ -19,6 +19,7 @@ typedef struct HashRenderWork {
     real *dsigma, *drgb, *dpts, *dsh_s;
     real *sh, *dsh;                /* per ray: SH of the view direction */
     real *ray_T;                   /* per ray: transmittance left */
+    real *noise;                   /* per sample (training): raw density noise */
     int total;                     /* samples in the last forward */
     HashFieldWork fw;
 } HashRenderWork;

@@ -23,15 +23,15 @@ int adam_init(Adam *a, size_t n) {
 
 void adam_step(Adam *a, real *params, const real *grads, double lr) {
     adam_tick(a);
-    adam_step_range(a, params, grads, 0, a->n, lr, a->eps, 0);
+    adam_step_range(a, params, grads, 0, a->n, lr, a->eps, 0, a->t);
 }
 
 void adam_tick(Adam *a) { a->t++; }
 
 void adam_step_range(Adam *a, real *params, const real *grads, size_t begin, size_t end, double lr, double eps,
-                     double weight_decay) {
-    const double bc1 = 1.0 - pow(a->beta1, (double)a->t);
-    const double bc2 = 1.0 - pow(a->beta2, (double)a->t);
+                     double weight_decay, long long t) {
+    const double bc1 = 1.0 - pow(a->beta1, (double)t);
+    const double bc2 = 1.0 - pow(a->beta2, (double)t);
     const real b1 = (real)a->beta1, omb1 = (real)(1.0 - a->beta1);
     const real b2 = (real)a->beta2, omb2 = (real)(1.0 - a->beta2);
     const real neg_step = (real)(-(lr / bc1));

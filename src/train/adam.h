@@ -8,7 +8,12 @@
 typedef struct {
     real *m, *v;        /* first and second moments, n each (zeroed by adam_init) */
     size_t n;
-    long long t;        /* steps taken */
+    long long t;        /* optimizer steps taken (updates of any parameter) */
+    /* torch.optim.Adam keeps a step count per parameter tensor and skips a
+     * tensor whose .grad is None: the published DSK, unused before
+     * kernel_start_iter, starts its bias correction at 1 there. One count per
+     * ParamSet tensor, in registration order. */
+    long long tensor_t[PARAM_MAX_TENSORS];
     double beta1, beta2, eps;
 } Adam;
 
@@ -22,10 +27,11 @@ void adam_step(Adam *a, real *params, const real *grads, double lr);
 void adam_free(Adam *a);
 /* Parameter groups (the hash backbone's tables and MLPs have their own rates):
  * adam_tick once per step, then adam_step_range for each range [begin, end)
- * with its learning rate, epsilon and L2 weight decay. */
+ * with its learning rate, epsilon, L2 weight decay and the step count t (>= 1)
+ * of the bias corrections (the tensor's own count, see tensor_t). */
 void adam_tick(Adam *a);
 void adam_step_range(Adam *a, real *params, const real *grads, size_t begin, size_t end, double lr, double eps,
-                     double weight_decay);
+                     double weight_decay, long long t);
 
 /* run_nerf.py: lrate * 0.1^(step / (lrate_decay * 1000)), a float (true)
  * division, so the rate decays smoothly. The published loop sets it after the

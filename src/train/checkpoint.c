@@ -110,6 +110,7 @@ int checkpoint_save(const char *path, const ParamSet *ps, const Adam *adam, cons
     w_reals(&w, adam->m, ps->total);
     w_reals(&w, adam->v, ps->total);
     w_uint(&w, (uint64_t)adam->t, 8);
+    for (int i = 0; i < ps->ntensors; i++) w_uint(&w, (uint64_t)adam->tensor_t[i], 8);
     const uint64_t h = w.h;
     w_uint(&w, h, 8);
 
@@ -217,8 +218,8 @@ int checkpoint_load(const char *path, ParamSet *ps, Adam *adam, CkptState *st, D
     }
     r.pos = 8;
     uint32_t version = (uint32_t)r_uint(&r, 4);
-    if (!r.bad && version != CKPT_VERSION) {
-        dn_fail(err, "ckpt %s: format version %u, this build reads version %u", path, version, CKPT_VERSION);
+    if (!r.bad && (version < 1 || version > CKPT_VERSION)) {
+        dn_fail(err, "ckpt %s: format version %u, this build reads versions 1 to %u", path, version, CKPT_VERSION);
         goto done;
     }
     uint64_t stored = 0;
@@ -289,7 +290,8 @@ int checkpoint_load(const char *path, ParamSet *ps, Adam *adam, CkptState *st, D
                 (unsigned long long)total, ps->total);
         goto done;
     }
-    if (r.n - r.pos != 3 * total * esize + 8) {
+    const uint64_t tail = 8 + (version >= 2 ? 8 * (uint64_t)nt : 0); /* Adam counts */
+    if (r.n - r.pos != 3 * total * esize + tail) {
         dn_fail(err, "ckpt %s: size does not match its header", path);
         goto done;
     }
@@ -307,7 +309,23 @@ int checkpoint_load(const char *path, ParamSet *ps, Adam *adam, CkptState *st, D
     }
     r.pos += 3 * bytes;
     int64_t adam_t = (int64_t)r_uint(&r, 8);
-    if (adam) adam->t = adam_t;
+    if (adam) {
+        adam->t = adam_t;
+        for (int i = 0; i < ps->ntensors; i++) {
+            if (version >= 2) {
+                adam->tensor_t[i] = (long long)r_uint(&r, 8);
+                continue;
+            }
+            /* version 1 kept one shared count: a tensor whose moments are all
+             * zero was never moved (the DSK before kernel_start_iter), as
+             * torch's count 0; every other tensor had the shared count */
+            const ParamTensor *t = &ps->t[i];
+            int moved = 0;
+            for (size_t k = t->offset; k < t->offset + t->count && !moved; k++)
+                moved = adam->m[k] != 0 || adam->v[k] != 0;
+            adam->tensor_t[i] = moved ? adam_t : 0;
+        }
+    }
     if (st) *st = s;
     rc = 0;
 done:

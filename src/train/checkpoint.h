@@ -1,7 +1,7 @@
 /* Training checkpoints: parameters, Adam state and the data-order state, in
  * one self-checking binary file written atomically.
  *
- * Format, version 1. All integers little-endian; offsets are from the start
+ * Format, version 2 (version 1, without the per-tensor counts, still loads). All integers little-endian; offsets are from the start
  * of the file.
  *
  *   bytes  type         field
@@ -26,7 +26,9 @@
  *   total * esize       parameters (the whole buffer, gaps as stored)
  *   total * esize       Adam first moments m
  *   total * esize       Adam second moments v
- *   8      i64          Adam step count t
+ *   8      i64          Adam step count t (optimizer steps taken)
+ *   ntensors * 8  i64    Adam step count of each tensor, in table order (torch
+ *                       keeps one per parameter; version 2 only)
  *   8      u64          checksum: 64-bit FNV-1a of every byte before it
  *
  * A file with another element size loads with conversion (float32 <-> float64).
@@ -41,7 +43,7 @@
 #include "adam.h"
 
 #define CKPT_MAGIC "DBNRFCKP"
-#define CKPT_VERSION 1u
+#define CKPT_VERSION 2u
 
 typedef struct {
     int64_t step;        /* iterations completed */

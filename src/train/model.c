@@ -1,4 +1,5 @@
 #include "model.h"
+#include <stdio.h>
 #include <string.h>
 #include "../core/rng.h"
 #include "../model/embed.h"
@@ -43,14 +44,19 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
         if (c->kernel_depth_embed > 0)
             return dn_fail(err, "%s: kernel_depth_embed > 0 is not supported (deprecated in the published code)",
                            c->config[0] ? c->config : "config");
+        m->blur_t0 = m->ps.ntensors;
         dsk_register(d, &m->ps, "kernelsnet");
+        m->blur_t1 = m->ps.ntensors;
     }
     m->has_hash = strcmp(c->backbone, "hash") == 0;
     if (m->has_hash) {
         m->has_fine = 0;
         HashFieldOptions o = {c->hash_levels, c->hash_features, c->hash_log2_size, c->hash_base_res,
                               c->hash_finest_res, c->density_hidden, c->density_layers, c->geo_features,
-                              c->color_hidden, c->color_layers, c->sh_degree, {0}, {0}};
+                              c->color_hidden, c->color_layers, c->sh_degree, {0}, {0}, HASH_RGB_SIGMOID};
+        o.rgb_act = !strcmp(c->rgb_activate, "exp") ? HASH_RGB_EXP
+                    : !strcmp(c->rgb_activate, "none") ? HASH_RGB_NONE
+                                                       : HASH_RGB_SIGMOID;
         for (int k = 0; k < 3; k++) {
             o.lo[k] = c->no_ndc ? c->box_min : -1.0;
             o.hi[k] = c->no_ndc ? c->box_max : 1.0;
@@ -93,7 +99,9 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
     r->focal = sc->focal;
     r->near = r->ndc ? 0.0 : sc->near;
     r->far = r->ndc ? 1.0 : sc->far;
-    r->lindisp = c->lindisp;
+    /* run_nerf.py passes lindisp only without NDC (NDC depths are already
+     * linear in disparity; with near 0, 1/near would be inf) */
+    r->lindisp = c->no_ndc && c->lindisp;
     if (parse_rgb_act(c->rgb_activate, &r->vol.rgb_act) || parse_sigma_act(c->sigma_activate, &r->vol.sigma_act))
         return dn_fail(err, "bad rgb_activate/sigma_activate");
     r->vol.white_bkgd = c->white_bkgd;
@@ -148,6 +156,26 @@ int model_param_groups(const Model *m, const Config *c, ParamGroup *g, int max) 
         }
     }
     return n;
+}
+
+void model_note_unused_keys(const Config *c, FILE *f) {
+    if (strcmp(c->backbone, "hash") != 0) return;
+    /* what the hash backbone does instead: marches at march_step (no N_samples
+     * strata, no lindisp), one field (no coarse network, loss or N_importance),
+     * trunc_exp density, SH of the view direction always */
+    static const char *const keys[] = {"N_samples", "N_importance", "netdepth", "netwidth", "netdepth_fine",
+                                       "netwidth_fine", "multires", "multires_views", "i_embed", "use_viewdirs",
+                                       "sigma_activate", "lindisp"};
+    char list[512] = "";
+    size_t n = 0;
+    for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++)
+        if (!config_is_default(c, keys[i]))
+            n += (size_t)snprintf(list + n, n < sizeof list ? sizeof list - n : 0, "%s%s", n ? ", " : "", keys[i]);
+    if (n)
+        fprintf(f,
+                "Note: backbone = hash: %s %s no effect (the hash field marches at march_step with one network and "
+                "no coarse loss, density trunc_exp, view directions always)\n",
+                list, strchr(list, ',') ? "have" : "has");
 }
 
 RenderSetup model_test_setup(const Model *m) {

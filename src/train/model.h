@@ -3,6 +3,7 @@
 #ifndef DN_MODEL_H
 #define DN_MODEL_H
 #include <stdint.h>
+#include <stdio.h>
 #include "../core/err.h"
 #include "../core/params.h"
 #include "../io/config.h"
@@ -19,6 +20,9 @@ typedef struct {
     int has_fine;
     Dsk dsk;
     int has_dsk;
+    /* ParamSet tensors [blur_t0, blur_t1) belong to the blur model (the DSK):
+     * they get no gradient in steps that do not use it (torch: .grad None) */
+    int blur_t0, blur_t1;
     Tonemap tm;
     int has_hash;          /* backbone = hash */
     HashField field;
@@ -54,6 +58,10 @@ int model_param_groups(const Model *m, const Config *c, ParamGroup *g, int max);
  * training ray for backbone mlp (hash = 0) or hash (hash = 1, with a typical
  * 64 samples kept per ray after empty-space skipping). */
 double model_flops_per_ray(const Config *c, int hash);
+
+/* Backbone hash: one line on f naming the config keys set away from their
+ * defaults that this backbone does not use (nothing for mlp). */
+void model_note_unused_keys(const Config *c, FILE *f);
 
 /* Initialises every parameter from the seed (PyTorch's init rules, our RNG). */
 void model_init_params(Model *m, uint64_t seed);

@@ -1,14 +1,22 @@
 #include "optim.h"
 #include <math.h>
 
-void model_optimizer_step(Model *m, const Config *c, Adam *opt, long long it) {
+void model_optimizer_step(Model *m, const Config *c, Adam *opt, long long it, int blur_used) {
     ParamGroup g[8];
     int n = model_param_groups(m, c, g, 8);
-    double decay = it == 0 ? 1.0 : pow(0.1, (double)(it - 1) / (c->lrate_decay * 1000.0));
+    double decay = it == 0 ? 1.0 : lr_schedule(1.0, c->lrate_decay, it - 1);
     adam_tick(opt);
-    for (int i = 0; i < n; i++)
-        adam_step_range(opt, m->ps.data, m->ps.grad, g[i].begin, g[i].end, g[i].lr * decay, g[i].eps,
-                        g[i].weight_decay);
+    /* tensor by tensor, each with its own step count (torch's per-parameter
+     * state); the element-wise update is the same whatever the partition */
+    for (int ti = 0; ti < m->ps.ntensors; ti++) {
+        if (!blur_used && ti >= m->blur_t0 && ti < m->blur_t1) continue; /* .grad None: not stepped */
+        const ParamTensor *t = &m->ps.t[ti];
+        int k = 0;
+        while (k < n - 1 && t->offset >= g[k].end) k++;
+        const long long tt = ++opt->tensor_t[ti];
+        adam_step_range(opt, m->ps.data, m->ps.grad, t->offset, t->offset + t->count, g[k].lr * decay, g[k].eps,
+                        g[k].weight_decay, tt);
+    }
 }
 
 typedef struct {

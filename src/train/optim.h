@@ -6,8 +6,11 @@
 #include "model.h"
 
 /* Update after the gradients of 0-based step `it`: the published loop sets the
- * rate after each update, so step it uses decay(it - 1) (and lrate at it = 0). */
-void model_optimizer_step(Model *m, const Config *c, Adam *opt, long long it);
+ * rate after each update, so step it uses decay(it - 1) (and lrate at it = 0).
+ * blur_used: the step rendered through the blur model (StepStats.used_kernel);
+ * if not, the blur model's tensors are neither moved nor counted, as torch's
+ * Adam skips parameters without a gradient. */
+void model_optimizer_step(Model *m, const Config *c, Adam *opt, long long it, int blur_used);
 /* Hash backbone: before occ_warmup steps every cell is occupied; afterwards the
  * grid is refreshed every occ_update_every steps from the current densities.
  * Returns 1 if it updated. No-op for the mlp backbone. */

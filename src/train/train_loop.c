@@ -342,6 +342,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     printf("Training %s: %d views (%d train, %d test), %dx%d, focal %.2f; %s, %s, N_rand %d; %lld iterations%s; %s\n",
            c->expname, s->n, s->n_train, s->n_test, s->W, s->H, s->focal, m->has_dsk ? "DSK" : "no kernel", net, B,
            (long long)c->N_iters, resumed ? " (resumed)" : "", memtxt);
+    model_note_unused_keys(c, stdout);
     fflush(stdout);
 
     const double t_start = now_s();
@@ -438,7 +439,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             }
         } else {
             n_bad = 0;
-            model_optimizer_step(m, c, &opt, it);
+            model_optimizer_step(m, c, &opt, it, st.used_kernel);
         }
         model_update_occupancy(m, it, seed);
         double dt = clk() - t_step;
