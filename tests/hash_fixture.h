@@ -7,7 +7,7 @@
 #include <stdlib.h>
 #include "../src/train/model.h"
 
-static void hash_fixture_config(Config *c, int ndc, double march_step) {
+static inline void hash_fixture_config(Config *c, int ndc, double march_step) {
     config_defaults(c);
     snprintf(c->backbone, sizeof c->backbone, "hash");
     c->no_ndc = !ndc;
@@ -22,7 +22,7 @@ static void hash_fixture_config(Config *c, int ndc, double march_step) {
     c->box_max = 2;
 }
 
-static void hash_fixture_build(Model *m, const Config *c) {
+static inline void hash_fixture_build(Model *m, const Config *c) {
     ModelScene sc = {1, 40, 60, 50, 0.5, 3.5};
     DnErr err;
     if (model_build(m, c, &sc, &err) != 0) {
