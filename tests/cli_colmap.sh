@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # `deblur-nerf colmap`: (1) --convert the tiny fixture model (bin and txt) into
-# a scene that `info` loads, --compare-poses, bad input; (2) with colmap
-# installed and the fern photos at hand, the whole pipeline on the 20 fern
-# images at 504x378, its poses against fern's shipped poses_bounds.npy, and a
-# 20-iteration training run on the new scene. (2) takes minutes of CPU, so it
-# runs only with DN_SLOW_TESTS=1. Usage: cli_colmap.sh BIN SRC
+# a scene that `info` loads, --compare-poses, bad input, and the pipeline's own
+# steps with a stand-in colmap script; (2) with colmap installed and the fern
+# photos at hand, the whole pipeline on the 20 fern images at 504x378, its poses
+# against fern's shipped poses_bounds.npy, and a 20-iteration training run on
+# the new scene. (2) takes minutes of CPU, so it runs only with DN_SLOW_TESTS=1.
+# Usage: cli_colmap.sh BIN SRC
 set -u
 BIN=$1
 SRC=$2
@@ -78,6 +79,35 @@ env PATH=/nonexistent "$BIN" colmap "$FIX/images" "$TMP/out6" >"$TMP/e.out" 2>"$
 rc=$?
 [ $rc -eq 2 ] && grep -q 'sudo apt-get install colmap' "$TMP/e.err" && one_line_err "$TMP/e.err" &&
     ok "no colmap on PATH: exit 2, $(cat "$TMP/e.err")" || fail "no colmap on PATH: exit $rc: $(cat "$TMP/e.err")"
+
+# the pipeline's own steps with a stand-in colmap (a script on PATH): its
+# mapper copies the fixture model; one photo more than the model registers
+fake_colmap() { # fake_colmap DIR MATCHER_STATUS
+    mkdir -p "$1"
+    printf '#!/bin/sh\n[ "$1" = exhaustive_matcher ] && exit %d\nif [ "$1" = mapper ]; then\n' "$2" >"$1/colmap"
+    printf '  while [ $# -gt 0 ]; do [ "$1" = --output_path ] && o=$2; shift; done\n  cp -r "%s" "$o/0"\nfi\nexit 0\n' \
+        "$FIX/sparse_bin" >>"$1/colmap"
+    chmod +x "$1/colmap"
+}
+fake_colmap "$TMP/fake_ok" 0
+fake_colmap "$TMP/fake_fail" 3
+mkdir -p "$TMP/photos" && cp "$FIX/images/"*.png "$TMP/photos/" && cp "$FIX/images/a.png" "$TMP/photos/z.png"
+PATH="$TMP/fake_ok:$PATH" "$BIN" colmap "$TMP/photos" "$TMP/fake_scene" --factor 2 >"$TMP/f.out" 2>"$TMP/f.err"
+rc=$?
+[ $rc -eq 0 ] && [ ! -s "$TMP/f.err" ] && grep -q '^unregistered 1: z.png$' "$TMP/f.out" &&
+    grep -q '^wrote      .*fake_scene: poses_bounds.npy (3 views), images/, images_2/, sparse/, colmap.log$' "$TMP/f.out" &&
+    [ "$(png_size "$TMP/fake_scene/images_2/c.png")" = 4x3 ] && [ ! -e "$TMP/fake_scene/database.db" ] &&
+    cmp -s "$TMP/s_bin/poses_bounds.npy" "$TMP/fake_scene/poses_bounds.npy" &&
+    ok "pipeline (stand-in colmap): 3 of 4 photos registered, the 4th named; the scene matches --convert's" ||
+    fail "pipeline with a stand-in colmap: exit $rc: $(cat "$TMP/f.err") $(cat "$TMP/f.out")"
+PATH="$TMP/fake_fail:$PATH" TMPDIR="$TMP" "$BIN" colmap "$TMP/photos" "$TMP/fail_scene" >"$TMP/f.out" 2>"$TMP/f.err"
+rc=$?
+kept=$(sed -n "s/^deblur-nerf colmap: colmap's output is in //p" "$TMP/f.err")
+[ $rc -eq 1 ] && [ "$(wc -l <"$TMP/f.err")" -eq 2 ] && grep -q 'colmap exhaustive_matcher failed (exit status 3)' "$TMP/f.err" &&
+    [ -n "$kept" ] && grep -q '/colmap exhaustive_matcher ' "$kept" && ! grep -q '/colmap mapper ' "$kept" &&
+    [ ! -e "$TMP/fail_scene" ] && ! ls -A "$TMP" | grep -q '^\.fail_scene' &&
+    ok "colmap failing: exit 1, the error and where its log was kept; no scene, no temporary folder" ||
+    fail "pipeline with a failing colmap: exit $rc: $(cat "$TMP/f.err")"
 
 if [ $FAILS -ne 0 ]; then
     echo "cli_colmap: $FAILS failure(s)"
