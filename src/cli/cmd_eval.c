@@ -1,61 +1,10 @@
 #include "cmd_eval.h"
-#include <dirent.h>
-#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <strings.h>
+#include "../eval/image_list.h"
 #include "../eval/metrics.h"
 #include "../io/image.h"
-
-typedef struct {
-    char **names;
-    int n;
-} NameList;
-
-static int is_image_name(const char *s) {
-    const char *dot = strrchr(s, '.');
-    if (!dot || dot == s) return 0;
-    return !strcasecmp(dot, ".png") || !strcasecmp(dot, ".jpg") || !strcasecmp(dot, ".jpeg");
-}
-
-static int cmp_str(const void *a, const void *b) {
-    return strcmp(*(char *const *)a, *(char *const *)b);
-}
-
-static void names_free(NameList *l) {
-    for (int i = 0; i < l->n; i++) free(l->names[i]);
-    free(l->names);
-    l->names = NULL;
-    l->n = 0;
-}
-
-/* The png/jpg files of dir, sorted by name (bytewise, as Python's sorted). */
-static int list_images(const char *dir, NameList *l) {
-    l->names = NULL;
-    l->n = 0;
-    DIR *d = opendir(dir);
-    if (!d) {
-        fprintf(stderr, "deblur-nerf eval: %s: cannot open directory (%s)\n", dir, strerror(errno));
-        return -1;
-    }
-    int cap = 0;
-    struct dirent *e;
-    while ((e = readdir(d))) {
-        if (!is_image_name(e->d_name)) continue;
-        if (l->n == cap) {
-            cap = cap ? 2 * cap : 64;
-            char **nn = realloc(l->names, sizeof(char *) * (size_t)cap);
-            if (!nn) break;
-            l->names = nn;
-        }
-        l->names[l->n] = strdup(e->d_name);
-        if (l->names[l->n]) l->n++;
-    }
-    closedir(d);
-    if (l->n) qsort(l->names, (size_t)l->n, sizeof(char *), cmp_str);
-    return 0;
-}
 
 static int load(const char *dir, const char *name, float **rgb, int *W, int *H) {
     char path[4200];
@@ -76,10 +25,15 @@ int cmd_eval(int argc, char **argv) {
         return 2;
     }
     const char *da = argv[s], *db = argv[s + 1];
-    NameList la, lb;
-    if (list_images(da, &la) != 0) return 2;
-    if (list_images(db, &lb) != 0) {
-        names_free(&la);
+    ImageList la, lb;
+    DnErr lerr;
+    if (image_list(da, &la, &lerr) != 0) {
+        fprintf(stderr, "deblur-nerf eval: %s\n", lerr.msg);
+        return 2;
+    }
+    if (image_list(db, &lb, &lerr) != 0) {
+        fprintf(stderr, "deblur-nerf eval: %s\n", lerr.msg);
+        image_list_free(&la);
         return 2;
     }
     int rc = 0;
@@ -134,7 +88,7 @@ int cmd_eval(int argc, char **argv) {
         printf("%d image pairs; MSE (in [-1,1]) mean %.8g\n", la.n, mse_sum / la.n);
         printf("LPIPS: not computed (needs pretrained AlexNet weights, unavailable offline)\n");
     }
-    names_free(&la);
-    names_free(&lb);
+    image_list_free(&la);
+    image_list_free(&lb);
     return rc;
 }
