@@ -3,7 +3,7 @@
 # usage: bash cli_blender_tool.sh PATH/TO/deblur-nerf SOURCE_DIR
 # Needs blender (3.4) with numpy (python3-numpy); exit 77 (skipped) without it, a failure
 # under CI (CI=true). Opt-in (DN_SLOW_TESTS=1): Blender's
-# start-up and 22 small renders take well over a minute on 2 shared, busy cores.
+# start-up and 22 + 4 small renders take well over a minute on 2 shared, busy cores.
 set -u
 BIN=$1
 SRC=$2
@@ -68,6 +68,35 @@ for set in motion defocus; do
                   exit bad > 0 }' "$TMP/eval.out" || FAILS=$((FAILS + 1))
     done
 done
+
+# --- a path a straight line cannot explain, in the garden ---------------------------
+# 2 views (view 1 blurry): shaky path keyframed at Cycles' 33 motion sample times, the
+# written pose at the middle of the exposure; the scene loads and view 1 is blurred.
+G=$TMP/garden
+f0=$FAILS
+blender -b -noaudio --factory-startup --python-exit-code 1 --python "$SRC/tools/blender/make_blur_scene.py" -- --out "$G" --quick \
+    --views 2 --layout garden --motion_path shaky --pose_at middle >"$TMP/garden.out" 2>&1 ||
+    { fail "--layout garden --motion_path shaky: exit status $?"; grep -v '^Fra:' "$TMP/garden.out" | tail -20; }
+"$BIN" info "$G/motion" --factor 1 >"$TMP/ginfo.out" 2>&1 && grep -q 'views      2, 80x60' "$TMP/ginfo.out" ||
+    { fail "garden: info does not see 2 views of 80x60:"; cat "$TMP/ginfo.out"; }
+"$BIN" eval "$G/sharp_all/images_1" "$G/motion/images_1" >"$TMP/geval.out" 2>&1 &&
+    awk '$1 == "001.png" { v = $2 + 0; ok = ($2 != "inf" && v < 40) } END { exit !ok }' "$TMP/geval.out" ||
+    { fail "garden: motion 001.png not blurred against sharp_all:"; cat "$TMP/geval.out"; }
+if command -v python3 >/dev/null 2>&1; then
+    python3 - "$G/render_meta.json" <<'PY' || fail "garden: render_meta.json does not record the shaky path"
+import json, sys
+m = json.load(open(sys.argv[1]))
+mo = m["motion"][1]
+k = mo["keys"]
+assert m["layout"] == "garden" and m["motion_path"] == "shaky" and m["pose_at"] == "middle", m
+assert m["motion"][0] is None and mo["path"] == "shaky" and len(k) == 33, len(k)
+assert [r[0] for r in k] == [i / 32 for i in range(33)]
+assert all(x == 0 for x in k[16][1:]), k[16]  # the written pose is the middle of the path
+assert mo["rot_rad"] == k[-1][1:4] and mo["trans_cam"] == k[-1][4:7]
+assert len(mo["params"]["sinusoids"]) == 6
+PY
+fi
+[ $FAILS -eq $f0 ] && ok "--layout garden --motion_path shaky --pose_at middle: 33 keyframes, middle at the pose, loads, blurred"
 
 # --- bad input: one line, exit 2, nothing written ---------------------------------
 mkdir -p "$TMP/full" && touch "$TMP/full/x"
