@@ -8,6 +8,7 @@
 #include "../train/experiment.h"
 #include "../train/kernel_viz.h"
 #include "../train/optim.h"
+#include "../train/render_train.h"
 #include "../train/signals.h"
 #include "args.h"
 #include "commands.h"
@@ -74,16 +75,21 @@ static int render_kernels(Experiment *e, long long step, int kview, int grid, in
 int cmd_render(int argc, char **argv) {
     Config c;
     DnErr err;
-    static const char *const flags[] = {"test", "path", NULL};
-    static const char *const opts[] = {"kernels", "kernel_grid", "multipoints", "kernel_scale", NULL};
-    int set[2] = {0, 0};
-    const char *val[4] = {NULL, NULL, NULL, NULL};
+    static const char *const flags[] = {"test", "path", "train", NULL};
+    static const char *const opts[] = {"kernels", "kernel_grid", "multipoints", "kernel_scale", "gt", NULL};
+    int set[3] = {0, 0, 0};
+    const char *val[5] = {NULL, NULL, NULL, NULL, NULL};
     if (parse_config_args(argc, argv, 2, &c, flags, set, opts, val, &err) != 0) {
         fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
         return 2;
     }
-    if (set[0] && set[1]) {
-        fprintf(stderr, "deblur-nerf render: --test and --path exclude each other\n");
+    if (set[0] + set[1] + set[2] > 1) {
+        fprintf(stderr, "deblur-nerf render: --test, --path and --train exclude each other\n");
+        return 2;
+    }
+    const char *gt_dir = val[4];
+    if (gt_dir && !set[2]) {
+        fprintf(stderr, "deblur-nerf render: --gt DIR goes with --train\n");
         return 2;
     }
     int kview = -1, mview = -1, grid = 8, scale = 0;
@@ -105,8 +111,8 @@ int cmd_render(int argc, char **argv) {
         fprintf(stderr, "deblur-nerf render: --%s goes with --kernels VIEW\n", val[1] ? "kernel_grid" : "kernel_scale");
         return 2;
     }
-    if (kernels && (set[0] || set[1])) {
-        fprintf(stderr, "deblur-nerf render: --kernels / --multipoints exclude --test and --path\n");
+    if (kernels && (set[0] || set[1] || set[2])) {
+        fprintf(stderr, "deblur-nerf render: --kernels / --multipoints exclude --test, --path and --train\n");
         return 2;
     }
     if (kernels && strcmp(c.kernel_type, "deformablesparsekernel") != 0) {
@@ -159,7 +165,20 @@ int cmd_render(int argc, char **argv) {
     /* SIGINT / SIGTERM: the render stops between chunks of rays (the views done
      * stay, the one in progress is not written) and exits with 128 + signal */
     train_signals_install();
-    if (set[1]) {
+    if (set[2]) {
+        if (c.render_factor > 1) printf("Note: render_factor applies to --path only\n");
+        printf("Rendering %s from %s -> %s/trainset_%06lld/\n",
+               gt_dir ? "every view (training and held-out) without the DSK, scored against --gt"
+                      : "the training views without the DSK", ck, e.dir, (long long)st.step);
+        fflush(stdout);
+        rc = experiment_render_train(&e, st.step, gt_dir, dir, sizeof dir, NULL, &err);
+        if (rc == RENDER_TRAIN_BAD_INPUT) {
+            fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
+            train_signals_restore();
+            experiment_close(&e);
+            return 2;
+        }
+    } else if (set[1]) {
         snprintf(dir, sizeof dir, "%s/renderonly_path_%06lld", e.dir, (long long)st.step);
         /* render_factor > 0: a downscaled preview (published: H // f, W // f).
          * Unlike the published render_path, which keeps K and so renders the

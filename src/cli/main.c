@@ -29,6 +29,9 @@ static const CommandHelp COMMANDS[] = {
      "  render --config FILE [--test | --path] [--key value ...]\n"
      "         render the held-out views (--test, default) or the spiral path (--path)\n"
      "         from the latest checkpoint\n"
+     "  render --config FILE --train [--gt DIR] [--key value ...]\n"
+     "         the training views rendered sharp (no DSK); with --gt, every view scored against\n"
+     "         DIR's sharp images, marked train / test, and the two means\n"
      "  render --config FILE --kernels VIEW [--kernel_grid N] [--kernel_scale S] | --multipoints VIEW\n"
      "         the learned blur kernels of training view VIEW drawn over it (kernels_<step>/), or\n"
      "         the view rendered through each kernel point, its weights and their blend (multipoints_<step>/)\n",
@@ -36,12 +39,17 @@ static const CommandHelp COMMANDS[] = {
      "  --test                 the held-out views and their PSNR/SSIM -> renderonly_test_<step>/ (default)\n"
      "  --path                 the spiral path with depth maps (and video.mp4 with ffmpeg)\n"
      "                         -> renderonly_path_<step>/\n"
+     "  --train                the training views without the DSK, as the test views -> trainset_<step>/\n"
+     "  --gt DIR               with --train: DIR holds a sharp image per view (paired by sorted name, the\n"
+     "                         views' size, e.g. sharp_all/images_2 for factor 2): all views are rendered,\n"
+     "                         PSNR/SSIM per view and the train and test means; metrics.csv\n"
      "  --kernels VIEW         the DSK kernels of training view VIEW; --kernel_grid N (1..64, default 8)\n"
      "                         pixels per side, --kernel_scale S (1..16) drawing scale\n"
      "  --multipoints VIEW     training view VIEW through each kernel point\n"
      "  --ft_path CKPT         render this checkpoint instead of the newest one\n"
      "  --KEY VALUE            any config key (render_factor N: a downscaled --path)\n"
-     "Ctrl-C / SIGTERM stops between rays; the views finished so far are kept, none half-written.\n"},
+     "Ctrl-C / SIGTERM stops between rays; the views finished so far are kept, none half-written\n"
+     "(--train: nothing is kept, the folder is written only when complete).\n"},
     {"eval",
      "  eval   REF_DIR TEST_DIR\n"
      "         PSNR and SSIM of each image of TEST_DIR against REF_DIR, and the mean\n",

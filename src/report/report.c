@@ -791,6 +791,85 @@ static void videos_section(Buf *b, const char *expdir) {
     free_list(v, n);
 }
 
+
+/* render --train --gt: the newest trainset_N/ that holds metrics.csv
+ * (view,name,split,psnr,ssim); the means of its train and test rows. */
+static void trainset_section(Buf *b, const char *expdir) {
+    DIR *d = opendir(expdir);
+    long long best = -1;
+    char name[512] = "", path[4400];
+    struct dirent *de;
+    while (d && (de = readdir(d))) {
+        const char *s = de->d_name;
+        if (strncmp(s, "trainset_", 9) || !s[9] || strspn(s + 9, "0123456789") != strlen(s + 9)) continue;
+        long long v = strtoll(s + 9, NULL, 10);
+        snprintf(path, sizeof path, "%s/%s/metrics.csv", expdir, s);
+        if (v > best && is_file(path)) {
+            best = v;
+            snprintf(name, sizeof name, "%s", s);
+        }
+    }
+    if (d) closedir(d);
+    bs(b, "<h2>Training views, sharp</h2>\n");
+    char *csv = NULL;
+    if (best >= 0) {
+        snprintf(path, sizeof path, "%s/%s/metrics.csv", expdir, name);
+        csv = read_all(path, NULL);
+    }
+    if (!csv) {
+        bs(b, "<p>No <code>trainset_*/metrics.csv</code> yet: <code>deblur-nerf render --train --gt DIR</code> renders "
+              "every view without the DSK and scores it against DIR's sharp images, training views and held-out "
+              "views apart.</p>\n");
+        return;
+    }
+    /* rows: view,name,split,psnr,ssim; the name may be quoted, so split,psnr,ssim are read from the end */
+    int n[2] = {0, 0}, bad = 0;
+    double sp[2] = {0, 0}, ss[2] = {0, 0};
+    char *line = strchr(csv, '\n');
+    while (line && *++line) {
+        char *end = strchr(line, '\n');
+        if (end) *end = 0;
+        size_t len = strlen(line);
+        if (len && line[len - 1] == '\r') line[--len] = 0;
+        char *c3 = strrchr(line, ','), *c2 = NULL, *c1 = NULL;
+        if (c3) { *c3 = 0; c2 = strrchr(line, ','); }
+        if (c2) { *c2 = 0; c1 = strrchr(line, ','); }
+        if (len) {
+            char *e2, *e3;
+            double p = c2 ? strtod(c2 + 1, &e2) : 0, q = c3 ? strtod(c3 + 1, &e3) : 0;
+            int k = c1 && !strcmp(c1 + 1, "train") ? 0 : c1 && !strcmp(c1 + 1, "test") ? 1 : -1;
+            if (k < 0 || e2 == c2 + 1 || *e2 || e3 == c3 + 1 || *e3) {
+                bad++;
+            } else {
+                n[k]++;
+                sp[k] += p;
+                ss[k] += q;
+            }
+        }
+        line = end;
+    }
+    free(csv);
+    bf(b, "<p>Every view rendered without the DSK at iteration %lld (<code>render --train --gt</code>; ", best);
+    bs(b, "<a href=\"");
+    char rel[600];
+    snprintf(rel, sizeof rel, "%s/metrics.csv", name);
+    burl(b, rel);
+    bs(b, "\">");
+    besc(b, rel);
+    bs(b, "</a>): PSNR and SSIM against sharp images, the means of the training views (the model saw them only "
+          "blurred) and of the held-out views.</p>\n");
+    bs(b, "<div class=\"card tbl\"><table class=\"metrics trainset\"><tr><th>views</th><th class=\"n\">count</th>"
+          "<th class=\"n\">PSNR (dB)</th><th class=\"n\">SSIM</th></tr>\n");
+    static const char *const lab[2] = {"train mean", "test mean"};
+    for (int k = 0; k < 2; k++) {
+        bf(b, "<tr><td>%s</td><td class=\"n\">%d</td>", lab[k], n[k]);
+        if (n[k]) bf(b, "<td class=\"n\">%.3f</td><td class=\"n\">%.4f</td></tr>\n", sp[k] / n[k], ss[k] / n[k]);
+        else bs(b, "<td class=\"n\">n/a</td><td class=\"n\">n/a</td></tr>\n");
+    }
+    bs(b, "</table></div>\n");
+    if (bad) bf(b, "<p class=\"sub\">%d malformed row(s) of metrics.csv skipped.</p>\n", bad);
+}
+
 /* ---- the page ---------------------------------------------------------------- */
 /* The page but for its self-check line, which goes at *check_pos (chk: 300 bytes). */
 static int build(Buf *b, const char *expdir, const Config *c, FILE *notes, ReportSummary *sum, char *chk,
@@ -941,6 +1020,7 @@ static int build(Buf *b, const char *expdir, const Config *c, FILE *notes, Repor
         metrics_section(b, metrics);
     else
         note(b, notes, sum, js ? "test_metrics.json is not valid: metrics left out" : "no test_metrics.json yet: metrics left out");
+    trainset_section(b, expdir);
 
     bs(b, "<h2>Test views</h2>\n");
     char tdir[512];

@@ -1,0 +1,243 @@
+#include "render_train.h"
+#include <dirent.h>
+#include <errno.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+#include "../eval/image_list.h"
+#include "../eval/metrics.h"
+#include "../io/image.h"
+#include "signals.h"
+
+/* Removes dir and the files in it (a folder this code wrote: no subfolders). */
+static void remove_flat_dir(const char *dir) {
+    DIR *d = opendir(dir);
+    if (!d) return;
+    struct dirent *de;
+    char path[4200];
+    while ((de = readdir(d))) {
+        if (!strcmp(de->d_name, ".") || !strcmp(de->d_name, "..")) continue;
+        snprintf(path, sizeof path, "%s/%s", dir, de->d_name);
+        unlink(path);
+    }
+    closedir(d);
+    rmdir(dir);
+}
+
+static int path_exists(const char *p) {
+    struct stat st;
+    return stat(p, &st) == 0;
+}
+
+/* The ground truth of every view, checked before anything is rendered: one
+ * image per view (sorted names), each readable and of the views' size. gt: n x
+ * H x W x 3; names: the gt file names (owned by list). */
+static int load_ground_truth(const Experiment *e, const char *gt_dir, ImageList *list, float **gt, DnErr *err) {
+    const Scene *s = &e->scene;
+    const int H = s->H, W = s->W;
+    const size_t np = (size_t)H * W;
+    *gt = NULL;
+    struct stat st;
+    if (stat(gt_dir, &st) != 0) return dn_fail(err, "--gt %s: %s", gt_dir, strerror(errno)), RENDER_TRAIN_BAD_INPUT;
+    if (!S_ISDIR(st.st_mode)) return dn_fail(err, "--gt %s: not a directory", gt_dir), RENDER_TRAIN_BAD_INPUT;
+    if (image_list(gt_dir, list, err) != 0) return RENDER_TRAIN_BAD_INPUT;
+    if (list->n != s->n) {
+        dn_fail(err, "--gt %s: %d png/jpg images, but the scene (%s) has %d views: one sharp image per view is needed, "
+                "paired by sorted name", gt_dir, list->n, e->cfg.datadir, s->n);
+        image_list_free(list);
+        return RENDER_TRAIN_BAD_INPUT;
+    }
+    if (W < 7 || H < 7) {
+        image_list_free(list);
+        return dn_fail(err, "the views are %dx%d, smaller than the 7x7 SSIM window", W, H), RENDER_TRAIN_BAD_INPUT;
+    }
+    float *all = malloc(sizeof(float) * 3 * np * (size_t)s->n);
+    if (!all) {
+        image_list_free(list);
+        return dn_fail(err, "out of memory for %d ground-truth images", s->n);
+    }
+    for (int v = 0; v < s->n; v++) {
+        char path[4200];
+        snprintf(path, sizeof path, "%s/%s", gt_dir, list->names[v]);
+        float *img = NULL;
+        int w = 0, h = 0;
+        int bad = image_load(path, 0, &img, &w, &h, err) != 0;
+        if (!bad && (w != W || h != H)) {
+            dn_fail(err, "%s is %dx%d but the views are %dx%d (factor %d: the ground truth of the same size, "
+                    "e.g. images_%d)", path, w, h, W, H, e->cfg.factor, e->cfg.factor > 0 ? e->cfg.factor : 1);
+            bad = 1;
+        }
+        if (bad) {
+            free(img);
+            free(all);
+            image_list_free(list);
+            return RENDER_TRAIN_BAD_INPUT;
+        }
+        memcpy(all + (size_t)v * 3 * np, img, sizeof(float) * 3 * np);
+        free(img);
+    }
+    *gt = all;
+    return 0;
+}
+
+static int is_test_view(const Scene *s, int v) {
+    for (int i = 0; i < s->n_test; i++)
+        if (s->i_test[i] == v) return 1;
+    return 0;
+}
+
+/* A csv field: quoted when it holds a comma, quote or newline. */
+static void csv_field(FILE *f, const char *s) {
+    if (!strpbrk(s, ",\"\n\r")) {
+        fputs(s, f);
+        return;
+    }
+    fputc('"', f);
+    for (; *s; s++) {
+        if (*s == '"') fputc('"', f);
+        fputc(*s, f);
+    }
+    fputc('"', f);
+}
+
+int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, char *outdir, size_t cap,
+                            TrainViewMeans *means, DnErr *err) {
+    const Scene *s = &e->scene;
+    const int H = s->H, W = s->W;
+    const size_t np = (size_t)H * W;
+    ImageList list = {NULL, 0};
+    float *gt = NULL;
+    if (gt_dir) {
+        int rc = load_ground_truth(e, gt_dir, &list, &gt, err);
+        if (rc != 0) return rc;
+    }
+    char dir[2600], tmp[2700], old[2700], path[2800];
+    snprintf(dir, sizeof dir, "%s/trainset_%06lld", e->dir, iter);
+    snprintf(tmp, sizeof tmp, "%s.tmp", dir);
+    snprintf(old, sizeof old, "%s.old", dir);
+    if (outdir && cap) snprintf(outdir, cap, "%s", dir);
+    /* the views: training ones, or all with ground truth */
+    int *views = malloc(sizeof(int) * (size_t)(s->n > 0 ? s->n : 1));
+    float *rgb = malloc(sizeof(float) * 3 * np);
+    double *psnr = malloc(sizeof(double) * (size_t)(s->n > 0 ? s->n : 1)), *ssim = malloc(sizeof(double) * (size_t)(s->n > 0 ? s->n : 1));
+    int rc = 0, nv = 0;
+    if (!views || !rgb || !psnr || !ssim) rc = dn_fail(err, "out of memory for rendering");
+    for (int v = 0; rc == 0 && v < s->n; v++)
+        if (gt || !is_test_view(s, v)) views[nv++] = v;
+    if (rc == 0 && nv == 0) rc = dn_fail(err, "%s: no training views", e->cfg.datadir);
+    if (rc == 0) {
+        remove_flat_dir(tmp); /* left by a run that was killed */
+        if (make_dirs(tmp, err) != 0) rc = -1;
+    }
+    if (rc == 0) {
+        if (gt) printf("  %4s  %-20s %-5s %9s %7s\n", "view", "name", "split", "PSNR", "SSIM");
+        fflush(stdout);
+    }
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    for (int k = 0; rc == 0 && k < nv; k++) {
+        const int v = views[k];
+        int r = experiment_render_views(e, s->poses + 12 * (size_t)v, 1, NULL, 0, rgb, 1, err);
+        if (r == EXPERIMENT_INTERRUPTED) {
+            int sig = train_signals_pending();
+            dn_fail(err, "interrupted by %s after %d of %d views: nothing kept (%s not written)",
+                    sig == SIGINT ? "SIGINT" : "SIGTERM", k, nv, dir);
+            rc = EXPERIMENT_INTERRUPTED;
+            break;
+        }
+        if (r != 0) {
+            rc = -1;
+            break;
+        }
+        snprintf(path, sizeof path, "%s/%03d.png", tmp, v);
+        if (image_save_png(path, rgb, W, H, err) != 0) {
+            rc = -1;
+            break;
+        }
+        if (gt) {
+            ImageMetrics m;
+            /* as the test views: compute_img_metric(render, target), the render sets the PSNR range */
+            image_metrics(rgb, gt + (size_t)v * 3 * np, W, H, &m);
+            psnr[k] = m.psnr;
+            ssim[k] = m.ssim;
+            printf("  %4d  %-20s %-5s %9.3f %7.4f", v, s->names[v], is_test_view(s, v) ? "test" : "train", m.psnr,
+                   m.ssim);
+            if (strcmp(s->names[v], list.names[v])) printf("   (gt %s)", list.names[v]);
+            printf("\n");
+            fflush(stdout);
+        } else {
+            fprintf(stderr, "  rendered view %d (%d/%d)\n", v, k + 1, nv);
+        }
+    }
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    TrainViewMeans mv = {0, 0, 0, 0, 0, 0};
+    if (rc == 0 && gt) {
+        for (int k = 0; k < nv; k++) {
+            if (is_test_view(s, views[k])) {
+                mv.n_test++;
+                mv.test_psnr += psnr[k];
+                mv.test_ssim += ssim[k];
+            } else {
+                mv.n_train++;
+                mv.train_psnr += psnr[k];
+                mv.train_ssim += ssim[k];
+            }
+        }
+        if (mv.n_train) mv.train_psnr /= mv.n_train, mv.train_ssim /= mv.n_train;
+        if (mv.n_test) mv.test_psnr /= mv.n_test, mv.test_ssim /= mv.n_test;
+        char lab[64];
+        snprintf(lab, sizeof lab, "train mean (%d views)", mv.n_train);
+        printf("  %-32s %9.3f %7.4f\n", lab, mv.train_psnr, mv.train_ssim);
+        if (mv.n_test) {
+            snprintf(lab, sizeof lab, "test mean (%d views)", mv.n_test);
+            printf("  %-32s %9.3f %7.4f\n", lab, mv.test_psnr, mv.test_ssim);
+        } else {
+            printf("  %-32s %9s %7s   (llffhold 0: no held-out views)\n", "test mean (0 views)", "n/a", "n/a");
+        }
+        printf("  (ground truth: %s, paired by sorted name; LPIPS: not computed, needs pretrained AlexNet weights)\n",
+               gt_dir);
+        snprintf(path, sizeof path, "%s/metrics.csv", tmp);
+        FILE *f = fopen(path, "w");
+        if (!f) {
+            rc = dn_fail(err, "%s: cannot write: %s", path, strerror(errno));
+        } else {
+            int bad = fprintf(f, "view,name,split,psnr,ssim\n") < 0;
+            for (int k = 0; k < nv; k++) {
+                fprintf(f, "%d,", views[k]);
+                csv_field(f, s->names[views[k]]);
+                bad |= fprintf(f, ",%s,%.6f,%.6f\n", is_test_view(s, views[k]) ? "test" : "train", psnr[k], ssim[k]) < 0;
+            }
+            bad |= ferror(f);
+            if (fclose(f) != 0 || bad) rc = dn_fail(err, "%s: cannot write: %s", path, strerror(errno));
+        }
+    }
+    /* into place: an older folder of the same iteration is moved aside first */
+    if (rc == 0) {
+        remove_flat_dir(old);
+        int had = path_exists(dir);
+        if (had && rename(dir, old) != 0)
+            rc = dn_fail(err, "%s: cannot replace the older folder: %s", dir, strerror(errno));
+        else if (rename(tmp, dir) != 0) {
+            rc = dn_fail(err, "%s: cannot rename %s into place: %s", dir, tmp, strerror(errno));
+            if (had) rename(old, dir);
+        } else if (had) {
+            remove_flat_dir(old);
+        }
+    }
+    if (rc != 0) remove_flat_dir(tmp);
+    else if (!gt)
+        printf("  %d training views in %.1f s (no --gt: no metrics)\n", nv,
+               (t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec));
+    if (rc == 0 && means) *means = mv;
+    free(views);
+    free(rgb);
+    free(psnr);
+    free(ssim);
+    free(gt);
+    image_list_free(&list);
+    return rc;
+}
