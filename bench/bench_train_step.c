@@ -143,7 +143,7 @@ int main(int argc, char **argv) {
     const double H = 280, Wd = 420, focal = 0.8 * Wd;
     Config c;
     setup_config(&c);
-    ModelScene sc = {NVIEW, H, Wd, focal, 0, 1};
+    ModelScene sc = {NVIEW, H, Wd, focal, 0, 1, 1};
     Model m;
     DnErr err;
     if (model_build(&m, &c, &sc, &err) != 0) {
@@ -198,8 +198,9 @@ int main(int argc, char **argv) {
         }
         real align;
         double d0 = omp_get_wtime();
-        dsk_forward(&m.dsk, m.ps.data, &db, w.jitter, w.dsk_act, w.rays, w.kw, &align);
-        dsk_backward(&m.dsk, m.ps.data, m.ps.grad, &db, w.dsk_act, w.drays, w.dkw, (real)m.align_weight);
+        const BlurRng brng = {1, (uint64_t)s, 1};
+        blur_forward(&m.blur, m.ps.data, &db, &brng, w.blur_act, w.rays, w.kw, &align);
+        blur_backward(&m.blur, m.ps.data, m.ps.grad, &db, w.blur_act, w.drays, w.dkw, (real)m.align_weight);
         double t_dsk = omp_get_wtime() - d0;
         double g3c[3], g3f[3];
         double sgc = sgemm_mix(R * S, 2, g3c), sgf = sgemm_mix(R * Nf, 2, g3f);

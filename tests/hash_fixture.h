@@ -23,7 +23,7 @@ static inline void hash_fixture_config(Config *c, int ndc, double march_step) {
 }
 
 static inline void hash_fixture_build(Model *m, const Config *c) {
-    ModelScene sc = {1, 40, 60, 50, 0.5, 3.5};
+    ModelScene sc = {1, 40, 60, 50, 0.5, 3.5, 2};
     DnErr err;
     if (model_build(m, c, &sc, &err) != 0) {
         fprintf(stderr, "%s\n", err.msg);

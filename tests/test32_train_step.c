@@ -94,7 +94,7 @@ static void kstart4(Config *c0, const Cameras *cam, const PixelBatch *pb, int nu
     const char *K4 = "train_10_steps_kstart4";
     Config c = *c0;
     c.kernel_start_iter = 5;
-    ModelScene sc = {num_img, cam->H, cam->W, cam->K[0], 0, 1};
+    ModelScene sc = {num_img, cam->H, cam->W, cam->K[0], 0, 1, 1};
     Model m;
     DnErr err;
     if (model_build(&m, &c, &sc, &err) != 0) {
@@ -201,7 +201,7 @@ int main(void) {
     int *img = malloc(sizeof(int) * B);
     for (int i = 0; i < B; i++) img[i] = (int)idx[i];
 
-    ModelScene sc = {num_img, HW[0], HW[1], K[0], 0, 1};
+    ModelScene sc = {num_img, HW[0], HW[1], K[0], 0, 1, 1};
     Model m;
     DnErr err;
     if (model_build(&m, &c, &sc, &err) != 0) {

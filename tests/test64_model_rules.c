@@ -11,7 +11,7 @@
 #include "testutil.h"
 
 static void build_or_die(Model *m, const Config *c) {
-    ModelScene sc = {1, 40, 60, 50, 0.5, 3.5};
+    ModelScene sc = {1, 40, 60, 50, 0.5, 3.5, 2};
     DnErr err;
     if (model_build(m, c, &sc, &err) != 0) {
         fprintf(stderr, "%s\n", err.msg);

@@ -3,7 +3,9 @@
  * central finite differences of the loss, in double. With jitter, stratified
  * perturbation and density noise on (all keyed by (seed, step), so repeated
  * evaluations see the same random numbers).
- * (a) N_importance = 0: every parameter tensor, DSK included.
+ * (a) N_importance = 0: every parameter tensor, DSK included; also with the
+ *     physical blur models (kernel_type motion with 2 and 4 control poses,
+ *     defocus): every entry of their tensors.
  * (b) N_importance > 0: the importance depths come from the coarse weights and
  *     are detached as published, so finite differences of the DSK or coarse
  *     parameters would include a path the gradient omits by design; we check the
@@ -55,11 +57,15 @@ static double loss_at(Model *m, const Cameras *cam, const PixelBatch *pb, StepWo
     return st.loss;
 }
 
-static void run_case(int NI, const char *tm, int check_all) {
+static void run_case(int NI, const char *tm, int check_all, const char *kernel, int ctrl) {
     Config c;
     small_config(&c, NI, tm);
+    snprintf(c.kernel_type, sizeof c.kernel_type, "%s", kernel);
+    c.motion_ctrl = ctrl;
+    c.motion_samples = 3;
+    c.defocus_samples = 3;
     const int nimg = 3, B = 6;
-    ModelScene sc = {nimg, 40, 60, 50, 0, 1};
+    ModelScene sc = {nimg, 40, 60, 50, 0, 1, 1};
     Model m;
     DnErr err;
     if (model_build(&m, &c, &sc, &err) != 0) {
@@ -98,10 +104,15 @@ static void run_case(int NI, const char *tm, int check_all) {
         if (!check_all && !fine) continue;
         double worst = 0, scale = 0;
         int bad = 0;
+        const int all = strncmp(T->name, "blur.", 5) == 0; /* small: every entry */
+        const int np = all ? (int)T->count : 4;
         size_t picks[4] = {0, T->count / 3, (2 * T->count) / 3, T->count - 1};
-        for (int k = 0; k < 4; k++) if (fabs(g[T->offset + picks[k]]) > scale) scale = fabs(g[T->offset + picks[k]]);
-        for (int k = 0; k < 4; k++) {
-            size_t i = T->offset + picks[k];
+        for (int k = 0; k < np; k++) {
+            size_t i = T->offset + (all ? (size_t)k : picks[k]);
+            if (fabs(g[i]) > scale) scale = fabs(g[i]);
+        }
+        for (int k = 0; k < np; k++) {
+            size_t i = T->offset + (all ? (size_t)k : picks[k]);
             real keep = m.ps.data[i];
             const double eps = 1e-6;
             m.ps.data[i] = keep + eps;
@@ -115,7 +126,7 @@ static void run_case(int NI, const char *tm, int check_all) {
             if (e > lim) bad = 1;
             if (e / (fmax(fabs(fd), scale) + 1e-30) > worst) worst = e / (fmax(fabs(fd), scale) + 1e-30);
         }
-        printf("  NI=%d %-6s %-40s %s worst rel %.2e\n", NI, tm, T->name, bad ? "FAIL" : "ok  ", worst);
+        printf("  NI=%d %-6s %-8s %-40s %s worst rel %.2e\n", NI, tm, kernel, T->name, bad ? "FAIL" : "ok  ", worst);
         if (bad) tu_failures++;
         checked++;
     }
@@ -126,9 +137,12 @@ static void run_case(int NI, const char *tm, int check_all) {
 }
 
 int main(void) {
-    run_case(0, "gamma", 1);
-    run_case(0, "learn", 1);
-    run_case(8, "gamma", 0);
-    run_case(8, "learn", 0);
+    run_case(0, "gamma", 1, "deformablesparsekernel", 2);
+    run_case(0, "learn", 1, "deformablesparsekernel", 2);
+    run_case(8, "gamma", 0, "deformablesparsekernel", 2);
+    run_case(8, "learn", 0, "deformablesparsekernel", 2);
+    run_case(0, "gamma", 1, "motion", 2);
+    run_case(0, "gamma", 1, "motion", 4);
+    run_case(0, "learn", 1, "defocus", 2);
     return tu_finish("test64_step_fd");
 }

@@ -23,7 +23,7 @@ typedef struct {
 #define F(field) ((long)offsetof(Config, field))
 #define NONE (-1L)
 
-static const char *const E_KERNEL[] = {"deformablesparsekernel", "none", NULL};
+static const char *const E_KERNEL[] = {"deformablesparsekernel", "none", "motion", "defocus", NULL};
 static const char *const E_TONE[] = {"none", "gamma", "learn", NULL};
 static const char *const E_RGB[] = {"sigmoid", "exp", "none", NULL};
 static const char *const E_SIGMA[] = {"relu", "exp", "softplus", NULL};
@@ -160,6 +160,12 @@ static const Key KEYS[] = {
     {"lr_mlp", K_DBL, F(lr_mlp), "1e-2", NULL, NULL},
     {"eps_mlp", K_DBL, F(eps_mlp), "1e-15", NULL, NULL},
     {"weight_decay_mlp", K_DBL, F(weight_decay_mlp), "1e-6", NULL, NULL},
+    /* Physical blur models (ours): kernel_type motion / defocus. */
+    {"motion_ctrl", K_INT, F(motion_ctrl), "2", NULL, NULL},
+    {"motion_samples", K_INT, F(motion_samples), "7", NULL, NULL},
+    {"defocus_samples", K_INT, F(defocus_samples), "7", NULL, NULL},
+    {"defocus_aperture_init", K_DBL, F(defocus_aperture_init), "0.01", NULL, NULL},
+    {"blur_lrate", K_DBL, F(blur_lrate), "1e-3", NULL, NULL},
     {"box_min", K_DBL, F(box_min), "-1.5", NULL, NULL},
     {"box_max", K_DBL, F(box_max), "1.5", NULL, NULL},
     /* Sampling bounds when not in NDC; -1: the dataset's (blender 2, 6 as
@@ -524,6 +530,21 @@ int config_validate(const Config *c, DnErr *err) {
         NEED(c->lr_tables > 0 && c->lr_mlp > 0 && c->eps_tables > 0 && c->eps_mlp > 0 && c->weight_decay_mlp >= 0,
              "%s: lr_tables, lr_mlp, eps_tables, eps_mlp must be positive, weight_decay_mlp >= 0", src);
         NEED(c->box_max > c->box_min, "%s: box_max must exceed box_min", src);
+    }
+    if (strcmp(c->kernel_type, "motion") == 0) {
+        NEED(c->motion_samples >= 1, "%s: motion_samples must be >= 1 (got %d)", src, c->motion_samples);
+        NEED(c->motion_ctrl == 2 || c->motion_ctrl == 4,
+             "%s: motion_ctrl must be 2 (linear) or 4 (cubic B-spline) (got %d)", src, c->motion_ctrl);
+    }
+    if (strcmp(c->kernel_type, "defocus") == 0) {
+        NEED(c->defocus_samples >= 1, "%s: defocus_samples must be >= 1 (got %d)", src, c->defocus_samples);
+        NEED(c->defocus_aperture_init >= 0 && isfinite(c->defocus_aperture_init),
+             "%s: defocus_aperture_init must be >= 0 (got %g)", src, c->defocus_aperture_init);
+    }
+    if (strcmp(c->kernel_type, "motion") == 0 || strcmp(c->kernel_type, "defocus") == 0) {
+        NEED(c->blur_lrate > 0 && isfinite(c->blur_lrate), "%s: blur_lrate must be positive (got %g)", src,
+             c->blur_lrate);
+        NEED(c->kernel_start_iter >= 0, "%s: kernel_start_iter must be >= 0 (got %d)", src, c->kernel_start_iter);
     }
     if (strcmp(c->kernel_type, "deformablesparsekernel") == 0) {
         NEED(c->kernel_ptnum >= 1, "%s: kernel_ptnum must be >= 1 (got %d)", src, c->kernel_ptnum);

@@ -22,7 +22,7 @@ typedef struct {
     int no_ndc, lindisp, spherify, white_bkgd;
     int chunk, netchunk;
     int no_reload; char ft_path[CFG_STR];
-    char kernel_type[CFG_STR];            /* deformablesparsekernel | none */
+    char kernel_type[CFG_STR];            /* deformablesparsekernel | none | motion | defocus */
     int kernel_ptnum, kernel_hwindow;
     double kernel_random_hwindow;
     char kernel_random_mode[CFG_STR];
@@ -50,6 +50,8 @@ typedef struct {
     int occ_res, occ_update_every, occ_warmup;
     double occ_threshold, occ_decay;
     double lr_tables, eps_tables, lr_mlp, eps_mlp, weight_decay_mlp;
+    int motion_ctrl, motion_samples, defocus_samples; /* kernel_type motion / defocus */
+    double defocus_aperture_init, blur_lrate;
     double box_min, box_max;              /* scene box for no_ndc scenes (a cube) */
     /* blender / instant-ngp scenes (issue 4) */
     int half_res, testskip;

@@ -27,6 +27,25 @@ int make_dirs(const char *path, DnErr *err) {
     return 0;
 }
 
+/* A typical depth of the scene in world units (the defocus model's initial
+ * focus): the median over views of the harmonic mean of the view's depth
+ * bounds (LLFF), or of the sampling bounds. */
+static double scene_focus_depth(const Scene *s, double near, double far) {
+    if (!s->bds) return near > 0 && far > near ? 2.0 / (1.0 / near + 1.0 / far) : (near + far) / 2;
+    double *h = malloc(sizeof(double) * s->n);
+    if (!h) return 1.0;
+    for (int i = 0; i < s->n; i++) h[i] = 2.0 / (1.0 / s->bds[2 * i] + 1.0 / s->bds[2 * i + 1]);
+    for (int i = 1; i < s->n; i++) /* insertion sort: a few dozen views */
+        for (int j = i; j > 0 && h[j - 1] > h[j]; j--) {
+            double t = h[j];
+            h[j] = h[j - 1];
+            h[j - 1] = t;
+        }
+    double med = h[s->n / 2];
+    free(h);
+    return med;
+}
+
 int experiment_open(Experiment *e, const Config *c, int load_images, DnErr *err) {
     memset(e, 0, sizeof *e);
     e->cfg = *c;
@@ -67,7 +86,7 @@ int experiment_open(Experiment *e, const Config *c, int load_images, DnErr *err)
                            near);
         }
     }
-    ModelScene ms = {s->n, s->H, s->W, s->focal, near, far};
+    ModelScene ms = {s->n, s->H, s->W, s->focal, near, far, scene_focus_depth(s, near, far)};
     if (model_build(&e->model, &e->cfg, &ms, err) != 0) return -1;
     e->poses = malloc(sizeof(real) * 12 * s->n);
     if (!e->poses) return dn_fail(err, "out of memory");

@@ -44,7 +44,7 @@ void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk
     e->params = 4 * (double)m->ps.total * rs;
 
     /* step_work_alloc: the batch is rendered in chunks of px_chunk pixels x P rays */
-    const int P = m->has_dsk ? m->dsk.num_pt : 1;
+    const int P = blur_rays_per_pixel(&m->blur);
     const int spr = m->rs.N_samples + m->rs.N_importance;
     long long rays = (netchunk > 0 ? netchunk : 65536) / (spr > 0 ? spr : 1);
     if (rays < P) rays = P;
@@ -52,7 +52,7 @@ void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk
     if (px > B) px = B;
     const double R = px * P, BP = B * P, C3 = px * 3;
     double f = 0;
-    if (m->has_dsk) f += (double)dsk_act_floats(&m->dsk, 1) * B + BP * 16;
+    f += (double)blur_act_floats(&m->blur, (int)B) + BP * 14; /* activations; rays, weights and their gradients */
     f += R * 18 + C3 * 8 + 2.0 * tonemap_act_floats(&m->tm, 3) * px + B * 6;
     f += m->has_hash ? hash_render_floats(&m->rs, R) : mlp_render_floats(&m->rs, R);
     e->step = f * rs;

@@ -47,7 +47,26 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
         m->blur_t0 = m->ps.ntensors;
         dsk_register(d, &m->ps, "kernelsnet");
         m->blur_t1 = m->ps.ntensors;
+        m->blur.kind = BLUR_DSK;
+        m->blur.dsk = d;
+        m->blur.align_weight = c->kernel_align_weight;
+        m->blur.align_start_iter = c->align_start_iter;
+        m->blur.align_end_iter = c->align_end_iter;
+    } else if (!strcmp(c->kernel_type, "motion") || !strcmp(c->kernel_type, "defocus")) {
+        BlurModel *b = &m->blur;
+        if (!strcmp(c->kernel_type, "motion")) {
+            b->kind = BLUR_MOTION;
+            b->motion = (MotionBlur){sc->num_img, c->motion_ctrl, c->motion_samples, 0};
+        } else {
+            b->kind = BLUR_DEFOCUS;
+            double fd = sc->focus_depth > 0 ? sc->focus_depth : 1.0;
+            b->defocus = (DefocusBlur){sc->num_img, c->defocus_samples, c->defocus_aperture_init, fd, 0};
+        }
+        m->blur_t0 = m->ps.ntensors;
+        blur_register(b, &m->ps);
+        m->blur_t1 = m->ps.ntensors;
     }
+    m->has_blur = m->blur.kind != BLUR_NONE;
     m->has_hash = strcmp(c->backbone, "hash") == 0;
     if (m->has_hash) {
         m->has_fine = 0;
@@ -119,6 +138,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
 void model_init_params(Model *m, uint64_t seed) {
     real *P = m->ps.data;
     if (m->has_dsk) dsk_init(&m->dsk, P, seed, RNG_STREAM_INIT * 1000 + 300);
+    blur_init(&m->blur, P, seed);
     if (m->has_hash) hash_field_init(&m->field, P, seed, RNG_STREAM_INIT * 1000 + 500);
     else nerf_mlp_init(&m->coarse, P, seed, RNG_STREAM_INIT * 1000 + 100);
     if (m->has_fine) nerf_mlp_init(&m->fine, P, seed, RNG_STREAM_INIT * 1000 + 200);
@@ -143,6 +163,9 @@ int model_param_groups(const Model *m, const Config *c, ParamGroup *g, int max) 
             lr = c->lr_tables;
             eps = c->eps_tables;
             name = "tables";
+        } else if (!strncmp(t->name, "blur.", 5)) {
+            lr = c->blur_lrate;
+            name = "blur";
         } else if (m->has_hash && !strncmp(t->name, "field.", 6)) {
             lr = c->lr_mlp;
             eps = c->eps_mlp;

@@ -7,6 +7,7 @@
 #include "../core/err.h"
 #include "../core/params.h"
 #include "../io/config.h"
+#include "../model/blur.h"
 #include "../model/dsk.h"
 #include "../model/hash_field.h"
 #include "../model/nerf_mlp.h"
@@ -19,9 +20,11 @@ typedef struct {
     NerfMlp coarse, fine;
     int has_fine;
     Dsk dsk;
-    int has_dsk;
-    /* ParamSet tensors [blur_t0, blur_t1) belong to the blur model (the DSK):
-     * they get no gradient in steps that do not use it (torch: .grad None) */
+    int has_dsk;           /* kernel_type deformablesparsekernel (blur.dsk points here) */
+    BlurModel blur;        /* the training blur model (kind BLUR_NONE for kernel_type none) */
+    int has_blur;
+    /* ParamSet tensors [blur_t0, blur_t1) belong to the blur model: they get no
+     * gradient in steps that do not use it (torch: .grad None) */
     int blur_t0, blur_t1;
     Tonemap tm;
     int has_hash;          /* backbone = hash */
@@ -41,6 +44,7 @@ typedef struct {
     int num_img;
     double H, W, focal;
     double near, far; /* used when no_ndc */
+    double focus_depth; /* a typical scene depth (world units; the defocus model's initial focus) */
 } ModelScene;
 
 int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err);
@@ -51,7 +55,8 @@ typedef struct {
     const char *name;
 } ParamGroup;
 /* The Adam groups of the model: one (lrate, 1e-8) for the mlp backbone; for the
- * hash backbone the tables and the MLPs get their own rates. Returns the count. */
+ * hash backbone the tables and the MLPs get their own rates; the motion and
+ * defocus models blur_lrate. Returns the count. */
 int model_param_groups(const Model *m, const Config *c, ParamGroup *g, int max);
 
 /* Estimated floating-point operations (forward + backward) of the field per

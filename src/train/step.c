@@ -5,11 +5,10 @@
 #include <string.h>
 #include "../core/rng.h"
 #include "../render/hash_render.h"
-#include "../render/rays.h"
 
 int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
     memset(w, 0, sizeof *w);
-    int P = m->has_dsk ? m->dsk.num_pt : 1;
+    int P = blur_rays_per_pixel(&m->blur);
     int spr = m->rs.N_samples + m->rs.N_importance;
     int rays = netchunk / spr;
     if (rays < P) rays = P;
@@ -21,10 +20,9 @@ int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
     if (render_work_alloc(&w->rw, &m->rs, R, 1) != 0) return -1;
     size_t BP = (size_t)Bmax * P, C3 = (size_t)w->px_chunk * 3;
 #define A(f, n) if (!(w->f = dn_alloc_real(n))) goto fail
-    if (m->has_dsk) {
-        A(dsk_act, dsk_act_floats(&m->dsk, Bmax));
-        A(rays, BP * 6); A(kw, BP); A(drays, BP * 6); A(dkw, BP); A(jitter, BP * 2);
-    }
+    A(blur_act, blur_act_floats(&m->blur, Bmax) > blur_act_floats(&blur_none, Bmax) ? blur_act_floats(&m->blur, Bmax)
+                                                                                      : blur_act_floats(&blur_none, Bmax));
+    A(rays, BP * 6); A(kw, BP); A(drays, BP * 6); A(dkw, BP);
     A(o, (size_t)R * 3); A(d, (size_t)R * 3); A(drgb_f, (size_t)R * 3); A(drgb_c, (size_t)R * 3); A(d_o, (size_t)R * 3); A(d_d, (size_t)R * 3);
     A(lin, C3); A(lin0, C3); A(y, C3); A(y0, C3); A(dy, C3); A(dy0, C3); A(dlin, C3); A(dlin0, C3);
     A(tm_act, tonemap_act_floats(&m->tm, (int)C3)); A(tm_act0, tonemap_act_floats(&m->tm, (int)C3));
@@ -38,7 +36,7 @@ fail:
 
 void step_work_free(StepWork *w) {
     render_work_free(&w->rw);
-    real **f[] = {&w->dsk_act, &w->rays, &w->kw, &w->drays, &w->dkw, &w->jitter, &w->o, &w->d, &w->drgb_f, &w->drgb_c, &w->d_o, &w->d_d,
+    real **f[] = {&w->blur_act, &w->rays, &w->kw, &w->drays, &w->dkw, &w->o, &w->d, &w->drgb_f, &w->drgb_c, &w->d_o, &w->d_d,
                   &w->lin, &w->lin0, &w->y, &w->y0, &w->dy, &w->dy0, &w->dlin, &w->dlin0, &w->tm_act,
                   &w->tm_act0, &w->rgb, &w->rgb0};
     for (size_t i = 0; i < sizeof f / sizeof f[0]; i++) {
@@ -47,8 +45,8 @@ void step_work_free(StepWork *w) {
     }
 }
 
-static DskBatch dsk_batch(const Cameras *cam, const PixelBatch *b) {
-    DskBatch db;
+static BlurBatch blur_batch(const Cameras *cam, const PixelBatch *b) {
+    BlurBatch db;
     db.B = b->B;
     db.img_idx = b->img_idx;
     db.rays_x = b->px;
@@ -65,10 +63,11 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
     const real *P = m->ps.data;
     real *G = m->ps.grad;
     const long long iter = step + 1; /* the published loop counts iterations from 1 */
-    const int use_kernel = m->has_dsk && iter >= m->kernel_start_iter;
-    const int use_align = use_kernel && m->align_weight > 0 && m->align_start_iter <= iter &&
-                          iter <= m->align_end_iter;
-    const int Pk = use_kernel ? m->dsk.num_pt : 1;
+    /* the published force_naive = i < kernel_start_iter: the plain model before */
+    const BlurModel *bm = m->has_blur && iter >= m->kernel_start_iter ? &m->blur : &blur_none;
+    const double aux_w = blur_aux_weight(bm, iter);
+    const int use_kernel = bm != &blur_none, use_align = aux_w > 0, ray_grad = blur_needs_ray_grad(bm);
+    const int Pk = blur_rays_per_pixel(bm);
     const int B = b->B;
     const int has_fine = m->has_fine;
     params_zero_grad(&m->ps);
@@ -76,16 +75,11 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
     st->used_kernel = use_kernel;
     st->used_align = use_align;
 
-    DskBatch db = dsk_batch(cam, b);
+    BlurBatch db = blur_batch(cam, b);
+    const BlurRng brng = {seed, (uint64_t)step, rng_on};
     real align = 0;
-    if (use_kernel) {
-        const real *jit = NULL;
-        if (rng_on && m->dsk.random_hwindow > 0) {
-            for (size_t i = 0; i < (size_t)B * Pk * 2; i++)
-                w->jitter[i] = (real)rng_normal(seed, RNG_STREAM_JITTER + (uint64_t)step, i);
-            jit = w->jitter;
-        }
-        dsk_forward(&m->dsk, P, &db, jit, w->dsk_act, w->rays, w->kw, &align);
+    blur_forward(bm, P, &db, &brng, w->blur_act, w->rays, w->kw, &align);
+    if (ray_grad) {
         memset(w->drays, 0, (size_t)B * Pk * 6 * sizeof(real));
         memset(w->dkw, 0, (size_t)B * Pk * sizeof(real));
     }
@@ -100,19 +94,15 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
             int bi = p0 + q;
             for (int k = 0; k < Pk; k++) {
                 real *o = w->o + 3 * (q * Pk + k), *d = w->d + 3 * (q * Pk + k);
-                if (use_kernel) {
-                    const real *ry = w->rays + ((size_t)bi * Pk + k) * 6;
-                    for (int c = 0; c < 3; c++) {
-                        o[c] = ry[2 * c];
-                        d[c] = ry[2 * c + 1];
-                    }
-                } else {
-                    ray_for_pixel(cam->poses + (size_t)b->img_idx[bi] * 12, cam->K, b->px[bi], b->py[bi], o, d);
+                const real *ry = w->rays + ((size_t)bi * Pk + k) * 6;
+                for (int c = 0; c < 3; c++) {
+                    o[c] = ry[2 * c];
+                    d[c] = ry[2 * c + 1];
                 }
             }
         }
         RenderRng rr = {seed, (uint64_t)step, (int64_t)p0 * Pk};
-        w->rw.need_ray_grad = use_kernel;
+        w->rw.need_ray_grad = ray_grad;
         render_forward(&m->rs, P, &w->rw, nr, w->o, w->d, rng_on ? &rr : NULL);
         st->rays += nr;
         st->samples += m->rs.hash ? (long long)w->rw.hw->total
@@ -127,7 +117,7 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
             for (int c = 0; c < 3; c++) {
                 real s = 0, s0 = 0;
                 for (int k = 0; k < Pk; k++) {
-                    real wk = use_kernel ? w->kw[(size_t)(p0 + q) * Pk + k] : 1;
+                    real wk = w->kw[(size_t)(p0 + q) * Pk + k];
                     s += wk * rgb_f[3 * (q * Pk + k) + c];
                     if (has_fine) s0 += wk * rgb_c[3 * (q * Pk + k) + c];
                 }
@@ -157,7 +147,7 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
         for (int q = 0; q < np; q++)
             for (int k = 0; k < Pk; k++) {
                 int r = q * Pk + k;
-                real wk = use_kernel ? w->kw[(size_t)(p0 + q) * Pk + k] : 1;
+                real wk = w->kw[(size_t)(p0 + q) * Pk + k];
                 real gw = 0;
                 for (int c = 0; c < 3; c++) {
                     drgb_f[3 * r + c] = wk * w->dlin[3 * q + c];
@@ -165,11 +155,11 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
                     gw += w->dlin[3 * q + c] * rgb_f[3 * r + c];
                     if (has_fine) gw += w->dlin0[3 * q + c] * rgb_c[3 * r + c];
                 }
-                if (use_kernel) w->dkw[(size_t)(p0 + q) * Pk + k] = gw;
+                if (ray_grad) w->dkw[(size_t)(p0 + q) * Pk + k] = gw;
             }
-        render_backward(&m->rs, P, G, &w->rw, nr, w->o, w->d, drgb_f, drgb_c, use_kernel ? w->d_o : NULL,
-                        use_kernel ? w->d_d : NULL);
-        if (use_kernel)
+        render_backward(&m->rs, P, G, &w->rw, nr, w->o, w->d, drgb_f, drgb_c, ray_grad ? w->d_o : NULL,
+                        ray_grad ? w->d_d : NULL);
+        if (ray_grad)
             for (int q = 0; q < np; q++)
                 for (int k = 0; k < Pk; k++) {
                     int r = q * Pk + k;
@@ -180,12 +170,11 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
                     }
                 }
     }
-    if (use_kernel)
-        dsk_backward(&m->dsk, P, G, &db, w->dsk_act, w->drays, w->dkw, use_align ? (real)m->align_weight : 0);
+    if (ray_grad) blur_backward(bm, P, G, &db, w->blur_act, w->drays, w->dkw, (real)aux_w);
 
     st->mse = sse / (3.0 * B);
     st->mse0 = has_fine ? sse0 / (3.0 * B) : 0;
-    st->align = use_kernel ? align : 0;
-    st->loss = st->mse + st->mse0 + (use_align ? m->align_weight * align : 0);
+    st->align = align;
+    st->loss = st->mse + st->mse0 + (use_align ? aux_w * align : 0);
     st->psnr = -10.0 * log10(st->mse);
 }

@@ -33,7 +33,7 @@ typedef struct {
 typedef struct {
     int Bmax, P, px_chunk;
     RenderWork rw;
-    real *dsk_act, *rays, *kw, *drays, *dkw, *jitter; /* B x P x ... */
+    real *blur_act, *rays, *kw, *drays, *dkw;          /* B x P x ...: the blur model's */
     real *o, *d, *d_o, *d_d, *drgb_f, *drgb_c;        /* px_chunk x P x 3 */
     real *lin, *lin0, *y, *y0, *dy, *dy0, *dlin, *dlin0, *tm_act, *tm_act0; /* px_chunk x 3 */
     real *rgb, *rgb0;                                 /* B x 3: the step's tone-mapped outputs */

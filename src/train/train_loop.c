@@ -340,7 +340,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     else
         snprintf(memtxt, sizeof memtxt, "memory about %.2f GiB", me.total / GIB);
     printf("Training %s: %d views (%d train, %d test), %dx%d, focal %.2f; %s, %s, N_rand %d; %lld iterations%s; %s\n",
-           c->expname, s->n, s->n_train, s->n_test, s->W, s->H, s->focal, m->has_dsk ? "DSK" : "no kernel", net, B,
+           c->expname, s->n, s->n_train, s->n_test, s->W, s->H, s->focal, m->has_dsk ? "DSK" : m->has_blur ? c->kernel_type : "no kernel", net, B,
            (long long)c->N_iters, resumed ? " (resumed)" : "", memtxt);
     model_note_unused_keys(c, stdout);
     fflush(stdout);
@@ -450,10 +450,10 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             /* rays per step grow by kernel_ptnum once the DSK starts */
             long long left = c->N_iters - iter, pre = 0;
             double per_post = dt;
-            if (m->has_dsk && !st.used_kernel) {
+            if (m->has_blur && !st.used_kernel) {
                 pre = m->kernel_start_iter - 1 - iter;
                 pre = pre < 0 ? 0 : pre > left ? left : pre;
-                per_post = dt * m->dsk.num_pt;
+                per_post = dt * blur_rays_per_pixel(&m->blur);
             }
             double est = pre * dt + (left - pre) * per_post;
             if (est > 3600) {

@@ -1,0 +1,93 @@
+/* Blur models: how a blurry training pixel is formed from sharp rays.
+ * Every model (none, the published DSK, the physical motion and defocus
+ * models) turns a batch of pixels into P rays per pixel (world origin and
+ * unnormalised direction) and blend weights, plus optional loss terms of its
+ * own; its backward takes the gradients of those rays and weights. The
+ * training step blends the rays' linear colours with the weights, so it does
+ * not need to know which model it has. Chosen by kernel_type. */
+#ifndef DN_BLUR_H
+#define DN_BLUR_H
+#include <stdint.h>
+#include "../core/params.h"
+#include "dsk.h"
+
+typedef DskBatch BlurBatch; /* pixels, their views, intrinsics and poses */
+
+/* Randomness of a training step (counter-based: seed, step); on = 0: none. */
+typedef struct {
+    uint64_t seed;
+    uint64_t step;
+    int on;
+} BlurRng;
+
+/* Camera motion during the exposure: per view, ctrl control poses (6-vectors:
+ * rotation w, translation v, applied to the given camera-to-world as
+ * R' = Rq(w) R, t' = t + v with Rq the rotation of the quaternion (1, w/2)),
+ * interpolated linearly (ctrl 2) or by a uniform cubic B-spline (ctrl 4) at
+ * `samples` times spread evenly over the exposure; equal weights. */
+typedef struct {
+    int num_img, ctrl, samples;
+    size_t off;   /* "blur.motion.ctrl": num_img x ctrl x 6 */
+} MotionBlur;
+
+/* A thin lens per view: aperture radius rho and inverse focus distance kappa
+ * ("blur.defocus.lens": num_img x 2); `samples` points on the lens disc
+ * (a sunflower pattern, rotated at random per pixel in training); a ray
+ * leaves the lens point L = rho (u, v, 0) (camera frame) towards the point of
+ * the pixel's ray at depth 1/kappa: d = d_pixel - kappa L; equal weights. */
+typedef struct {
+    int num_img, samples;
+    double aperture_init, focus_init; /* focus_init: distance (world units) */
+    size_t off;
+} DefocusBlur;
+
+typedef enum { BLUR_NONE = 0, BLUR_DSK, BLUR_MOTION, BLUR_DEFOCUS } BlurKind;
+
+typedef struct BlurModel {
+    BlurKind kind;
+    Dsk *dsk;      /* BLUR_DSK: the model's DSK (owned by the Model) */
+    MotionBlur motion;
+    DefocusBlur defocus;
+    /* DSK: the align loss weight and its window (published iterations, 1-based) */
+    double align_weight;
+    long long align_start_iter, align_end_iter;
+} BlurModel;
+
+/* The plain model: each pixel's own ray, weight 1, no parameters. */
+extern const BlurModel blur_none;
+
+/* Registers the parameters of the motion / defocus models (BLUR_DSK and
+ * BLUR_NONE register nothing here; the DSK registers itself). */
+void blur_register(BlurModel *b, ParamSet *ps);
+/* Initial values (no motion, the initial lens). */
+void blur_init(const BlurModel *b, real *P, uint64_t seed);
+
+int blur_rays_per_pixel(const BlurModel *b);
+/* Floats of activations kept between forward and backward for B pixels. */
+size_t blur_act_floats(const BlurModel *b, int B);
+/* Whether the backward needs the gradients of the rays (none: no). */
+int blur_needs_ray_grad(const BlurModel *b);
+
+/* rays: B x P x 3 x 2 ([..., c, 0] origin, [..., c, 1] direction), weight:
+ * B x P; *aux: the model's own loss term (DSK: align; others 0). */
+void blur_forward(const BlurModel *b, const real *P, const BlurBatch *batch, const BlurRng *rng, real *act,
+                  real *rays, real *weight, real *aux);
+/* The weight of the aux term in the loss at 1-based iteration iter. */
+double blur_aux_weight(const BlurModel *b, long long iter);
+/* Accumulates parameter gradients into G from d rays and d weight (same
+ * layouts) and the aux term's weight in the loss. */
+void blur_backward(const BlurModel *b, const real *P, real *G, const BlurBatch *batch, const real *act,
+                   const real *drays, const real *dweight, real aux_weight);
+
+/* The ray of pixel (x, y) through the camera-to-world c2w moved by the motion
+ * delta xi (6: w, v); and its backward: ADDS into dxi the gradient given
+ * d o, d d. Exposed for tests and the kernel pictures. */
+void motion_ray(const real *c2w, const double *K, real x, real y, const real *xi, real *o, real *d);
+void motion_ray_backward(const real *c2w, const double *K, real x, real y, const real *xi, const real *go,
+                         const real *gd, real *dxi);
+/* The interpolation weights of the ctrl control poses at exposure time tau in [0, 1]. */
+void motion_basis(int ctrl, double tau, double *wts);
+/* Lens point k of n (unit disc), rotated by angle phi. */
+void defocus_lens_point(int k, int n, double phi, double *u, double *v);
+
+#endif

@@ -1,0 +1,91 @@
+/* Defocus blur (kernel_type defocus): a thin lens per view. Rays leave points
+ * of the aperture disc and meet at the pixel's ray at the focus distance, so
+ * what is at that depth stays sharp and the rest spreads into a disc. */
+#include <math.h>
+#include <string.h>
+#include "../core/rng.h"
+#include "../render/rays.h"
+#include "blur.h"
+
+/* an RNG stream of its own (the others are in core/rng.h) */
+#define RNG_STREAM_LENS 0x500000000ull
+
+void defocus_register(DefocusBlur *db, ParamSet *ps) {
+    int shp[2] = {db->num_img, 2};
+    db->off = params_add(ps, "blur.defocus.lens", 2, shp);
+}
+
+void defocus_init(const DefocusBlur *db, real *P) {
+    for (int v = 0; v < db->num_img; v++) {
+        P[db->off + 2 * (size_t)v] = (real)db->aperture_init;
+        P[db->off + 2 * (size_t)v + 1] = (real)(1.0 / db->focus_init);
+    }
+}
+
+/* sunflower pattern: even area per point, no two on one radius */
+void defocus_lens_point(int k, int n, double phi, double *u, double *v) {
+    const double golden = 2.399963229728653; /* pi (3 - sqrt 5) */
+    double r = sqrt((k + 0.5) / n), a = k * golden + phi;
+    *u = r * cos(a);
+    *v = r * sin(a);
+}
+
+static double angle_of(const BlurRng *rng, int i) {
+    return rng && rng->on ? 6.283185307179586 * rng_uniform(rng->seed, RNG_STREAM_LENS + rng->step, (uint64_t)i) : 0;
+}
+
+/* camera-frame lens direction (u, v, 0) in world axes */
+static void lens_dir(const real *c2w, double u, double v, real *e) {
+    for (int r = 0; r < 3; r++) e[r] = (real)(u * c2w[r * 4] + v * c2w[r * 4 + 1]);
+}
+
+void defocus_forward(const DefocusBlur *db, const real *P, const BlurBatch *b, const BlurRng *rng, real *act,
+                     real *rays, real *weight) {
+    const int n = db->samples;
+    for (int i = 0; i < b->B; i++) act[i] = (real)angle_of(rng, i);
+#pragma omp parallel for schedule(static) if (b->B > 256)
+    for (int i = 0; i < b->B; i++) {
+        const int v = b->img_idx[i];
+        const real *c2w = b->poses + (size_t)v * 12;
+        const real rho = P[db->off + 2 * (size_t)v], kappa = P[db->off + 2 * (size_t)v + 1];
+        real o0[3], d0[3];
+        ray_for_pixel(c2w, b->K, b->rays_x[i], b->rays_y[i], o0, d0);
+        for (int j = 0; j < n; j++) {
+            double u, w;
+            defocus_lens_point(j, n, act[i], &u, &w);
+            real e[3];
+            lens_dir(c2w, u, w, e);
+            real *ry = rays + ((size_t)i * n + j) * 6;
+            for (int c = 0; c < 3; c++) {
+                ry[2 * c] = o0[c] + rho * e[c];
+                ry[2 * c + 1] = d0[c] - kappa * rho * e[c];
+            }
+            weight[(size_t)i * n + j] = (real)1 / (real)n;
+        }
+    }
+}
+
+/* o = o0 + rho e, d = d0 - kappa rho e: dL/drho = e.(go - kappa gd), dL/dkappa = -rho e.gd */
+void defocus_backward(const DefocusBlur *db, const real *P, real *G, const BlurBatch *b, const real *act,
+                      const real *drays) {
+    const int n = db->samples;
+    for (int i = 0; i < b->B; i++) {
+        const int v = b->img_idx[i];
+        const real *c2w = b->poses + (size_t)v * 12;
+        const real rho = P[db->off + 2 * (size_t)v], kappa = P[db->off + 2 * (size_t)v + 1];
+        double grho = 0, gkappa = 0;
+        for (int j = 0; j < n; j++) {
+            double u, w;
+            defocus_lens_point(j, n, act[i], &u, &w);
+            real e[3];
+            lens_dir(c2w, u, w, e);
+            const real *dr = drays + ((size_t)i * n + j) * 6;
+            for (int c = 0; c < 3; c++) {
+                grho += (double)e[c] * (dr[2 * c] - kappa * dr[2 * c + 1]);
+                gkappa -= (double)rho * e[c] * dr[2 * c + 1];
+            }
+        }
+        G[db->off + 2 * (size_t)v] += (real)grho;
+        G[db->off + 2 * (size_t)v + 1] += (real)gkappa;
+    }
+}

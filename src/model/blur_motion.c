@@ -1,0 +1,126 @@
+/* Camera motion blur (kernel_type motion): a trajectory of camera poses per
+ * view during the exposure, as BAD-NeRF / ExBluRF model camera shake. Both
+ * ends (all control poses) are learned from the given pose, which need not
+ * be the start or the middle of the exposure. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include "blur.h"
+
+void motion_register(MotionBlur *mb, ParamSet *ps) {
+    int shp[3] = {mb->num_img, mb->ctrl, 6};
+    mb->off = params_add(ps, "blur.motion.ctrl", 3, shp);
+}
+
+void motion_basis(int ctrl, double tau, double *w) {
+    if (ctrl == 4) { /* uniform cubic B-spline over one segment */
+        double t = tau, t2 = t * t, t3 = t2 * t, s = 1 - t;
+        w[0] = s * s * s / 6;
+        w[1] = (3 * t3 - 6 * t2 + 4) / 6;
+        w[2] = (-3 * t3 + 3 * t2 + 3 * t + 1) / 6;
+        w[3] = t3 / 6;
+    } else {
+        w[0] = 1 - tau;
+        w[1] = tau;
+    }
+}
+
+/* exposure time of virtual camera j of n */
+static double tau_of(int j, int n) { return n > 1 ? (double)j / (n - 1) : 0.5; }
+
+/* u' = Rq(w) u for the quaternion (1, a), a = w / 2:
+ * u' = ((1 - a.a) u + 2 (a.u) a + 2 a x u) / (1 + a.a). */
+static void rotate(const real *w, const real *u, real *out) {
+    const double a[3] = {0.5 * w[0], 0.5 * w[1], 0.5 * w[2]};
+    const double aa = a[0] * a[0] + a[1] * a[1] + a[2] * a[2], au = a[0] * u[0] + a[1] * u[1] + a[2] * u[2];
+    const double cx[3] = {a[1] * u[2] - a[2] * u[1], a[2] * u[0] - a[0] * u[2], a[0] * u[1] - a[1] * u[0]};
+    for (int c = 0; c < 3; c++) out[c] = (real)(((1 - aa) * u[c] + 2 * au * a[c] + 2 * cx[c]) / (1 + aa));
+}
+
+void motion_ray(const real *c2w, const double *K, real x, real y, const real *xi, real *o, real *d) {
+    real dc[3] = {(real)((x - K[2]) / K[0]), (real)(-(y - K[5]) / K[4]), (real)-1}, u[3];
+    for (int r = 0; r < 3; r++) {
+        u[r] = dc[0] * c2w[r * 4] + dc[1] * c2w[r * 4 + 1] + dc[2] * c2w[r * 4 + 2];
+        o[r] = c2w[r * 4 + 3] + xi[3 + r];
+    }
+    rotate(xi, u, d);
+}
+
+/* d u'/d a applied to g (see rotate): with N = 1 + a.a,
+ * dL/da = [-2 (g.u) a + 2 (g.a) u + 2 (a.u) g + 2 u x g - 2 (g.u') a] / N; dL/dw = dL/da / 2. */
+void motion_ray_backward(const real *c2w, const double *K, real x, real y, const real *xi, const real *go,
+                         const real *gd, real *dxi) {
+    real dc[3] = {(real)((x - K[2]) / K[0]), (real)(-(y - K[5]) / K[4]), (real)-1}, u[3], up[3];
+    for (int r = 0; r < 3; r++) u[r] = dc[0] * c2w[r * 4] + dc[1] * c2w[r * 4 + 1] + dc[2] * c2w[r * 4 + 2];
+    rotate(xi, u, up);
+    const double a[3] = {0.5 * xi[0], 0.5 * xi[1], 0.5 * xi[2]};
+    const double N = 1 + a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
+    double gu = 0, ga = 0, au = 0, gup = 0;
+    for (int c = 0; c < 3; c++) {
+        gu += (double)gd[c] * u[c];
+        ga += (double)gd[c] * a[c];
+        au += a[c] * (double)u[c];
+        gup += (double)gd[c] * up[c];
+    }
+    const double uxg[3] = {(double)u[1] * gd[2] - (double)u[2] * gd[1], (double)u[2] * gd[0] - (double)u[0] * gd[2],
+                           (double)u[0] * gd[1] - (double)u[1] * gd[0]};
+    for (int c = 0; c < 3; c++) {
+        double da = (-2 * gu * a[c] + 2 * ga * u[c] + 2 * au * gd[c] + 2 * uxg[c] - 2 * gup * a[c]) / N;
+        dxi[c] += (real)(0.5 * da);
+        dxi[3 + c] += go[c];
+    }
+}
+
+/* the delta of view v at virtual camera j */
+static void delta_at(const MotionBlur *mb, const real *P, int v, int j, real *xi) {
+    double w[4];
+    motion_basis(mb->ctrl, tau_of(j, mb->samples), w);
+    const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
+    for (int k = 0; k < 6; k++) {
+        double s = 0;
+        for (int q = 0; q < mb->ctrl; q++) s += w[q] * cp[q * 6 + k];
+        xi[k] = (real)s;
+    }
+}
+
+void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, real *rays, real *weight) {
+    const int n = mb->samples;
+#pragma omp parallel for schedule(static) if (b->B > 256)
+    for (int i = 0; i < b->B; i++) {
+        const int v = b->img_idx[i];
+        for (int j = 0; j < n; j++) {
+            real xi[6], o[3], d[3];
+            delta_at(mb, P, v, j, xi);
+            motion_ray(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, o, d);
+            real *ry = rays + ((size_t)i * n + j) * 6;
+            for (int c = 0; c < 3; c++) {
+                ry[2 * c] = o[c];
+                ry[2 * c + 1] = d[c];
+            }
+            weight[(size_t)i * n + j] = (real)1 / (real)n;
+        }
+    }
+}
+
+void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBatch *b, const real *drays) {
+    const int n = mb->samples;
+    /* serial over pixels: many pixels share a view's control poses */
+    for (int i = 0; i < b->B; i++) {
+        const int v = b->img_idx[i];
+        real *gc = G + mb->off + (size_t)v * mb->ctrl * 6;
+        for (int j = 0; j < n; j++) {
+            real xi[6], dxi[6] = {0, 0, 0, 0, 0, 0}, go[3], gd[3];
+            const real *dr = drays + ((size_t)i * n + j) * 6;
+            for (int c = 0; c < 3; c++) {
+                go[c] = dr[2 * c];
+                gd[c] = dr[2 * c + 1];
+            }
+            delta_at(mb, P, v, j, xi);
+            motion_ray_backward(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, go, gd, dxi);
+            double w[4];
+            motion_basis(mb->ctrl, tau_of(j, n), w);
+            for (int q = 0; q < mb->ctrl; q++)
+                for (int k = 0; k < 6; k++) gc[q * 6 + k] += (real)(w[q] * dxi[k]);
+        }
+    }
+}

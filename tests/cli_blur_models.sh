@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# The physical blur models (kernel_type motion, defocus) end to end on both
+# backbones with tiny networks: train, resume bit-identically (4 + 4 iterations
+# give the checkpoint of 8), render the test view, report; bad values of their
+# keys: exit 2 with one line. Usage: cli_blur_models.sh BIN SRC
+set -u
+BIN=$1
+SRC=$2
+TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_blur.XXXXXX")
+trap 'rm -rf "$TMP"' EXIT
+export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 # bit-identity holds for a fixed thread count
+. "$SRC/tests/lib/cli_common.sh"
+HASH="--config $SRC/configs/demo_room1_motion.txt --hash_levels 4 --hash_log2_size 12 --hash_finest_res 64
+      --density_hidden 16 --color_hidden 16 --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16"
+MLP="--config $SRC/configs/demo_room1_motion_mlp.txt --N_samples 4 --N_importance 4 --netdepth 2 --netdepth_fine 2
+     --netwidth 16 --netwidth_fine 16"
+COMMON="--datadir $SRC/demo/room1_motion --N_rand 32 --kernel_start_iter 2 --llffhold 100 --i_print 1 --i_weights 4
+        --i_testset 1000 --motion_samples 3 --defocus_samples 3"
+run() { # run BASEDIR LOG ARGS...
+    local base=$1 log=$2
+    shift 2
+    "$BIN" train --basedir "$base" "$@" $COMMON >"$TMP/$log.out" 2>"$TMP/$log.err"
+    local rc=$?
+    [ $rc -eq 0 ] || fail "train $log: exit $rc: $(head -c 300 "$TMP/$log.err")"
+    return $rc
+}
+for bb in hash mlp; do
+    [ $bb = hash ] && B=$HASH E=demo_room1_motion || B=$MLP E=demo_room1_motion_mlp
+    for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4" "defocus"; do
+        tag=$bb-$(echo "$k" | tr -d ' -')
+        run "$TMP/$tag-full" "$tag-full" $B --kernel_type $k --N_iters 8 || continue
+        run "$TMP/$tag-split" "$tag-a" $B --kernel_type $k --N_iters 4 || continue
+        run "$TMP/$tag-split" "$tag-b" $B --kernel_type $k --N_iters 8 || continue
+        grep -q "Resuming from" "$TMP/$tag-b.out" || fail "$tag: the second run did not resume"
+        grep -q "; ${k%% *}, " "$TMP/$tag-full.out" || fail "$tag: the header does not name the blur model"
+        if cmp -s "$TMP/$tag-full/$E/ckpt_000008.bin" "$TMP/$tag-split/$E/ckpt_000008.bin"; then
+            ok "$tag: 4 + 4 resumed iterations give the checkpoint of 8, byte for byte"
+        else
+            fail "$tag: resumed and uninterrupted runs differ"
+        fi
+        [ -f "$TMP/$tag-full/$E/testset_000008/000.png" ] && [ -f "$TMP/$tag-full/$E/report.html" ] ||
+            fail "$tag: no test render or report"
+        "$BIN" render --basedir "$TMP/$tag-full" $B --kernel_type $k $COMMON --test >"$TMP/r.out" 2>"$TMP/r.err" &&
+            cmp -s "$TMP/$tag-full/$E/renderonly_test_000008/000.png" "$TMP/$tag-full/$E/testset_000008/000.png" ||
+            fail "$tag: render --test does not reproduce the final test view: $(cat "$TMP/r.err")"
+    done
+done
+bad() { # bad WANT ARGS...: exit 2, one line naming the key
+    local want=$1
+    shift
+    "$BIN" train --basedir "$TMP/bad" $HASH $COMMON --N_iters 2 "$@" >"$TMP/bad.out" 2>"$TMP/bad.err"
+    local rc=$?
+    if [ $rc -eq 2 ] && [ "$(wc -l <"$TMP/bad.err")" -eq 1 ] && grep -q "$want" "$TMP/bad.err" && [ ! -d "$TMP/bad" ]; then
+        ok "$* -> $(cat "$TMP/bad.err")"
+    else
+        fail "$*: status $rc, stderr: $(cat "$TMP/bad.err")"
+    fi
+}
+bad motion_samples --kernel_type motion --motion_samples 0
+bad motion_ctrl --kernel_type motion --motion_ctrl 3
+bad defocus_samples --kernel_type defocus --defocus_samples 0
+bad defocus_aperture_init --kernel_type defocus --defocus_aperture_init -0.1
+bad blur_lrate --kernel_type motion --blur_lrate 0
+bad kernel_type --kernel_type shake
+cli_finish

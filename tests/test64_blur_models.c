@@ -1,0 +1,110 @@
+/* The physical blur models' geometry (their gradients are checked against
+ * finite differences in test64_step_fd, through a whole training step):
+ * - motion: no motion gives the pixel's own ray; a rotation w turns the
+ *   direction by |w| about w (the quaternion (1, w/2) is a rotation by
+ *   2 atan(|w|/2): exact for the rotation it parameterises); a translation
+ *   moves only the origin; the bases sum to 1, the linear one hits both ends;
+ * - defocus: every lens ray meets the pixel's own ray at depth 1/kappa (what
+ *   is in focus stays sharp) and leaves the lens disc of radius rho; the lens
+ *   pattern's points lie in the unit disc, with equal area each;
+ * - the plain model: the pixel's ray, weight 1.
+ * Double build: identities to 1e-12. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include "../src/model/blur.h"
+#include "../src/render/rays.h"
+#include "testutil.h"
+
+static double dist3(const real *a, const real *b) {
+    return sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
+}
+
+int main(void) {
+    const double a = 0.3;
+    const real c2w[12] = {(real)cos(a), 0, (real)sin(a), 0.4, 0, 1, 0, -0.2, (real)-sin(a), 0, (real)cos(a), 1.5};
+    const double K[9] = {50, 0, 30, 0, 50, 20, 0, 0, 1};
+    const real x = 12.5, y = 33.5;
+    real o0[3], d0[3], o[3], d[3];
+    ray_for_pixel(c2w, K, x, y, o0, d0);
+
+    /* motion */
+    const real zero[6] = {0, 0, 0, 0, 0, 0};
+    motion_ray(c2w, K, x, y, zero, o, d);
+    CHECK(dist3(o, o0) <= 1e-15 && dist3(d, d0) <= 1e-15);
+    const real xi[6] = {0.02, -0.05, 0.03, 0.1, -0.2, 0.05};
+    motion_ray(c2w, K, x, y, xi, o, d);
+    CHECK(fabs(o[0] - o0[0] - 0.1) < 1e-12 && fabs(o[1] - o0[1] + 0.2) < 1e-12 && fabs(o[2] - o0[2] - 0.05) < 1e-12);
+    double nd = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]), n0 = sqrt(d0[0] * d0[0] + d0[1] * d0[1] + d0[2] * d0[2]);
+    CHECK(fabs(nd - n0) < 1e-12); /* a rotation keeps lengths */
+    /* rotation angle 2 atan(|w|/2) about w: the component along w is kept */
+    double wn = sqrt(0.02 * 0.02 + 0.05 * 0.05 + 0.03 * 0.03), ax[3] = {0.02 / wn, -0.05 / wn, 0.03 / wn};
+    double pa = 0, pb = 0;
+    for (int k = 0; k < 3; k++) pa += ax[k] * d[k], pb += ax[k] * d0[k];
+    CHECK(fabs(pa - pb) < 1e-12);
+    double cosang = 0, p0n = 0, p1n = 0, pd0[3], pd1[3];
+    for (int k = 0; k < 3; k++) {
+        pd0[k] = d0[k] - pb * ax[k];
+        pd1[k] = d[k] - pa * ax[k];
+        cosang += pd0[k] * pd1[k];
+        p0n += pd0[k] * pd0[k];
+        p1n += pd1[k] * pd1[k];
+    }
+    double ang = acos(cosang / sqrt(p0n * p1n)), want = 2 * atan(wn / 2);
+    printf("motion: rotation by %.12f rad, expected %.12f\n", ang, want);
+    CHECK(fabs(ang - want) < 1e-9);
+    for (int ctrl = 2; ctrl <= 4; ctrl += 2)
+        for (int j = 0; j <= 10; j++) {
+            double w[4], s = 0;
+            motion_basis(ctrl, j / 10.0, w);
+            for (int q = 0; q < ctrl; q++) {
+                s += w[q];
+                CHECK(w[q] >= -1e-15);
+            }
+            CHECK(fabs(s - 1) < 1e-14);
+        }
+    double w2[4];
+    motion_basis(2, 0, w2);
+    CHECK(w2[0] == 1 && w2[1] == 0);
+    motion_basis(2, 1, w2);
+    CHECK(w2[0] == 0 && w2[1] == 1);
+
+    /* defocus: through blur_forward with 5 lens points of a view whose lens is (rho, kappa) */
+    DefocusBlur df = {1, 5, 0.01, 2.0, 0};
+    BlurModel bm = blur_none;
+    bm.kind = BLUR_DEFOCUS;
+    bm.defocus = df;
+    real P[2] = {0.07, 0.4}; /* rho, kappa: focus at 2.5 */
+    int img = 0;
+    real px = x, py = y;
+    BlurBatch b = {1, &img, &px, &py, 40, 60, {50, 0, 30, 0, 50, 20, 0, 0, 1}, c2w};
+    real act[8], rays[5 * 6], wt[5], aux = 1;
+    BlurRng rng = {3, 9, 1};
+    blur_forward(&bm, P, &b, &rng, act, rays, wt, &aux);
+    CHECK(aux == 0 && blur_rays_per_pixel(&bm) == 5);
+    real focus0[3];
+    for (int k = 0; k < 3; k++) focus0[k] = o0[k] + d0[k] / P[1];
+    for (int j = 0; j < 5; j++) {
+        real oj[3], fj[3];
+        for (int k = 0; k < 3; k++) {
+            oj[k] = rays[6 * j + 2 * k];
+            fj[k] = oj[k] + rays[6 * j + 2 * k + 1] / P[1];
+        }
+        CHECK(dist3(fj, focus0) < 1e-12);     /* in focus at 1/kappa */
+        CHECK(dist3(oj, o0) <= P[0] + 1e-12); /* on the lens disc */
+        CHECK(fabs(wt[j] - 0.2) < 1e-15);
+    }
+    for (int n = 1; n <= 16; n++)
+        for (int k = 0; k < n; k++) {
+            double u, v;
+            defocus_lens_point(k, n, 0.7, &u, &v);
+            double r = sqrt(u * u + v * v);
+            CHECK(r < 1 && fabs(r * r - (k + 0.5) / n) < 1e-12); /* equal-area rings */
+        }
+
+    /* the plain model */
+    blur_forward(&blur_none, P, &b, NULL, act, rays, wt, &aux);
+    CHECK(wt[0] == 1 && blur_rays_per_pixel(&blur_none) == 1 && !blur_needs_ray_grad(&blur_none));
+    for (int k = 0; k < 3; k++) CHECK(rays[2 * k] == o0[k] && rays[2 * k + 1] == d0[k]);
+    return tu_finish("test64_blur_models");
+}
