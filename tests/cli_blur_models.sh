@@ -43,6 +43,13 @@ for bb in hash mlp; do
         "$BIN" render --basedir "$TMP/$tag-full" $B --kernel_type $k $COMMON --test >"$TMP/r.out" 2>"$TMP/r.err" &&
             cmp -s "$TMP/$tag-full/$E/renderonly_test_000008/000.png" "$TMP/$tag-full/$E/testset_000008/000.png" ||
             fail "$tag: render --test does not reproduce the final test view: $(cat "$TMP/r.err")"
+        # the kernel picture: 4 x 4 pixels x 3 rays, the paths' points in the image
+        "$BIN" render --basedir "$TMP/$tag-full" $B --kernel_type $k $COMMON --kernels 1 --kernel_grid 4 \
+            >"$TMP/k.out" 2>"$TMP/k.err"
+        K=$TMP/$tag-full/$E/kernels_000008
+        [ -f "$K/view_001.png" ] && [ "$(tail -n +2 "$K/view_001.csv" | wc -l)" -eq 48 ] &&
+            awk -F, 'NR > 1 && ($4 < -50 || $4 > 260 || $5 < -50 || $5 > 190) {bad = 1} END {exit bad}' \
+                "$K/view_001.csv" || fail "$tag: render --kernels 1: $(cat "$TMP/k.err")"
     done
 done
 bad() { # bad WANT ARGS...: exit 2, one line naming the key

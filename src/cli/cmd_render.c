@@ -54,7 +54,10 @@ static int render_kernels(Experiment *e, long long step, int kview, int grid, in
                            csv, err) != 0)
             return 1;
         printf("Kernels of view %d (%s) at %dx%d pixels, %d points each, drawn %dx: %s (numbers: %s)\n", kview,
-               s->names[kview], grid, grid, e->model.dsk.num_pt, scale, png, csv);
+               s->names[kview], grid, grid, blur_rays_per_pixel(&e->model.blur), scale, png, csv);
+        if (!e->model.has_dsk)
+            printf("  (%s: where each ray meets a surface at depth %.3g, the scene's typical depth)\n",
+                   e->cfg.kernel_type, e->model.scene_depth);
     }
     if (mview >= 0) {
         snprintf(dir, sizeof dir, "%s/multipoints_%06lld", e->dir, step);
@@ -115,9 +118,13 @@ int cmd_render(int argc, char **argv) {
         fprintf(stderr, "deblur-nerf render: --kernels / --multipoints exclude --test, --path and --train\n");
         return 2;
     }
-    if (kernels && strcmp(c.kernel_type, "deformablesparsekernel") != 0) {
-        fprintf(stderr, "deblur-nerf render: --%s needs a model with the DSK (kernel_type deformablesparsekernel; "
-                "here kernel_type is %s)\n", kview >= 0 ? "kernels" : "multipoints", c.kernel_type);
+    if ((mview >= 0 && strcmp(c.kernel_type, "deformablesparsekernel") != 0) ||
+        (kview >= 0 && strcmp(c.kernel_type, "none") == 0)) {
+        fprintf(stderr, "deblur-nerf render: --%s needs a model with %s (here kernel_type is %s)\n",
+                kview >= 0 ? "kernels" : "multipoints",
+                kview >= 0 ? "a blur model (kernel_type deformablesparsekernel, motion or defocus)"
+                           : "the DSK (kernel_type deformablesparsekernel)",
+                c.kernel_type);
         return 2;
     }
     if (c.threads > 0) omp_set_num_threads(c.threads);

@@ -110,10 +110,10 @@ static DskBatch make_batch(const Cameras *cam, int B, const int *idx, const real
 
 #define KV_CHUNK 256
 
-int kernel_eval(const Dsk *d, const real *P, const Cameras *cam, int view, int npix, const real *px,
-                const real *py, double *ux, double *uy, double *w, DnErr *err) {
-    const int NP = d->num_pt, Bc = npix < KV_CHUNK ? (npix > 0 ? npix : 1) : KV_CHUNK;
-    real *act = dn_alloc_real(dsk_act_floats(d, Bc)), *rays = dn_alloc_real((size_t)Bc * NP * 6);
+int blur_kernel_eval(const BlurModel *b, const real *P, const Cameras *cam, int view, int npix, const real *px,
+                     const real *py, double depth, double *ux, double *uy, double *w, DnErr *err) {
+    const int NP = blur_rays_per_pixel(b), Bc = npix < KV_CHUNK ? (npix > 0 ? npix : 1) : KV_CHUNK;
+    real *act = dn_alloc_real(blur_act_floats(b, Bc)), *rays = dn_alloc_real((size_t)Bc * NP * 6);
     real *kw = dn_alloc_real((size_t)Bc * NP);
     int *idx = malloc(sizeof(int) * Bc);
     if (!act || !rays || !kw || !idx) {
@@ -128,15 +128,22 @@ int kernel_eval(const Dsk *d, const real *P, const Cameras *cam, int view, int n
     for (int p0 = 0; p0 < npix; p0 += Bc) {
         const int B = npix - p0 < Bc ? npix - p0 : Bc;
         DskBatch db = make_batch(cam, B, idx, px + p0, py + p0);
-        real align;
-        dsk_forward(d, P, &db, NULL, act, rays, kw, &align);
+        real aux;
+        blur_forward(b, P, &db, NULL, act, rays, kw, &aux);
         for (int r = 0; r < B * NP; r++) {
-            /* Ray k passes through o + d at camera z = -1 (o_cam.z = 0, d_cam.z = -1),
-             * the image-plane point (x - cx + q.x) / fx, -(y - cy + q.y) / fy. */
+            /* depth <= 0 (the DSK): ray k passes through o + d at camera z = -1
+             * (o_cam.z = 0, d_cam.z = -1), the image-plane point (x - cx + q.x) / fx,
+             * -(y - cy + q.y) / fy. Otherwise the ray's point at that depth in the
+             * view's own camera, projected: where a surface there is seen. */
             const real *ry = rays + (size_t)r * 6;
-            double v[3], pc[3];
-            for (int c = 0; c < 3; c++) v[c] = (double)ry[2 * c] + (double)ry[2 * c + 1] - (double)pose[c * 4 + 3];
-            for (int c = 0; c < 3; c++) pc[c] = Ri[c * 3] * v[0] + Ri[c * 3 + 1] * v[1] + Ri[c * 3 + 2] * v[2];
+            double oc[3], dc[3], v[3], pc[3];
+            for (int c = 0; c < 3; c++) v[c] = (double)ry[2 * c] - (double)pose[c * 4 + 3];
+            for (int c = 0; c < 3; c++) {
+                oc[c] = Ri[c * 3] * v[0] + Ri[c * 3 + 1] * v[1] + Ri[c * 3 + 2] * v[2];
+                dc[c] = Ri[c * 3] * ry[1] + Ri[c * 3 + 1] * ry[3] + Ri[c * 3 + 2] * ry[5];
+            }
+            double t = depth > 0 && dc[2] != 0 ? (-depth - oc[2]) / dc[2] : 1.0;
+            for (int c = 0; c < 3; c++) pc[c] = oc[c] + t * dc[c];
             size_t o = (size_t)p0 * NP + r;
             ux[o] = cx + fx * pc[0] / -pc[2];
             uy[o] = cy - fy * pc[1] / -pc[2];
@@ -145,6 +152,14 @@ int kernel_eval(const Dsk *d, const real *P, const Cameras *cam, int view, int n
     }
     free(act); free(rays); free(kw); free(idx);
     return 0;
+}
+
+int kernel_eval(const Dsk *d, const real *P, const Cameras *cam, int view, int npix, const real *px,
+                const real *py, double *ux, double *uy, double *w, DnErr *err) {
+    BlurModel b = blur_none;
+    b.kind = BLUR_DSK;
+    b.dsk = (Dsk *)d;
+    return blur_kernel_eval(&b, P, cam, view, npix, px, py, 0, ux, uy, w, err);
 }
 
 void kernel_draw(const float *img, int W, int H, int scale, int npix, const real *px, const real *py, int np,
@@ -217,8 +232,8 @@ static int write_csv(const char *path, int npix, const real *px, const real *py,
 
 int kernel_picture(const Model *m, const Cameras *cam, const float *img, int view, int grid, int scale,
                    const char *png_path, const char *csv_path, DnErr *err) {
-    if (!m->has_dsk) return dn_fail(err, "kernel_viz: the model has no DSK (kernel_type none)");
-    const int W = (int)cam->W, H = (int)cam->H, np = m->dsk.num_pt, n = grid * grid;
+    if (!m->has_blur) return dn_fail(err, "kernel_viz: the model has no blur model (kernel_type none)");
+    const int W = (int)cam->W, H = (int)cam->H, np = blur_rays_per_pixel(&m->blur), n = grid * grid;
     if (scale < 1) scale = kv_default_scale(W);
     real *px = dn_alloc_real((size_t)n), *py = dn_alloc_real((size_t)n);
     double *ux = malloc(sizeof(double) * n * np), *uy = malloc(sizeof(double) * n * np);
@@ -228,7 +243,8 @@ int kernel_picture(const Model *m, const Cameras *cam, const float *img, int vie
     if (!px || !py || !ux || !uy || !w || !out) rc = dn_fail(err, "kernel_viz: out of memory");
     if (rc == 0) {
         kernel_grid(W, H, grid, px, py);
-        rc = kernel_eval(&m->dsk, m->ps.data, cam, view, n, px, py, ux, uy, w, err);
+        rc = m->has_dsk ? kernel_eval(&m->dsk, m->ps.data, cam, view, n, px, py, ux, uy, w, err)
+                        : blur_kernel_eval(&m->blur, m->ps.data, cam, view, n, px, py, m->scene_depth, ux, uy, w, err);
     }
     if (rc == 0) {
         kernel_draw(img, W, H, scale, n, px, py, np, ux, uy, w, out);

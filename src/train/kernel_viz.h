@@ -50,13 +50,21 @@ void kernel_grid(int W, int H, int n, real *px, real *py);
 int kernel_eval(const Dsk *d, const real *P, const Cameras *cam, int view, int npix, const real *px,
                 const real *py, double *ux, double *uy, double *w, DnErr *err);
 
+/* The same for any blur model: where ray k of pixel i meets a surface at
+ * `depth` (world units along the view's own axis) as seen by the view's
+ * camera (depth <= 0: where the ray crosses the image plane, as kernel_eval). */
+int blur_kernel_eval(const BlurModel *b, const real *P, const Cameras *cam, int view, int npix, const real *px,
+                     const real *py, double depth, double *ux, double *uy, double *w, DnErr *err);
+
 /* Draws npix kernels of np points (as from kernel_eval) over img (W x H x 3)
  * upscaled by scale into out (W*scale x H*scale x 3). */
 void kernel_draw(const float *img, int W, int H, int scale, int npix, const real *px, const real *py, int np,
                  const double *ux, const double *uy, const double *w, float *out);
 
 /* The kernel picture of view `view` (blurry image img, W x H x 3 with the
- * camera's size) on a grid x grid lattice: png_path (the picture) and csv_path
+ * camera's size) on a grid x grid lattice (the DSK's points; for the motion
+ * and defocus models the rays' points at the scene's typical depth,
+ * Model.scene_depth: the blur path of a surface there): png_path (the picture) and csv_path
  * (pixel_x,pixel_y,point,x,y,weight; NULL: none). Returns 0 or -1. */
 int kernel_picture(const Model *m, const Cameras *cam, const float *img, int view, int grid, int scale,
                    const char *png_path, const char *csv_path, DnErr *err);

@@ -67,6 +67,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
         m->blur_t1 = m->ps.ntensors;
     }
     m->has_blur = m->blur.kind != BLUR_NONE;
+    m->scene_depth = sc->focus_depth;
     m->has_hash = strcmp(c->backbone, "hash") == 0;
     if (m->has_hash) {
         m->has_fine = 0;

@@ -23,6 +23,7 @@ typedef struct {
     int has_dsk;           /* kernel_type deformablesparsekernel (blur.dsk points here) */
     BlurModel blur;        /* the training blur model (kind BLUR_NONE for kernel_type none) */
     int has_blur;
+    double scene_depth;    /* ModelScene.focus_depth: a typical depth (kernel pictures) */
     /* ParamSet tensors [blur_t0, blur_t1) belong to the blur model: they get no
      * gradient in steps that do not use it (torch: .grad None) */
     int blur_t0, blur_t1;
