@@ -117,6 +117,41 @@ int main(void) {
         CHECK(vb_var < chk / 4);
         free(rb);
     }
+    /* Directionality: random texture blurred along x (camera shake) against
+     * the same texture blurred alike in x and y (defocus); a pure x ramp is
+     * fully directional, a flat image 0. */
+    {
+        enum { DW = 64, DH = 64, L = 7 };
+        static float t[DW * DH * 3], bx[DW * DH * 3], bb[DW * DH * 3];
+        uint32_t st = 12345;
+        for (int i = 0; i < DW * DH; i++) {
+            st = st * 1664525u + 1013904223u;
+            for (int k = 0; k < 3; k++) t[3 * i + k] = (float)((st >> 24) / 255.0);
+        }
+        for (int y = 0; y < DH; y++)
+            for (int x = 0; x < DW; x++) {
+                double ax = 0, ab = 0;
+                int nx = 0, nb = 0;
+                for (int d = -L / 2; d <= L / 2; d++) {
+                    int xx = (x + d + DW) % DW;
+                    ax += t[3 * (y * DW + xx)], nx++;
+                    for (int e = -L / 2; e <= L / 2; e++) /* an L x L box: the same in x and y */
+                        ab += t[3 * (((y + e + DH) % DH) * DW + xx)], nb++;
+                }
+                for (int k = 0; k < 3; k++) {
+                    bx[3 * (y * DW + x) + k] = (float)(ax / nx);
+                    bb[3 * (y * DW + x) + k] = (float)(ab / nb);
+                }
+            }
+        double ds = blur_directionality(t, DW, DH), dx = blur_directionality(bx, DW, DH),
+               db = blur_directionality(bb, DW, DH);
+        printf("directionality: sharp %.3f, blurred along x %.3f, blurred alike %.3f\n", ds, dx, db);
+        CHECK(ds < 0.1 && dx > 0.5 && db < 0.2);
+        for (int y = 0; y < DH; y++)
+            for (int x = 0; x < DW; x++)
+                for (int k = 0; k < 3; k++) t[3 * (y * DW + x) + k] = (float)x / DW, bx[3 * (y * DW + x) + k] = 0.5f;
+        CHECK(fabs(blur_directionality(t, DW, DH) - 1) < 1e-9 && blur_directionality(bx, DW, DH) == 0);
+    }
     free(rgb);
     return tu_finish("test64_blur");
 }

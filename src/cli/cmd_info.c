@@ -27,6 +27,61 @@ static int cmp_double(const void *a, const void *b) {
  * blur is marked, while a mostly sharp scene marks its few blurry views. */
 #define BLUR_MARK_RATIO 0.5
 
+static double median_of(double *x, int n) {
+    qsort(x, (size_t)n, sizeof(double), cmp_double);
+    return n % 2 ? x[n / 2] : 0.5 * (x[n / 2 - 1] + x[n / 2]);
+}
+
+/* Which kernel_type to try, from the blur estimates v (n) and their median:
+ * the blurrier half of the views against the sharpest quarter. Camera shake
+ * leaves the blurry views' gradients more directional (dir) than the sharp
+ * ones'; defocus does not. On room1 (images_2) the motion views' blurrier half
+ * has a median dir of 0.42 against 0.21 for its sharpest quarter, the defocus
+ * views 0.18 against 0.21; fern (sharp photos) 0.14 and 0.14. */
+static void suggest_kernel(const Scene *s, const double *v, double med) {
+    const size_t npix = (size_t)s->W * (size_t)s->H;
+    double *dir_blur = malloc(sizeof(double) * s->n), *dir_sharp = malloc(sizeof(double) * s->n);
+    double *lap_sharp = malloc(sizeof(double) * s->n);
+    if (!dir_blur || !dir_sharp || !lap_sharp) {
+        free(dir_blur), free(dir_sharp), free(lap_sharp);
+        return;
+    }
+    double *sorted = lap_sharp;
+    for (int i = 0; i < s->n; i++) sorted[i] = v[i];
+    qsort(sorted, (size_t)s->n, sizeof(double), cmp_double);
+    const double q3 = sorted[(3 * s->n) / 4]; /* the sharpest quarter: at or above */
+    int nb = 0, ns = 0;
+    for (int i = 0; i < s->n; i++) {
+        double d = blur_directionality(s->images + (size_t)i * npix * 3, s->W, s->H);
+        if (v[i] < med) dir_blur[nb++] = d;
+        else if (v[i] >= q3) dir_sharp[ns++] = d;
+    }
+    const double contrast = med > 0 ? q3 / med : 1;
+    if (nb == 0 || ns == 0) {
+        printf("suggest    too few views to tell\n");
+    } else {
+        double db = median_of(dir_blur, nb), ds = median_of(dir_sharp, ns);
+        const char *k, *why;
+        if (db > 1.5 * ds && db > 0.3) {
+            k = "motion";
+            why = "the blurrier views' gradients are more directional than the sharp views' (camera shake)";
+        } else if (contrast >= 1.5) {
+            k = "defocus";
+            why = "some views are much blurrier than others, alike in every direction";
+        } else if (db > 0.35) {
+            k = "motion";
+            why = "the views are equally sharp, but their gradients are strongly directional";
+        } else {
+            k = "none";
+            why = "the views are about equally sharp; if they are all blurry, try deformablesparsekernel";
+        }
+        printf("suggest    kernel_type = %s: %s (dir %.2f in the blurrier half, %.2f in the sharpest quarter; "
+               "sharpest quarter %.1fx the median lap_var)\n",
+               k, why, db, ds, contrast);
+    }
+    free(dir_blur), free(dir_sharp), free(lap_sharp);
+}
+
 /* Per-view blur estimate (variance of the Laplacian), ranked against the median. */
 static int print_blur(const Scene *s) {
     double *v = malloc(sizeof(double) * (size_t)s->n * 2);
@@ -58,17 +113,18 @@ static int print_blur(const Scene *s) {
         if (v[i] < v[blurriest]) blurriest = i;
     }
     printf("blur       variance of the Laplacian of the gray image (higher = sharper), median %.2f\n", med);
-    printf("  %-4s %-24s %-5s %12s %8s\n", "view", "image", "split", "lap_var", "/median");
+    printf("  %-4s %-24s %-5s %12s %8s %6s\n", "view", "image", "split", "lap_var", "/median", "dir");
     for (int i = 0; i < s->n; i++) {
         double r = med > 0 ? v[i] / med : 1;
         int mark = med > 0 && r < BLUR_MARK_RATIO;
         marked += mark;
-        printf("  %-4d %-24s %-5s %12.2f %8.3f%s\n", i, s->names[i], is_test[i] ? "test" : "train", v[i], r,
-               mark ? "  likely blurry" : "");
+        printf("  %-4d %-24s %-5s %12.2f %8.3f %6.3f%s\n", i, s->names[i], is_test[i] ? "test" : "train", v[i], r,
+               blur_directionality(s->images + (size_t)i * npix * 3, s->W, s->H), mark ? "  likely blurry" : "");
     }
     printf("blur       %d of %d views marked likely blurry (< %.2f x median); sharpest view %d (%.2f), blurriest view "
            "%d (%.2f)\n",
            marked, s->n, BLUR_MARK_RATIO, sharpest, v[sharpest], blurriest, v[blurriest]);
+    suggest_kernel(s, v, med);
     free(v);
     free(is_test);
     return 0;

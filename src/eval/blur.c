@@ -1,3 +1,4 @@
+#include <math.h>
 #include "blur.h"
 #include <stdlib.h>
 
@@ -55,4 +56,22 @@ double blur_laplacian_var(const float *rgb, int W, int H) {
     double v = blur_laplacian_var_gray(g, W, H);
     free(g);
     return v;
+}
+
+double blur_directionality(const float *rgb, int W, int H) {
+    /* structure tensor of the gray image's central-difference gradients, summed
+     * over the image: coherence (l1 - l2) / (l1 + l2) of its eigenvalues */
+    double sxx = 0, syy = 0, sxy = 0;
+    for (int y = 1; y + 1 < H; y++)
+        for (int x = 1; x + 1 < W; x++) {
+            const float *l = rgb + ((size_t)y * W + x - 1) * 3, *r = rgb + ((size_t)y * W + x + 1) * 3;
+            const float *u = rgb + ((size_t)(y - 1) * W + x) * 3, *d = rgb + ((size_t)(y + 1) * W + x) * 3;
+            double gx = 0.299 * (r[0] - l[0]) + 0.587 * (r[1] - l[1]) + 0.114 * (r[2] - l[2]);
+            double gy = 0.299 * (d[0] - u[0]) + 0.587 * (d[1] - u[1]) + 0.114 * (d[2] - u[2]);
+            sxx += gx * gx;
+            syy += gy * gy;
+            sxy += gx * gy;
+        }
+    double tr = sxx + syy, disc = sqrt((sxx - syy) * (sxx - syy) + 4 * sxy * sxy);
+    return tr > 0 ? disc / tr : 0;
 }

@@ -15,4 +15,11 @@ double blur_laplacian_var_gray(const uint8_t *gray, int W, int H);
  * Returns -1 if out of memory. */
 double blur_laplacian_var(const float *rgb, int W, int H);
 
+/* How directional the image's gradients are, in [0, 1]: the coherence of
+ * the structure tensor summed over the image (0: the same energy in every
+ * direction, 1: all gradients along one). Camera shake removes the gradients
+ * along the motion, defocus removes all alike, so blurry views that are more
+ * directional than the sharp ones point to motion blur. */
+double blur_directionality(const float *rgb, int W, int H);
+
 #endif
