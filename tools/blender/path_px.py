@@ -5,7 +5,7 @@
 # its largest distance from the chord, for the image centre at the nearest and the farthest
 # scene depth (translation moves near points more). Plain Python 3, no numpy.
 #
-#   python3 tools/blender/path_px.py SCENE [--points N]
+#   python3 tools/blender/path_px.py SCENE
 #
 # SCENE is make_blur_scene.py's --out folder (render_meta.json, motion/poses_bounds.npy).
 import argparse
@@ -66,16 +66,17 @@ def read_bounds(path, n):
         data = fh.read()
     hlen = struct.unpack("<H", data[8:10])[0]
     body = data[10 + hlen:]
-    return [struct.unpack("<17d", body[i * 136:(i + 1) * 136])[15:17] for i in range(n)]
+    rows = [struct.unpack("<17d", body[i * 136:(i + 1) * 136]) for i in range(n)]
+    return [r[15:17] for r in rows], rows[0][14]  # near, far per view; focal (hwf) of view 0
 
 
 def main():
     ap = argparse.ArgumentParser(description="Motion streak lengths of a make_blur_scene.py scene, in pixels.")
-    ap.add_argument("scene")
+    ap.add_argument("scene", help="make_blur_scene.py's --out folder (or room1)")
     a = ap.parse_args()
     meta = json.load(open(os.path.join(a.scene, "render_meta.json")))
-    W, H, f = meta["W"], meta["H"], meta["focal_px"]
-    bounds = read_bounds(os.path.join(a.scene, "motion", "poses_bounds.npy"), meta["views"])
+    bounds, f_npy = read_bounds(os.path.join(a.scene, "motion", "poses_bounds.npy"), meta["views"])
+    W, H, f = meta["W"], meta["H"], meta.get("focal_px", f_npy)  # room1's meta has no focal_px
     print("scene %s: %s path, pose at %s, %dx%d, focal %.1f px" % (
         a.scene, meta.get("motion_path", "linear"), meta.get("pose_at", "start"), W, H, f))
     print("view  depth   length  chord  off-chord (px, image centre)   depth   length  chord  off-chord")
