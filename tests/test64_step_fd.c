@@ -4,8 +4,8 @@
  * perturbation and density noise on (all keyed by (seed, step), so repeated
  * evaluations see the same random numbers).
  * (a) N_importance = 0: every parameter tensor, DSK included; also with the
- *     physical blur models (kernel_type motion with 2 and 4 control poses,
- *     defocus): every entry of their tensors.
+ *     physical blur models (kernel_type motion with 2 control poses, and 4
+ *     with jittered exposure times; defocus): every entry of their tensors.
  * (b) N_importance > 0: the importance depths come from the coarse weights and
  *     are detached as published, so finite differences of the DSK or coarse
  *     parameters would include a path the gradient omits by design; we check the
@@ -62,6 +62,7 @@ static void run_case(int NI, const char *tm, int check_all, const char *kernel, 
     small_config(&c, NI, tm);
     snprintf(c.kernel_type, sizeof c.kernel_type, "%s", kernel);
     c.motion_ctrl = ctrl;
+    c.motion_jitter = ctrl == 4; /* random exposure times (fixed by seed and step) */
     c.motion_samples = 3;
     c.defocus_samples = 3;
     const int nimg = 3, B = 6;

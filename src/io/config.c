@@ -163,6 +163,7 @@ static const Key KEYS[] = {
     /* Physical blur models (ours): kernel_type motion / defocus. */
     {"motion_ctrl", K_INT, F(motion_ctrl), "2", NULL, NULL},
     {"motion_samples", K_INT, F(motion_samples), "7", NULL, NULL},
+    {"motion_jitter", K_FLAG, F(motion_jitter), "False", NULL, NULL},
     {"defocus_samples", K_INT, F(defocus_samples), "7", NULL, NULL},
     {"defocus_aperture_init", K_DBL, F(defocus_aperture_init), "0.01", NULL, NULL},
     {"blur_lrate", K_DBL, F(blur_lrate), "1e-3", NULL, NULL},

@@ -50,7 +50,7 @@ typedef struct {
     int occ_res, occ_update_every, occ_warmup;
     double occ_threshold, occ_decay;
     double lr_tables, eps_tables, lr_mlp, eps_mlp, weight_decay_mlp;
-    int motion_ctrl, motion_samples, defocus_samples; /* kernel_type motion / defocus */
+    int motion_ctrl, motion_samples, motion_jitter, defocus_samples; /* kernel_type motion / defocus */
     double defocus_aperture_init, blur_lrate;
     double box_min, box_max;              /* scene box for no_ndc scenes (a cube) */
     /* blender / instant-ngp scenes (issue 4) */

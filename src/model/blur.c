@@ -6,12 +6,14 @@
 #include "../core/rng.h"
 #include "../render/rays.h"
 
-const BlurModel blur_none = {BLUR_NONE, NULL, {0, 0, 0, 0}, {0, 0, 0, 0, 0}, 0, 0, 0};
+const BlurModel blur_none = {BLUR_NONE, NULL, {0, 0, 0, 0, 0}, {0, 0, 0, 0, 0}, 0, 0, 0};
 
 /* in blur_motion.c / blur_defocus.c */
 void motion_register(MotionBlur *mb, ParamSet *ps);
-void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, real *rays, real *weight);
-void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBatch *b, const real *drays);
+void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, const BlurRng *rng, real *act,
+                    real *rays, real *weight);
+void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBatch *b, const real *act,
+                     const real *drays);
 void defocus_register(DefocusBlur *db, ParamSet *ps);
 void defocus_init(const DefocusBlur *db, real *P);
 void defocus_forward(const DefocusBlur *db, const real *P, const BlurBatch *b, const BlurRng *rng, real *act,
@@ -46,6 +48,7 @@ size_t blur_act_floats(const BlurModel *b, int B) {
     switch (b->kind) {
     case BLUR_DSK: return dsk_act_floats(b->dsk, B) + (size_t)B * b->dsk->num_pt * 2; /* + the jitter */
     case BLUR_DEFOCUS: return (size_t)B; /* the pattern's angle per pixel */
+    case BLUR_MOTION: return (size_t)B;  /* the exposure-time jitter per pixel */
     default: return 1;
     }
 }
@@ -81,7 +84,7 @@ void blur_forward(const BlurModel *b, const real *P, const BlurBatch *batch, con
         dsk_forward(d, P, batch, jit, act, rays, weight, aux);
         break;
     }
-    case BLUR_MOTION: motion_forward(&b->motion, P, batch, rays, weight); break;
+    case BLUR_MOTION: motion_forward(&b->motion, P, batch, rng, act, rays, weight); break;
     case BLUR_DEFOCUS: defocus_forward(&b->defocus, P, batch, rng, act, rays, weight); break;
     }
 }
@@ -95,7 +98,7 @@ void blur_backward(const BlurModel *b, const real *P, real *G, const BlurBatch *
                    const real *drays, const real *dweight, real aux_weight) {
     switch (b->kind) {
     case BLUR_DSK: dsk_backward(b->dsk, P, G, batch, act, drays, dweight, aux_weight); break;
-    case BLUR_MOTION: motion_backward(&b->motion, P, G, batch, drays); break;
+    case BLUR_MOTION: motion_backward(&b->motion, P, G, batch, act, drays); break;
     case BLUR_DEFOCUS: defocus_backward(&b->defocus, P, G, batch, act, drays); break;
     default: break;
     }

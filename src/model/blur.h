@@ -24,9 +24,11 @@ typedef struct {
  * rotation w, translation v, applied to the given camera-to-world as
  * R' = Rq(w) R, t' = t + v with Rq the rotation of the quaternion (1, w/2)),
  * interpolated linearly (ctrl 2) or by a uniform cubic B-spline (ctrl 4) at
- * `samples` times spread evenly over the exposure; equal weights. */
+ * `samples` times spread evenly over the exposure (with `jitter`, stratified
+ * at random in training); equal weights. */
 typedef struct {
     int num_img, ctrl, samples;
+    int jitter;   /* training: stratified random exposure times instead of fixed ones */
     size_t off;   /* "blur.motion.ctrl": num_img x ctrl x 6 */
 } MotionBlur;
 

@@ -5,7 +5,10 @@
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include "../core/rng.h"
 #include "blur.h"
+
+#define RNG_STREAM_EXPOSURE 0x600000000ull /* exposure-time jitter, + step */
 
 void motion_register(MotionBlur *mb, ParamSet *ps) {
     int shp[3] = {mb->num_img, mb->ctrl, 6};
@@ -25,8 +28,13 @@ void motion_basis(int ctrl, double tau, double *w) {
     }
 }
 
-/* exposure time of virtual camera j of n */
-static double tau_of(int j, int n) { return n > 1 ? (double)j / (n - 1) : 0.5; }
+/* exposure time of virtual camera j of n: evenly from start to end; with
+ * jitter u in [0, 1) (training, motion_jitter) stratified, (j + u) / n, so
+ * that over the steps every time of the exposure is seen */
+static double tau_of(int j, int n, double u) {
+    if (u >= 0) return (j + u) / n;
+    return n > 1 ? (double)j / (n - 1) : 0.5;
+}
 
 /* u' = Rq(w) u for the quaternion (1, a), a = w / 2:
  * u' = ((1 - a.a) u + 2 (a.u) a + 2 a x u) / (1 + a.a). */
@@ -72,9 +80,9 @@ void motion_ray_backward(const real *c2w, const double *K, real x, real y, const
 }
 
 /* the delta of view v at virtual camera j */
-static void delta_at(const MotionBlur *mb, const real *P, int v, int j, real *xi) {
+static void delta_at(const MotionBlur *mb, const real *P, int v, int j, double u, real *xi) {
     double w[4];
-    motion_basis(mb->ctrl, tau_of(j, mb->samples), w);
+    motion_basis(mb->ctrl, tau_of(j, mb->samples, u), w);
     const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
     for (int k = 0; k < 6; k++) {
         double s = 0;
@@ -83,14 +91,18 @@ static void delta_at(const MotionBlur *mb, const real *P, int v, int j, real *xi
     }
 }
 
-void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, real *rays, real *weight) {
+void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, const BlurRng *rng, real *act,
+                    real *rays, real *weight) {
     const int n = mb->samples;
+    for (int i = 0; i < b->B; i++)
+        act[i] = mb->jitter && rng && rng->on ? (real)rng_uniform(rng->seed, RNG_STREAM_EXPOSURE + rng->step, (uint64_t)i)
+                                              : (real)-1;
 #pragma omp parallel for schedule(static) if (b->B > 256)
     for (int i = 0; i < b->B; i++) {
         const int v = b->img_idx[i];
         for (int j = 0; j < n; j++) {
             real xi[6], o[3], d[3];
-            delta_at(mb, P, v, j, xi);
+            delta_at(mb, P, v, j, act[i], xi);
             motion_ray(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, o, d);
             real *ry = rays + ((size_t)i * n + j) * 6;
             for (int c = 0; c < 3; c++) {
@@ -102,7 +114,8 @@ void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, rea
     }
 }
 
-void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBatch *b, const real *drays) {
+void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBatch *b, const real *act,
+                     const real *drays) {
     const int n = mb->samples;
     /* serial over pixels: many pixels share a view's control poses */
     for (int i = 0; i < b->B; i++) {
@@ -115,10 +128,10 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
                 go[c] = dr[2 * c];
                 gd[c] = dr[2 * c + 1];
             }
-            delta_at(mb, P, v, j, xi);
+            delta_at(mb, P, v, j, act[i], xi);
             motion_ray_backward(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, go, gd, dxi);
             double w[4];
-            motion_basis(mb->ctrl, tau_of(j, n), w);
+            motion_basis(mb->ctrl, tau_of(j, n, act[i]), w);
             for (int q = 0; q < mb->ctrl; q++)
                 for (int k = 0; k < 6; k++) gc[q * 6 + k] += (real)(w[q] * dxi[k]);
         }

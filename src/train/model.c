@@ -56,7 +56,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
         BlurModel *b = &m->blur;
         if (!strcmp(c->kernel_type, "motion")) {
             b->kind = BLUR_MOTION;
-            b->motion = (MotionBlur){sc->num_img, c->motion_ctrl, c->motion_samples, 0};
+            b->motion = (MotionBlur){sc->num_img, c->motion_ctrl, c->motion_samples, c->motion_jitter, 0};
         } else {
             b->kind = BLUR_DEFOCUS;
             double fd = sc->focus_depth > 0 ? sc->focus_depth : 1.0;
