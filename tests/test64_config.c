@@ -183,7 +183,7 @@ static void errors(void) {
     expect_load("lrate = fast\n", "cfgtest_case.txt:1: bad value 'fast' for lrate (expected a number)");
     expect_load("lrate = 0x10\n", "cfgtest_case.txt:1: bad value '0x10' for lrate (expected a number)");
     expect_load("kernel_type = sparsekernel\n",
-                "cfgtest_case.txt:1: bad value 'sparsekernel' for kernel_type (expected one of: deformablesparsekernel, none)");
+                "cfgtest_case.txt:1: bad value 'sparsekernel' for kernel_type (expected one of: deformablesparsekernel, none, motion, defocus)");
     expect_load("tone_mapping_type = Gamma\n",
                 "cfgtest_case.txt:1: bad value 'Gamma' for tone_mapping_type (expected one of: none, gamma, learn)");
     expect_load("sigma_activate = softplue\n",
