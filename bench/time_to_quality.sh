@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Time to quality on room1 (420x280, every 8th view sharp and held out): test-view
-# PSNR/SSIM against the sharp views after every minute of training, for the DSK
-# and for kernel_type = none on the hash backbone, for motion and defocus blur.
+# PSNR/SSIM against the sharp views after every minute of training, on the hash
+# backbone, for motion and defocus blur, for each kernel type: the physical model
+# of the blur (motion / defocus), the published DSK and kernel_type = none
+# (KERNELS_motion / KERNELS_defocus override the lists).
 # Usage: bench/time_to_quality.sh [MINUTES] [DATA_ROOT] [OUT_DIR]
 #   MINUTES   training time per run (default 30)
 #   DATA_ROOT folder holding room1/ (default ../shared/data)
@@ -25,9 +27,12 @@ threads=${THREADS:-1}
 # other work on the machine slows the benchmark down without changing its figures.
 clock=${CLOCK:-$([ "$threads" = 1 ] && echo cpu || echo wall)}
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
+kernels_motion=${KERNELS_motion:-motion deformablesparsekernel none}
+kernels_defocus=${KERNELS_defocus:-defocus deformablesparsekernel none}
+kernels_of() { if [ "$1" = motion ]; then echo "$kernels_motion"; else echo "$kernels_defocus"; fi; }
 for scene in motion defocus; do
   pids=()
-  for kernel in deformablesparsekernel none; do
+  for kernel in $(kernels_of $scene); do
     name=${scene}_${kernel}
     rm -rf "$out/$name"
     "$bin" train --config "$here/configs/room1_${scene}.txt" --datadir "$data/room1/$scene" \
@@ -37,17 +42,20 @@ for scene in motion defocus; do
     [ "$threads" -gt 1 ] && wait "${pids[-1]}"
   done
   wait "${pids[@]}"
-  for kernel in deformablesparsekernel none; do
+  for kernel in $(kernels_of $scene); do
     tail -n +2 "$out/${scene}_${kernel}/quality.csv" | sed "s/^/$scene,$kernel,/" >> "$csv"
   done
 done
 echo "written: $csv"
-printf "%-8s %-8s" scene minute; for k in DSK none; do printf " %9s %7s" "$k PSNR" SSIM; done; echo
 for scene in motion defocus; do
+  printf "%-8s %-8s" scene minute; for k in $(kernels_of $scene); do printf " %14s %6s" "$k" SSIM; done; echo
   for m in $(seq 1 "$minutes"); do
-    d=$(awk -F, -v s=$scene -v m=$m '$1==s && $2=="deformablesparsekernel" && int($3+0.5)==m {print $5, $6; exit}' "$csv")
-    n=$(awk -F, -v s=$scene -v m=$m '$1==s && $2=="none" && int($3+0.5)==m {print $5, $6; exit}' "$csv")
-    [ -z "$d$n" ] && continue
-    printf "%-8s %-8s %9s %7s %9s %7s\n" "$scene" "$m" ${d:-- -} ${n:-- -}
+    row="" any=0
+    for k in $(kernels_of $scene); do
+      v=$(awk -F, -v s=$scene -v k=$k -v m=$m '$1==s && $2==k && int($3+0.5)==m {print $5, $6; exit}' "$csv")
+      [ -n "$v" ] && any=1
+      row="$row $(printf " %14s %6s" ${v:-- -})"
+    done
+    [ $any = 1 ] && printf "%-8s %-8s%s\n" "$scene" "$m" "$row"
   done
 done
