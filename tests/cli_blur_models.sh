@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The physical blur models (kernel_type motion, defocus) end to end on both
 # backbones with tiny networks: train, resume bit-identically (4 + 4 iterations
-# give the checkpoint of 8), render the test view, report; bad values of their
+# give the checkpoint of 8; on hash with the coarse-to-fine levels part-way, so the
+# resume and render restore them), render the test view, report; bad values of their
 # keys: exit 2 with one line. Usage: cli_blur_models.sh BIN SRC
 set -u
 BIN=$1
@@ -11,7 +12,8 @@ trap 'rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 # bit-identity holds for a fixed thread count
 . "$SRC/tests/lib/cli_common.sh"
 HASH="--config $SRC/configs/demo_room1_motion.txt --hash_levels 4 --hash_log2_size 12 --hash_finest_res 64
-      --density_hidden 16 --color_hidden 16 --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16"
+      --density_hidden 16 --color_hidden 16 --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16
+      --hash_anneal_iters 12"
 MLP="--config $SRC/configs/demo_room1_motion_mlp.txt --N_samples 4 --N_importance 4 --netdepth 2 --netdepth_fine 2
      --netwidth 16 --netwidth_fine 16"
 COMMON="--datadir $SRC/demo/room1_motion --N_rand 32 --kernel_start_iter 2 --llffhold 100 --i_print 1 --i_weights 4

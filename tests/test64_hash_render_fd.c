@@ -4,7 +4,8 @@
  * the interval lengths |d| and the SH of the view direction), and with respect
  * to parameters, against central finite differences in double; with the
  * colour activations sigmoid, exp and none (rgb_activate) and with the raw
- * density noise (raw_noise_std, fixed draws).
+ * density noise (raw_noise_std, fixed draws), and with the coarse-to-fine
+ * level weights part-way (hash_anneal_iters).
  * Tolerance: 1e-6 relative to max(|fd|, the largest gradient of the check) +
  * 1e-10 (eps 1e-6 on smooth functions: truncation ~1e-12, round-off ~1e-10). */
 #include <math.h>
@@ -42,7 +43,7 @@ static int check(const char *what, double g, double fd, double scale) {
 
 /* act: rgb_activate; noise: raw_noise_std (fixed draws, so the loss is smooth in
  * everything else) */
-static void run(int ndc, int white, const char *act, double noise) {
+static void run(int ndc, int white, const char *act, double noise, double anneal) {
     Config c;
     hash_fixture_config(&c, ndc, 1.0 / 24);
     c.white_bkgd = white;
@@ -53,6 +54,7 @@ static void run(int ndc, int white, const char *act, double noise) {
     m.rs.perturb = 0;
     m.rs.raw_noise_std = noise;
     loss_rng = noise > 0 ? &rr : NULL;
+    if (anneal >= 0) hash_field_set_anneal(&m.field, anneal); /* coarse-to-fine weights part-way */
     /* features large enough that densities and colours vary along the rays */
     const HashField *f = &m.field;
     for (size_t i = 0; i < f->grid.table_floats; i++)
@@ -125,11 +127,12 @@ static void run(int ndc, int white, const char *act, double noise) {
 }
 
 int main(void) {
-    run(1, 0, "sigmoid", 0);
-    run(0, 0, "sigmoid", 0);
-    run(0, 1, "sigmoid", 0);
-    run(1, 0, "none", 1.0);
-    run(0, 0, "exp", 0.5);
+    run(1, 0, "sigmoid", 0, -1);
+    run(0, 0, "sigmoid", 0, -1);
+    run(0, 1, "sigmoid", 0, -1);
+    run(1, 0, "none", 1.0, -1);
+    run(0, 0, "exp", 0.5, -1);
+    run(1, 0, "sigmoid", 0, 0.4); /* levels 0-1 on, 2 part-way, 3 off */
     /* the noise reaches the render: a different loss than without it */
     {
         Config c;

@@ -156,6 +156,7 @@ int cmd_render(int argc, char **argv) {
     }
     /* The grid training saved beside the checkpoint; rebuilt from the densities
      * only for checkpoints written before .occ files existed. */
+    model_set_iteration(&e.model, st.step); /* as training left it at that step */
     if (occ && occ_missing && st.step >= c.occ_warmup) model_rebuild_occupancy(&e.model, (uint64_t)c.seed, st.step);
     char dir[2700];
     int rc = 0;

@@ -167,6 +167,7 @@ static const Key KEYS[] = {
     {"defocus_samples", K_INT, F(defocus_samples), "7", NULL, NULL},
     {"defocus_aperture_init", K_DBL, F(defocus_aperture_init), "0.01", NULL, NULL},
     {"blur_lrate", K_DBL, F(blur_lrate), "1e-3", NULL, NULL},
+    {"hash_anneal_iters", K_INT, F(hash_anneal_iters), "0", NULL, NULL},
     {"box_min", K_DBL, F(box_min), "-1.5", NULL, NULL},
     {"box_max", K_DBL, F(box_max), "1.5", NULL, NULL},
     /* Sampling bounds when not in NDC; -1: the dataset's (blender 2, 6 as
@@ -531,6 +532,7 @@ int config_validate(const Config *c, DnErr *err) {
         NEED(c->lr_tables > 0 && c->lr_mlp > 0 && c->eps_tables > 0 && c->eps_mlp > 0 && c->weight_decay_mlp >= 0,
              "%s: lr_tables, lr_mlp, eps_tables, eps_mlp must be positive, weight_decay_mlp >= 0", src);
         NEED(c->box_max > c->box_min, "%s: box_max must exceed box_min", src);
+        NEED(c->hash_anneal_iters >= 0, "%s: hash_anneal_iters must be >= 0 (got %d)", src, c->hash_anneal_iters);
     }
     if (strcmp(c->kernel_type, "motion") == 0) {
         NEED(c->motion_samples >= 1, "%s: motion_samples must be >= 1 (got %d)", src, c->motion_samples);

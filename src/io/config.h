@@ -52,6 +52,7 @@ typedef struct {
     double lr_tables, eps_tables, lr_mlp, eps_mlp, weight_decay_mlp;
     int motion_ctrl, motion_samples, motion_jitter, defocus_samples; /* kernel_type motion / defocus */
     double defocus_aperture_init, blur_lrate;
+    int hash_anneal_iters; /* hash: coarse-to-fine over this many iterations (0: off) */
     double box_min, box_max;              /* scene box for no_ndc scenes (a cube) */
     /* blender / instant-ngp scenes (issue 4) */
     int half_res, testskip;

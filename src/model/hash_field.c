@@ -26,6 +26,29 @@ void hash_field_register(HashField *f, ParamSet *ps, const HashFieldOptions *o) 
     memcpy(f->lo, o->lo, sizeof f->lo);
     memcpy(f->hi, o->hi, sizeof f->hi);
     f->rgb_act = o->rgb_act;
+    hash_field_set_anneal(f, 1.0);
+}
+
+void hash_field_set_anneal(HashField *f, double t) {
+    const int L = f->grid.L;
+    const double a = 1 + (L - 1) * (t < 0 ? 0 : t > 1 ? 1 : t);
+    f->annealed = 0;
+    for (int l = 0; l < HASH_MAX_LEVELS; l++) {
+        double x = a - l;
+        x = x < 0 ? 0 : x > 1 ? 1 : x;
+        f->level_w[l] = l < L ? (real)(0.5 * (1 - cos(x * 3.14159265358979323846))) : (real)1;
+        if (l < L && f->level_w[l] != 1) f->annealed = 1;
+    }
+}
+
+/* enc (n rows, stride ld) *= the level weights */
+static void scale_levels(const HashField *f, real *enc, int n, int ld) {
+    if (!f->annealed) return;
+    const int L = f->grid.L, F = f->grid.F;
+#pragma omp parallel for schedule(static) if (n > 4096)
+    for (int i = 0; i < n; i++)
+        for (int l = 0; l < L; l++)
+            for (int k = 0; k < F; k++) enc[(size_t)i * ld + l * F + k] *= f->level_w[l];
 }
 
 void hash_field_init(const HashField *f, real *P, uint64_t seed, uint64_t stream) {
@@ -72,6 +95,7 @@ static void density_from_geo(const real *geo, int ld, int n, real *sigma) {
 
 void hash_field_density01(const HashField *f, const real *P, HashFieldWork *w, const real *p01, int n, real *sigma) {
     hashgrid_forward(&f->grid, P, p01, n, w->enc, f->grid.out_dim, NULL);
+    scale_levels(f, w->enc, n, f->grid.out_dim);
     tiny_mlp_forward(&f->density, P, w->enc, f->grid.out_dim, n, w->act_d, w->geo, f->geo_dim);
     density_from_geo(w->geo, f->geo_dim, n, sigma);
 }
@@ -88,6 +112,7 @@ void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, con
     for (int i = 0; i < n; i++)
         for (int c = 0; c < 3; c++) w->x01[3 * i + c] = (pts[3 * i + c] - lo[c]) * scale[c];
     hashgrid_forward(&f->grid, P, w->x01, n, w->enc, E, need_dx ? w->dfdx : NULL);
+    scale_levels(f, w->enc, n, E); /* dfdx stays unscaled: the backward scales d enc instead */
     tiny_mlp_forward(&f->density, P, w->enc, E, n, w->act_d, w->geo, G);
 #pragma omp parallel for schedule(static)
     for (int i = 0; i < n; i++) {
@@ -131,6 +156,7 @@ void hash_field_backward(const HashField *f, const real *P, real *Gr, HashFieldW
     }
     tiny_mlp_backward(&f->density, P, Gr, w->enc, E, n, w->act_d, w->dgeo, G, w->denc, E, w->scratch);
     if (dpts) memset(w->dx01, 0, sizeof(real) * 3 * (size_t)n);
+    scale_levels(f, w->denc, n, E); /* d enc = w * d (w enc) */
     hashgrid_backward(&f->grid, P, Gr, w->x01, n, w->denc, E, dpts ? w->dfdx : NULL, dpts ? w->dx01 : NULL);
     if (dpts) {
         real scale[3];

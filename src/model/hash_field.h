@@ -19,6 +19,10 @@ typedef struct HashField {
     int sh_degree, sh_dim, geo_dim; /* geo_dim: density outputs (first is density) */
     HashRgbAct rgb_act;
     double lo[3], hi[3];
+    /* coarse-to-fine (BARF-style): level l's features are scaled by level_w[l]
+     * (all 1 unless hash_field_set_anneal lowered them) */
+    real level_w[HASH_MAX_LEVELS];
+    int annealed; /* some level_w < 1 */
 } HashField;
 
 typedef struct {
@@ -31,6 +35,10 @@ typedef struct {
 } HashFieldOptions;
 
 void hash_field_register(HashField *f, ParamSet *ps, const HashFieldOptions *o);
+/* Coarse-to-fine progress t in [0, 1]: with a = 1 + (L - 1) t, level l gets the
+ * weight (1 - cos(pi clamp(a - l, 0, 1))) / 2 (level 0 always 1, every level at
+ * t = 1), as BARF's positional-encoding schedule. */
+void hash_field_set_anneal(HashField *f, double t);
 void hash_field_init(const HashField *f, real *P, uint64_t seed, uint64_t stream);
 
 /* Per-sample work buffers for n samples. */

@@ -129,11 +129,16 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
     r->perturb = c->perturb > 0;
     r->raw_noise_std = c->raw_noise_std;
     m->kernel_start_iter = c->kernel_start_iter;
+    m->anneal_iters = m->has_hash ? c->hash_anneal_iters : 0;
     m->align_weight = c->kernel_align_weight;
     m->align_start_iter = c->align_start_iter;
     m->align_end_iter = c->align_end_iter;
     m->render_rmnearplane = c->render_rmnearplane;
     return 0;
+}
+
+void model_set_iteration(Model *m, long long iter) {
+    if (m->anneal_iters > 0) hash_field_set_anneal(&m->field, (double)iter / m->anneal_iters);
 }
 
 void model_init_params(Model *m, uint64_t seed) {

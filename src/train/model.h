@@ -35,6 +35,7 @@ typedef struct {
     HashFieldWork occ_work; /* density evaluations of grid updates (allocated on first use) */
     RenderSetup rs;        /* training settings; rs.coarse/fine point into this struct: do not copy */
     int kernel_start_iter; /* iteration (1-based, as published) from which the DSK is used */
+    int anneal_iters;      /* hash: coarse-to-fine levels over this many iterations (0: off) */
     double align_weight;
     long long align_start_iter, align_end_iter;
     int render_rmnearplane;
@@ -68,6 +69,10 @@ double model_flops_per_ray(const Config *c, int hash);
 /* Backbone hash: one line on f naming the config keys set away from their
  * defaults that this backbone does not use (nothing for mlp). */
 void model_note_unused_keys(const Config *c, FILE *f);
+
+/* State that follows the iteration (the hash levels' coarse-to-fine weights):
+ * called before each step and after loading a checkpoint of `iter` steps. */
+void model_set_iteration(Model *m, long long iter);
 
 /* Initialises every parameter from the seed (PyTorch's init rules, our RNG). */
 void model_init_params(Model *m, uint64_t seed);

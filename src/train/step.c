@@ -70,6 +70,7 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
     const int Pk = blur_rays_per_pixel(bm);
     const int B = b->B;
     const int has_fine = m->has_fine;
+    model_set_iteration(m, step);
     params_zero_grad(&m->ps);
     memset(st, 0, sizeof *st);
     st->used_kernel = use_kernel;

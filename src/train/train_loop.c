@@ -284,6 +284,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             ibatch = (long long)st.batch_pos;
             resumed = 1;
             printf("Resuming from %s (iteration %lld)\n", last_ckpt, start);
+            model_set_iteration(m, start);
             if (occ_missing && start >= c->occ_warmup) {
                 /* checkpoints of older builds: a grid from the densities, close but not the run's own */
                 printf("Note: no occupancy grid beside %s: rebuilt from the densities (the resumed run will not be "
@@ -442,6 +443,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             model_optimizer_step(m, c, &opt, it, st.used_kernel);
         }
         model_update_occupancy(m, it, seed);
+        model_set_iteration(m, iter); /* renders between steps see what render shows for this checkpoint */
         double dt = clk() - t_step;
         train_time += dt;
         ema_dt = ema_dt == 0 ? dt : 0.9 * ema_dt + 0.1 * dt;
