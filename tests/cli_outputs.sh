@@ -14,13 +14,7 @@ export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 # colour type byte of the IHDR chunk: 2 RGB, 0 grey
 png_type() { od -An -tu1 -j25 -N1 "$1" | tr -d ' '; }
 
-CFG=$SRC/configs/demo_room1_motion.txt
-SCENE=$SRC/demo/room1_motion
-TINY="--hash_levels 4 --hash_log2_size 12 --hash_finest_res 64 --density_hidden 16 --color_hidden 16
-      --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16 --N_rand 32
-      --kernel_num_hidden 1 --kernel_num_wide 16 --kernel_start_iter 2 --i_print 100 --i_testset 1000"
-ARGS="--config $CFG --datadir $SCENE --basedir $TMP/logs $TINY"
-EXP=$TMP/logs/demo_room1_motion
+tiny_hash "$TMP/logs"
 "$BIN" train $ARGS --N_iters 4 --i_weights 4 >"$TMP/train.out" 2>"$TMP/train.err" ||
     { fail "train: exit $?: $(head -c 300 "$TMP/train.err")"; exit 1; }
 

@@ -14,13 +14,7 @@ export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 # an 8x8 RGB PNG
 PNG8='\x89\x50\x4e\x47\x0d\x0a\x1a\x0a\x00\x00\x00\x0d\x49\x48\x44\x52\x00\x00\x00\x08\x00\x00\x00\x08\x08\x02\x00\x00\x00\x4b\x6d\x29\xdc\x00\x00\x00\x11\x49\x44\x41\x54\x78\xda\x63\x68\x70\x50\xc0\x8a\x18\x86\x96\x04\x00\xfa\x03\x38\x01\xb7\x01\x44\xe4\x00\x00\x00\x00\x49\x45\x4e\x44\xae\x42\x60\x82'
 
-CFG=$SRC/configs/demo_room1_motion.txt
-SCENE=$SRC/demo/room1_motion
-TINY="--hash_levels 4 --hash_log2_size 12 --hash_finest_res 64 --density_hidden 16 --color_hidden 16
-      --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16 --N_rand 32
-      --kernel_num_hidden 1 --kernel_num_wide 16 --kernel_start_iter 2 --i_print 100 --i_testset 1000"
-ARGS="--config $CFG --datadir $SCENE --basedir $TMP/logs $TINY"
-EXP=$TMP/logs/demo_room1_motion
+tiny_hash "$TMP/logs"
 OUTD=$EXP/trainset_000004
 "$BIN" train $ARGS --N_iters 4 --i_weights 4 >"$TMP/train.out" 2>"$TMP/train.err" ||
     { fail "train: exit $?: $(head -c 300 "$TMP/train.err")"; exit 1; }
