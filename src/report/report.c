@@ -549,6 +549,13 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
     kv(b, "backbone", v);
     if (!strcmp(c->kernel_type, "none"))
         snprintf(v, sizeof v, "none (plain NeRF)");
+    else if (!strcmp(c->kernel_type, "motion"))
+        snprintf(v, sizeof v, "motion: %d control poses, %d samples%s, starts at iteration %d, rate %g",
+                 c->motion_ctrl, c->motion_samples, c->motion_jitter ? " (jittered)" : "", c->kernel_start_iter,
+                 c->blur_lrate);
+    else if (!strcmp(c->kernel_type, "defocus"))
+        snprintf(v, sizeof v, "defocus: %d lens points, aperture from %g, starts at iteration %d, rate %g",
+                 c->defocus_samples, c->defocus_aperture_init, c->kernel_start_iter, c->blur_lrate);
     else
         snprintf(v, sizeof v, "%s: %d points, starts at iteration %d, align weight %g", c->kernel_type,
                  c->kernel_ptnum, c->kernel_start_iter, c->kernel_align_weight);
