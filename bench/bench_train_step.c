@@ -200,7 +200,7 @@ int main(int argc, char **argv) {
         double d0 = omp_get_wtime();
         const BlurRng brng = {1, (uint64_t)s, 1};
         blur_forward(&m.blur, m.ps.data, &db, &brng, w.blur_act, w.rays, w.kw, &align);
-        blur_backward(&m.blur, m.ps.data, m.ps.grad, &db, w.blur_act, w.drays, w.dkw, (real)m.align_weight);
+        blur_backward(&m.blur, m.ps.data, m.ps.grad, &db, w.blur_act, w.drays, w.dkw, (real)m.blur.align_weight);
         double t_dsk = omp_get_wtime() - d0;
         double g3c[3], g3f[3];
         double sgc = sgemm_mix(R * S, 2, g3c), sgf = sgemm_mix(R * Nf, 2, g3f);

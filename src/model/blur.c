@@ -26,8 +26,7 @@ void blur_register(BlurModel *b, ParamSet *ps) {
     if (b->kind == BLUR_DEFOCUS) defocus_register(&b->defocus, ps);
 }
 
-void blur_init(const BlurModel *b, real *P, uint64_t seed) {
-    (void)seed;
+void blur_init(const BlurModel *b, real *P) {
     if (b->kind == BLUR_MOTION) {
         const MotionBlur *mb = &b->motion;
         memset(P + mb->off, 0, sizeof(real) * (size_t)mb->num_img * mb->ctrl * 6); /* no motion */

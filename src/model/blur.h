@@ -62,7 +62,7 @@ extern const BlurModel blur_none;
  * BLUR_NONE register nothing here; the DSK registers itself). */
 void blur_register(BlurModel *b, ParamSet *ps);
 /* Initial values (no motion, the initial lens). */
-void blur_init(const BlurModel *b, real *P, uint64_t seed);
+void blur_init(const BlurModel *b, real *P);
 
 int blur_rays_per_pixel(const BlurModel *b);
 /* Floats of activations kept between forward and backward for B pixels. */

@@ -130,9 +130,6 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
     r->raw_noise_std = c->raw_noise_std;
     m->kernel_start_iter = c->kernel_start_iter;
     m->anneal_iters = m->has_hash ? c->hash_anneal_iters : 0;
-    m->align_weight = c->kernel_align_weight;
-    m->align_start_iter = c->align_start_iter;
-    m->align_end_iter = c->align_end_iter;
     m->render_rmnearplane = c->render_rmnearplane;
     return 0;
 }
@@ -144,7 +141,7 @@ void model_set_iteration(Model *m, long long iter) {
 void model_init_params(Model *m, uint64_t seed) {
     real *P = m->ps.data;
     if (m->has_dsk) dsk_init(&m->dsk, P, seed, RNG_STREAM_INIT * 1000 + 300);
-    blur_init(&m->blur, P, seed);
+    blur_init(&m->blur, P);
     if (m->has_hash) hash_field_init(&m->field, P, seed, RNG_STREAM_INIT * 1000 + 500);
     else nerf_mlp_init(&m->coarse, P, seed, RNG_STREAM_INIT * 1000 + 100);
     if (m->has_fine) nerf_mlp_init(&m->fine, P, seed, RNG_STREAM_INIT * 1000 + 200);

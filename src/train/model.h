@@ -36,8 +36,6 @@ typedef struct {
     RenderSetup rs;        /* training settings; rs.coarse/fine point into this struct: do not copy */
     int kernel_start_iter; /* iteration (1-based, as published) from which the DSK is used */
     int anneal_iters;      /* hash: coarse-to-fine levels over this many iterations (0: off) */
-    double align_weight;
-    long long align_start_iter, align_end_iter;
     int render_rmnearplane;
 } Model;
 
@@ -71,7 +69,9 @@ double model_flops_per_ray(const Config *c, int hash);
 void model_note_unused_keys(const Config *c, FILE *f);
 
 /* State that follows the iteration (the hash levels' coarse-to-fine weights):
- * called before each step and after loading a checkpoint of `iter` steps. */
+ * the training loop sets it at its start and after each step (so the next
+ * step and any render between steps see it), render after loading a
+ * checkpoint of `iter` steps. train_step_grad does not change it. */
 void model_set_iteration(Model *m, long long iter);
 
 /* Initialises every parameter from the seed (PyTorch's init rules, our RNG). */

@@ -20,8 +20,7 @@ int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
     if (render_work_alloc(&w->rw, &m->rs, R, 1) != 0) return -1;
     size_t BP = (size_t)Bmax * P, C3 = (size_t)w->px_chunk * 3;
 #define A(f, n) if (!(w->f = dn_alloc_real(n))) goto fail
-    A(blur_act, blur_act_floats(&m->blur, Bmax) > blur_act_floats(&blur_none, Bmax) ? blur_act_floats(&m->blur, Bmax)
-                                                                                      : blur_act_floats(&blur_none, Bmax));
+    A(blur_act, blur_act_floats(&m->blur, Bmax)); /* >= the plain model's 1, used before kernel_start_iter */
     A(rays, BP * 6); A(kw, BP); A(drays, BP * 6); A(dkw, BP);
     A(o, (size_t)R * 3); A(d, (size_t)R * 3); A(drgb_f, (size_t)R * 3); A(drgb_c, (size_t)R * 3); A(d_o, (size_t)R * 3); A(d_d, (size_t)R * 3);
     A(lin, C3); A(lin0, C3); A(y, C3); A(y0, C3); A(dy, C3); A(dy0, C3); A(dlin, C3); A(dlin0, C3);
@@ -70,7 +69,6 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
     const int Pk = blur_rays_per_pixel(bm);
     const int B = b->B;
     const int has_fine = m->has_fine;
-    model_set_iteration(m, step);
     params_zero_grad(&m->ps);
     memset(st, 0, sizeof *st);
     st->used_kernel = use_kernel;

@@ -294,7 +294,10 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             }
         }
     }
-    if (!resumed) model_init_params(m, seed);
+    if (!resumed) {
+        model_init_params(m, seed);
+        model_set_iteration(m, 0);
+    }
     /* Written only once the checkpoint (if any) matched: a resume that fails
      * on other model settings must not leave a config.txt that no longer
      * describes the checkpoints beside it. */
