@@ -3,6 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include "../core/cmp.h"
 #include "../data/blender.h"
 #include "../data/llff.h"
 #include "../eval/blur.h"
@@ -16,10 +17,6 @@ static int is_dir(const char *dir, const char *sub) {
     return stat(p, &st) == 0 && S_ISDIR(st.st_mode);
 }
 
-static int cmp_double(const void *a, const void *b) {
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
 /* Views whose estimate is below this fraction of the scene's median are marked.
  * On room1/motion (images_2) the 5 sharp views score 500-580 and the blurry ones
@@ -28,7 +25,7 @@ static int cmp_double(const void *a, const void *b) {
 #define BLUR_MARK_RATIO 0.5
 
 static double median_of(double *x, int n) {
-    qsort(x, (size_t)n, sizeof(double), cmp_double);
+    qsort(x, (size_t)n, sizeof(double), dn_cmp_double);
     return n % 2 ? x[n / 2] : 0.5 * (x[n / 2 - 1] + x[n / 2]);
 }
 
@@ -48,7 +45,7 @@ static void suggest_kernel(const Scene *s, const double *v, double med) {
     }
     double *sorted = lap_sharp;
     for (int i = 0; i < s->n; i++) sorted[i] = v[i];
-    qsort(sorted, (size_t)s->n, sizeof(double), cmp_double);
+    qsort(sorted, (size_t)s->n, sizeof(double), dn_cmp_double);
     const double q3 = sorted[(3 * s->n) / 4]; /* the sharpest quarter: at or above */
     int nb = 0, ns = 0;
     for (int i = 0; i < s->n; i++) {
@@ -104,9 +101,7 @@ static int print_blur(const Scene *s) {
         }
         v[s->n + i] = v[i];
     }
-    qsort(v + s->n, (size_t)s->n, sizeof(double), cmp_double);
-    int m = s->n / 2;
-    double med = s->n % 2 ? v[s->n + m] : 0.5 * (v[s->n + m - 1] + v[s->n + m]);
+    double med = median_of(v + s->n, s->n);
     int sharpest = 0, blurriest = 0, marked = 0;
     for (int i = 1; i < s->n; i++) {
         if (v[i] > v[sharpest]) sharpest = i;

@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include "../core/cmp.h"
 
 #define C2L_PI 3.14159265358979323846
 
@@ -83,13 +84,9 @@ void colmap_qvec_to_rotmat(const double *qv, double *R) {
     R[8] = 1 - 2 * x * x - 2 * y * y;
 }
 
-static int cmp_double(const void *a, const void *b) {
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
 double colmap_percentile(double *v, long n, double q) {
-    qsort(v, (size_t)n, sizeof *v, cmp_double);
+    qsort(v, (size_t)n, sizeof *v, dn_cmp_double);
     double pos = (double)(n - 1) * (q / 100.0);
     long lo = (long)floor(pos);
     if (lo > n - 1) lo = n - 1;

@@ -9,6 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include "../core/cmp.h"
 #include "../io/image.h"
 #include "../io/npy.h"
 
@@ -186,12 +187,8 @@ static int spherify_poses(double *poses, double *bds, int n, double *render /* 1
 }
 
 /* np.percentile(v, q) with the default linear method (sorts v in place). */
-static int cmp_double(const void *a, const void *b) {
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 static double percentile_linear(double *v, int n, double q) {
-    qsort(v, n, sizeof *v, cmp_double);
+    qsort(v, n, sizeof *v, dn_cmp_double);
     double pos = (n - 1) * q / 100.0;
     int lo = (int)floor(pos);
     int hi = lo + 1 < n ? lo + 1 : n - 1;

@@ -9,6 +9,7 @@
 #include <time.h>
 #include <cJSON.h>
 #include "../data/blender.h"
+#include "../core/cmp.h"
 #include "../eval/metrics.h"
 #include "../io/image.h"
 #include "../render/render_image.h"
@@ -35,13 +36,8 @@ static double scene_focus_depth(const Scene *s, double near, double far) {
     double *h = malloc(sizeof(double) * s->n);
     if (!h) return 1.0;
     for (int i = 0; i < s->n; i++) h[i] = 2.0 / (1.0 / s->bds[2 * i] + 1.0 / s->bds[2 * i + 1]);
-    for (int i = 1; i < s->n; i++) /* insertion sort: a few dozen views */
-        for (int j = i; j > 0 && h[j - 1] > h[j]; j--) {
-            double t = h[j];
-            h[j] = h[j - 1];
-            h[j - 1] = t;
-        }
-    double med = h[s->n / 2];
+    qsort(h, (size_t)s->n, sizeof(double), dn_cmp_double);
+    double med = h[s->n / 2]; /* the upper middle for an even count */
     free(h);
     return med;
 }
