@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <string.h>
 #include "../core/rng.h"
+#include "../render/rays.h"
 #include "blur.h"
 
 #define RNG_STREAM_EXPOSURE 0x600000000ull /* exposure-time jitter, + step */
@@ -45,12 +46,11 @@ static void rotate(const real *w, const real *u, real *out) {
     for (int c = 0; c < 3; c++) out[c] = (real)(((1 - aa) * u[c] + 2 * au * a[c] + 2 * cx[c]) / (1 + aa));
 }
 
+/* the pixel's own ray (direction u), its origin moved by v and u turned by w */
 void motion_ray(const real *c2w, const double *K, real x, real y, const real *xi, real *o, real *d) {
-    real dc[3] = {(real)((x - K[2]) / K[0]), (real)(-(y - K[5]) / K[4]), (real)-1}, u[3];
-    for (int r = 0; r < 3; r++) {
-        u[r] = dc[0] * c2w[r * 4] + dc[1] * c2w[r * 4 + 1] + dc[2] * c2w[r * 4 + 2];
-        o[r] = c2w[r * 4 + 3] + xi[3 + r];
-    }
+    real u[3];
+    ray_for_pixel(c2w, K, x, y, o, u);
+    for (int r = 0; r < 3; r++) o[r] += xi[3 + r];
     rotate(xi, u, d);
 }
 
@@ -58,8 +58,8 @@ void motion_ray(const real *c2w, const double *K, real x, real y, const real *xi
  * dL/da = [-2 (g.u) a + 2 (g.a) u + 2 (a.u) g + 2 u x g - 2 (g.u') a] / N; dL/dw = dL/da / 2. */
 void motion_ray_backward(const real *c2w, const double *K, real x, real y, const real *xi, const real *go,
                          const real *gd, real *dxi) {
-    real dc[3] = {(real)((x - K[2]) / K[0]), (real)(-(y - K[5]) / K[4]), (real)-1}, u[3], up[3];
-    for (int r = 0; r < 3; r++) u[r] = dc[0] * c2w[r * 4] + dc[1] * c2w[r * 4 + 1] + dc[2] * c2w[r * 4 + 2];
+    real o[3], u[3], up[3];
+    ray_for_pixel(c2w, K, x, y, o, u);
     rotate(xi, u, up);
     const double a[3] = {0.5 * xi[0], 0.5 * xi[1], 0.5 * xi[2]};
     const double N = 1 + a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
