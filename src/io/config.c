@@ -547,7 +547,6 @@ int config_validate(const Config *c, DnErr *err) {
     if (strcmp(c->kernel_type, "motion") == 0 || strcmp(c->kernel_type, "defocus") == 0) {
         NEED(c->blur_lrate > 0 && isfinite(c->blur_lrate), "%s: blur_lrate must be positive (got %g)", src,
              c->blur_lrate);
-        NEED(c->kernel_start_iter >= 0, "%s: kernel_start_iter must be >= 0 (got %d)", src, c->kernel_start_iter);
     }
     if (strcmp(c->kernel_type, "deformablesparsekernel") == 0) {
         NEED(c->kernel_ptnum >= 1, "%s: kernel_ptnum must be >= 1 (got %d)", src, c->kernel_ptnum);
@@ -563,12 +562,13 @@ int config_validate(const Config *c, DnErr *err) {
         NEED(c->kernel_pattern_init_radius >= 0, "%s: kernel_pattern_init_radius must be >= 0 (got %g)", src,
              c->kernel_pattern_init_radius);
         NEED(c->kernel_align_weight >= 0, "%s: kernel_align_weight must be >= 0 (got %g)", src, c->kernel_align_weight);
-        NEED(c->kernel_start_iter >= 0, "%s: kernel_start_iter must be >= 0 (got %d)", src, c->kernel_start_iter);
         /* DSKnet.forward raises NotImplementedError for this combination. */
         NEED(!(strcmp(c->kernel_random_mode, "output") == 0 && c->kernel_random_hwindow > 0),
              "%s: kernel_random_mode = output is not implemented in the published code (with kernel_random_hwindow > 0)",
              src);
     }
+    if (strcmp(c->kernel_type, "none") != 0) /* every blur model */
+        NEED(c->kernel_start_iter >= 0, "%s: kernel_start_iter must be >= 0 (got %d)", src, c->kernel_start_iter);
 #undef NEED
     return 0;
 }

@@ -47,7 +47,7 @@ typedef enum { BLUR_NONE = 0, BLUR_DSK, BLUR_MOTION, BLUR_DEFOCUS } BlurKind;
 
 typedef struct BlurModel {
     BlurKind kind;
-    Dsk *dsk;      /* BLUR_DSK: the model's DSK (owned by the Model) */
+    const Dsk *dsk; /* BLUR_DSK: the model's DSK (owned by the Model) */
     MotionBlur motion;
     DefocusBlur defocus;
     /* DSK: the align loss weight and its window (published iterations, 1-based) */

@@ -158,7 +158,7 @@ int kernel_eval(const Dsk *d, const real *P, const Cameras *cam, int view, int n
                 const real *py, double *ux, double *uy, double *w, DnErr *err) {
     BlurModel b = blur_none;
     b.kind = BLUR_DSK;
-    b.dsk = (Dsk *)d;
+    b.dsk = d;
     return blur_kernel_eval(&b, P, cam, view, npix, px, py, 0, ux, uy, w, err);
 }
 
