@@ -1,5 +1,4 @@
 #include "render_train.h"
-#include <dirent.h>
 #include <errno.h>
 #include <signal.h>
 #include <stdio.h>
@@ -8,30 +7,11 @@
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
+#include "../data/scene_folder.h"
 #include "../eval/image_list.h"
 #include "../eval/metrics.h"
 #include "../io/image.h"
 #include "signals.h"
-
-/* Removes dir and the files in it (a folder this code wrote: no subfolders). */
-static void remove_flat_dir(const char *dir) {
-    DIR *d = opendir(dir);
-    if (!d) return;
-    struct dirent *de;
-    char path[4200];
-    while ((de = readdir(d))) {
-        if (!strcmp(de->d_name, ".") || !strcmp(de->d_name, "..")) continue;
-        snprintf(path, sizeof path, "%s/%s", dir, de->d_name);
-        unlink(path);
-    }
-    closedir(d);
-    rmdir(dir);
-}
-
-static int path_exists(const char *p) {
-    struct stat st;
-    return stat(p, &st) == 0;
-}
 
 /* The ground truth of every view, checked before anything is rendered: one
  * image per view (sorted names), each readable and of the views' size. gt: n x
@@ -130,7 +110,7 @@ int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, c
         if (gt || !is_test_view(s, v)) views[nv++] = v;
     if (rc == 0 && nv == 0) rc = dn_fail(err, "%s: no training views", e->cfg.datadir);
     if (rc == 0) {
-        remove_flat_dir(tmp); /* left by a run that was killed */
+        fs_rm_rf(tmp); /* left by a run that was killed */
         if (make_dirs(tmp, err) != 0) rc = -1;
     }
     if (rc == 0) {
@@ -217,18 +197,18 @@ int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, c
     }
     /* into place: an older folder of the same iteration is moved aside first */
     if (rc == 0) {
-        remove_flat_dir(old);
-        int had = path_exists(dir);
+        fs_rm_rf(old);
+        int had = fs_exists(dir);
         if (had && rename(dir, old) != 0)
             rc = dn_fail(err, "%s: cannot replace the older folder: %s", dir, strerror(errno));
         else if (rename(tmp, dir) != 0) {
             rc = dn_fail(err, "%s: cannot rename %s into place: %s", dir, tmp, strerror(errno));
             if (had) rename(old, dir);
         } else if (had) {
-            remove_flat_dir(old);
+            fs_rm_rf(old);
         }
     }
-    if (rc != 0) remove_flat_dir(tmp);
+    if (rc != 0) fs_rm_rf(tmp);
     else if (!gt)
         printf("  %d training views in %.1f s (no --gt: no metrics)\n", nv,
                (t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec));
