@@ -70,5 +70,7 @@ bad motion_ctrl --kernel_type motion --motion_ctrl 3
 bad defocus_samples --kernel_type defocus --defocus_samples 0
 bad defocus_aperture_init --kernel_type defocus --defocus_aperture_init -0.1
 bad blur_lrate --kernel_type motion --blur_lrate 0
+bad motion_anchor --kernel_type motion --motion_anchor end
+bad motion_anchor_lrate --kernel_type motion --motion_anchor_lrate -1
 bad kernel_type --kernel_type shake
 cli_finish

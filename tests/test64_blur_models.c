@@ -4,6 +4,7 @@
  *   direction by |w| about w (the quaternion (1, w/2) is a rotation by
  *   2 atan(|w|/2): exact for the rotation it parameterises); a translation
  *   moves only the origin; the bases sum to 1, the linear one hits both ends;
+ *   the anchored path passes through the given pose at its anchor time;
  * - defocus: every lens ray meets the pixel's own ray at depth 1/kappa (what
  *   is in focus stays sharp) and leaves the lens disc of radius rho; the lens
  *   pattern's points lie in the unit disc, with equal area each;
@@ -68,6 +69,43 @@ int main(void) {
     CHECK(w2[0] == 1 && w2[1] == 0);
     motion_basis(2, 1, w2);
     CHECK(w2[0] == 0 && w2[1] == 1);
+
+    /* motion anchor: the path passes through the given pose at the anchor
+     * time (start: the first of 3 virtual cameras, middle and learn with
+     * logit 0: the second), and the other cameras keep the path's shape
+     * (their deltas differ by the control poses' differences); free: no */
+    {
+        int img0 = 0;
+        real px0 = x, py0 = y;
+        BlurBatch mbatch = {1, &img0, &px0, &py0, 40, 60, {50, 0, 30, 0, 50, 20, 0, 0, 1}, c2w};
+        real Pm[13], act0[1], rays0[3 * 6], wt0[3], aux0;
+        for (int k = 0; k < 12; k++) Pm[k] = (real)(0.02 * (k + 1) * (k % 2 ? -1 : 1)); /* 2 control poses */
+        Pm[12] = 0;                                                                      /* anchor logit */
+        const MotionAnchor an[4] = {MOTION_ANCHOR_START, MOTION_ANCHOR_MIDDLE, MOTION_ANCHOR_LEARN, MOTION_ANCHOR_FREE};
+        const int through[4] = {0, 1, 1, -1};
+        for (int t = 0; t < 4; t++) {
+            BlurModel mm = blur_none;
+            mm.kind = BLUR_MOTION;
+            mm.motion = (MotionBlur){1, 2, 3, 0, an[t], 0, 12};
+            blur_forward(&mm, Pm, &mbatch, NULL, act0, rays0, wt0, &aux0);
+            for (int j = 0; j < 3; j++) {
+                real oj[3], dj[3];
+                for (int k = 0; k < 3; k++) {
+                    oj[k] = rays0[6 * j + 2 * k];
+                    dj[k] = rays0[6 * j + 2 * k + 1];
+                }
+                double e = dist3(oj, o0) + dist3(dj, d0);
+                if (j == through[t]) CHECK(e < 1e-15);
+                else CHECK(e > 1e-3);
+            }
+            /* the first camera's origin is the given one moved by v(0) - v(s) = -(s) (v1 - v0) */
+            const double sa = an[t] == MOTION_ANCHOR_START ? 0 : an[t] == MOTION_ANCHOR_FREE ? -1 : 0.5;
+            for (int k = 0; k < 3; k++) {
+                double want = sa < 0 ? Pm[3 + k] : -sa * (Pm[9 + k] - Pm[3 + k]);
+                CHECK(fabs(rays0[2 * k] - o0[k] - want) < 1e-14);
+            }
+        }
+    }
 
     /* defocus: through blur_forward with 5 lens points of a view whose lens is (rho, kappa) */
     DefocusBlur df = {1, 5, 0.01, 2.0, 0};

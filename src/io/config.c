@@ -31,6 +31,7 @@ static const char *const E_SIGMA[] = {"relu", "exp", "softplus", NULL};
  * (transforms_{train,test}.json, or one instant-ngp transforms.json). */
 static const char *const E_DATASET[] = {"llff", "blender", NULL};
 static const char *const E_RANDMODE[] = {"input", "output", NULL};
+static const char *const E_ANCHOR[] = {"learn", "start", "middle", "free", NULL};
 static const char *const E_BACKBONE[] = {"mlp", "hash", NULL};
 static const char *const E_SPARSITY[] = {"tv", "normalize", "robust", NULL}; /* argparse choices */
 
@@ -164,6 +165,8 @@ static const Key KEYS[] = {
     {"motion_ctrl", K_INT, F(motion_ctrl), "2", NULL, NULL},
     {"motion_samples", K_INT, F(motion_samples), "7", NULL, NULL},
     {"motion_jitter", K_FLAG, F(motion_jitter), "False", NULL, NULL},
+    {"motion_anchor", K_STR, F(motion_anchor), "learn", E_ANCHOR, NULL},
+    {"motion_anchor_lrate", K_DBL, F(motion_anchor_lrate), "3e-2", NULL, NULL},
     {"defocus_samples", K_INT, F(defocus_samples), "7", NULL, NULL},
     {"defocus_aperture_init", K_DBL, F(defocus_aperture_init), "0.01", NULL, NULL},
     {"blur_lrate", K_DBL, F(blur_lrate), "1e-3", NULL, NULL},
@@ -547,6 +550,8 @@ int config_validate(const Config *c, DnErr *err) {
     if (strcmp(c->kernel_type, "motion") == 0 || strcmp(c->kernel_type, "defocus") == 0) {
         NEED(c->blur_lrate > 0 && isfinite(c->blur_lrate), "%s: blur_lrate must be positive (got %g)", src,
              c->blur_lrate);
+        NEED(c->motion_anchor_lrate > 0 && isfinite(c->motion_anchor_lrate),
+             "%s: motion_anchor_lrate must be positive (got %g)", src, c->motion_anchor_lrate);
     }
     if (strcmp(c->kernel_type, "deformablesparsekernel") == 0) {
         NEED(c->kernel_ptnum >= 1, "%s: kernel_ptnum must be >= 1 (got %d)", src, c->kernel_ptnum);

@@ -26,6 +26,7 @@ typedef struct {
     int kernel_ptnum, kernel_hwindow;
     double kernel_random_hwindow;
     char kernel_random_mode[CFG_STR];
+    char motion_anchor[CFG_STR]; /* learn | start | middle | free: where the given pose lies on the path */
     int kernel_img_embed, kernel_rand_embed, kernel_spatial_embed, kernel_depth_embed;
     int kernel_num_hidden, kernel_num_wide, kernel_shortcut;
     int kernel_spatialvariant_trans, kernel_global_trans, kernel_isglobal;
@@ -51,7 +52,7 @@ typedef struct {
     double occ_threshold, occ_decay;
     double lr_tables, eps_tables, lr_mlp, eps_mlp, weight_decay_mlp;
     int motion_ctrl, motion_samples, motion_jitter, defocus_samples; /* kernel_type motion / defocus */
-    double defocus_aperture_init, blur_lrate;
+    double defocus_aperture_init, blur_lrate, motion_anchor_lrate;
     int hash_anneal_iters; /* hash: coarse-to-fine over this many iterations (0: off) */
     double box_min, box_max;              /* scene box for no_ndc scenes (a cube) */
     /* blender / instant-ngp scenes (issue 4) */

@@ -26,10 +26,18 @@ typedef struct {
  * interpolated linearly (ctrl 2) or by a uniform cubic B-spline (ctrl 4) at
  * `samples` times spread evenly over the exposure (with `jitter`, stratified
  * at random in training); equal weights. */
+/* Where in the exposure the given pose lies: the path is shifted so that it
+ * passes through the given pose at exposure time s (learned per view from
+ * s = 0.5, or fixed at the start / middle); free: no such constraint (every
+ * control pose moves freely, so the views can drift apart). */
+typedef enum { MOTION_ANCHOR_FREE = 0, MOTION_ANCHOR_LEARN, MOTION_ANCHOR_START, MOTION_ANCHOR_MIDDLE } MotionAnchor;
+
 typedef struct {
     int num_img, ctrl, samples;
-    int jitter;   /* training: stratified random exposure times instead of fixed ones */
-    size_t off;   /* "blur.motion.ctrl": num_img x ctrl x 6 */
+    int jitter;        /* training: stratified random exposure times instead of fixed ones */
+    MotionAnchor anchor;
+    size_t off;        /* "blur.motion.ctrl": num_img x ctrl x 6 */
+    size_t off_anchor; /* "blur.motion.anchor": num_img logits of s (anchor learn) */
 } MotionBlur;
 
 /* A thin lens per view: aperture radius rho and inverse focus distance kappa

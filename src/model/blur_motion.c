@@ -14,6 +14,40 @@
 void motion_register(MotionBlur *mb, ParamSet *ps) {
     int shp[3] = {mb->num_img, mb->ctrl, 6};
     mb->off = params_add(ps, "blur.motion.ctrl", 3, shp);
+    if (mb->anchor == MOTION_ANCHOR_LEARN) {
+        int n = mb->num_img;
+        mb->off_anchor = params_add(ps, "blur.motion.anchor", 1, &n);
+    }
+}
+
+/* the exposure time at which view v's path passes through its given pose:
+ * sigmoid of a learned logit (anchor learn), or fixed; *ds: d s / d logit */
+static double anchor_time(const MotionBlur *mb, const real *P, int v, double *ds) {
+    *ds = 0;
+    switch (mb->anchor) {
+    case MOTION_ANCHOR_START: return 0;
+    case MOTION_ANCHOR_MIDDLE: return 0.5;
+    case MOTION_ANCHOR_LEARN: {
+        double s = 1 / (1 + exp(-(double)P[mb->off_anchor + v]));
+        *ds = s * (1 - s);
+        return s;
+    }
+    default: return -1; /* free: no anchor */
+    }
+}
+
+/* d motion_basis / d tau */
+static void motion_basis_d(int ctrl, double t, double *w) {
+    if (ctrl == 4) {
+        double s = 1 - t;
+        w[0] = -s * s / 2;
+        w[1] = (9 * t * t - 12 * t) / 6;
+        w[2] = (-9 * t * t + 6 * t + 3) / 6;
+        w[3] = t * t / 2;
+    } else {
+        w[0] = -1;
+        w[1] = 1;
+    }
 }
 
 void motion_basis(int ctrl, double tau, double *w) {
@@ -79,10 +113,24 @@ void motion_ray_backward(const real *c2w, const double *K, real x, real y, const
     }
 }
 
+/* the weights of view v's control poses in the delta of virtual camera j:
+ * the basis at its time minus the basis at the anchor time (so that the
+ * path passes through the given pose there); returns the anchor time */
+static double delta_weights(const MotionBlur *mb, const real *P, int v, int j, double u, double *w, double *ds) {
+    motion_basis(mb->ctrl, tau_of(j, mb->samples, u), w);
+    double s = anchor_time(mb, P, v, ds);
+    if (s >= 0) {
+        double ws[4];
+        motion_basis(mb->ctrl, s, ws);
+        for (int q = 0; q < mb->ctrl; q++) w[q] -= ws[q];
+    }
+    return s;
+}
+
 /* the delta of view v at virtual camera j */
 static void delta_at(const MotionBlur *mb, const real *P, int v, int j, double u, real *xi) {
-    double w[4];
-    motion_basis(mb->ctrl, tau_of(j, mb->samples, u), w);
+    double w[4], ds;
+    delta_weights(mb, P, v, j, u, w, &ds);
     const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
     for (int k = 0; k < 6; k++) {
         double s = 0;
@@ -121,6 +169,7 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
     for (int i = 0; i < b->B; i++) {
         const int v = b->img_idx[i];
         real *gc = G + mb->off + (size_t)v * mb->ctrl * 6;
+        const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
         for (int j = 0; j < n; j++) {
             real xi[6], dxi[6] = {0, 0, 0, 0, 0, 0}, go[3], gd[3];
             const real *dr = drays + ((size_t)i * n + j) * 6;
@@ -130,10 +179,17 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
             }
             delta_at(mb, P, v, j, act[i], xi);
             motion_ray_backward(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, go, gd, dxi);
-            double w[4];
-            motion_basis(mb->ctrl, tau_of(j, n, act[i]), w);
+            double w[4], ds;
+            double s = delta_weights(mb, P, v, j, act[i], w, &ds);
             for (int q = 0; q < mb->ctrl; q++)
                 for (int k = 0; k < 6; k++) gc[q * 6 + k] += (real)(w[q] * dxi[k]);
+            if (ds > 0) { /* xi = sum_q (w_q(tau) - w_q(s)) c_q: d xi / d s = -sum_q w_q'(s) c_q */
+                double wd[4], g = 0;
+                motion_basis_d(mb->ctrl, s, wd);
+                for (int q = 0; q < mb->ctrl; q++)
+                    for (int k = 0; k < 6; k++) g -= wd[q] * cp[q * 6 + k] * dxi[k];
+                G[mb->off_anchor + v] += (real)(g * ds);
+            }
         }
     }
 }

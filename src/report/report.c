@@ -550,9 +550,9 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
     if (!strcmp(c->kernel_type, "none"))
         snprintf(v, sizeof v, "none (plain NeRF)");
     else if (!strcmp(c->kernel_type, "motion"))
-        snprintf(v, sizeof v, "motion: %d control poses, %d samples%s, starts at iteration %d, rate %g",
-                 c->motion_ctrl, c->motion_samples, c->motion_jitter ? " (jittered)" : "", c->kernel_start_iter,
-                 c->blur_lrate);
+        snprintf(v, sizeof v, "motion: %d control poses, %d samples%s, given pose: %s, starts at iteration %d, rate %g",
+                 c->motion_ctrl, c->motion_samples, c->motion_jitter ? " (jittered)" : "", c->motion_anchor,
+                 c->kernel_start_iter, c->blur_lrate);
     else if (!strcmp(c->kernel_type, "defocus"))
         snprintf(v, sizeof v, "defocus: %d lens points, aperture from %g, starts at iteration %d, rate %g",
                  c->defocus_samples, c->defocus_aperture_init, c->kernel_start_iter, c->blur_lrate);

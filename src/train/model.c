@@ -56,7 +56,11 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
         BlurModel *b = &m->blur;
         if (!strcmp(c->kernel_type, "motion")) {
             b->kind = BLUR_MOTION;
-            b->motion = (MotionBlur){sc->num_img, c->motion_ctrl, c->motion_samples, c->motion_jitter, 0};
+            MotionAnchor an = !strcmp(c->motion_anchor, "learn")    ? MOTION_ANCHOR_LEARN
+                              : !strcmp(c->motion_anchor, "start")  ? MOTION_ANCHOR_START
+                              : !strcmp(c->motion_anchor, "middle") ? MOTION_ANCHOR_MIDDLE
+                                                                    : MOTION_ANCHOR_FREE;
+            b->motion = (MotionBlur){sc->num_img, c->motion_ctrl, c->motion_samples, c->motion_jitter, an, 0, 0};
         } else {
             b->kind = BLUR_DEFOCUS;
             double fd = sc->focus_depth > 0 ? sc->focus_depth : 1.0;
@@ -166,6 +170,11 @@ int model_param_groups(const Model *m, const Config *c, ParamGroup *g, int max) 
             lr = c->lr_tables;
             eps = c->eps_tables;
             name = "tables";
+        } else if (!strcmp(t->name, "blur.motion.anchor")) {
+            /* a logit: from the middle (0) to the start or end (-+3) in about
+             * a hundred steps, where blur_lrate would take thousands */
+            lr = c->motion_anchor_lrate;
+            name = "blur_anchor";
         } else if (!strncmp(t->name, "blur.", 5)) {
             lr = c->blur_lrate;
             name = "blur";

@@ -22,6 +22,15 @@
 
 #define GIB (1024.0 * 1024.0 * 1024.0)
 
+/* the blur model in the progress lines (once it is in use) */
+static const char *kernel_tag(const Model *m, int paren) {
+    switch (m->blur.kind) {
+    case BLUR_MOTION: return paren ? " (motion)" : " motion";
+    case BLUR_DEFOCUS: return paren ? " (defocus)" : " defocus";
+    default: return paren ? " (DSK)" : " DSK";
+    }
+}
+
 static double now_s(void) {
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
@@ -488,13 +497,13 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             for (int k = 0; k < 30; k++) b[k] = k < bar ? '#' : '.';
             b[30] = 0;
             printf("\r[%s] %lld/%lld %.2f it/s ETA %s loss %.4f PSNR %.2f%s", b, iter, (long long)c->N_iters,
-                   1.0 / ema_dt, eta, st.loss, st.psnr, st.used_kernel ? " (DSK)" : "      ");
+                   1.0 / ema_dt, eta, st.loss, st.psnr, st.used_kernel ? kernel_tag(m, 1) : "      ");
             fflush(stdout);
             bar_shown = 1;
         } else if (c->i_print > 0 && iter % c->i_print == 0) {
             printf("[TRAIN] Iter: %lld Loss: %.4f PSNR: %.5f align: %.4f %.2f it/s %.2fM samples/s (%.0f/ray)%s\n",
                    iter, st.loss, st.psnr, st.align, 1.0 / ema_dt, ema_sps * 1e-6,
-                   (double)st.samples / (st.rays ? st.rays : 1), st.used_kernel ? " DSK" : "");
+                   (double)st.samples / (st.rays ? st.rays : 1), st.used_kernel ? kernel_tag(m, 0) : "");
             fflush(stdout);
         }
         if (train_signals_pending()) {
