@@ -275,8 +275,12 @@ int checkpoint_load(const char *path, ParamSet *ps, Adam *adam, CkptState *st, D
             char fs[96], msd[96];
             fmt_shape(fs, sizeof fs, ndim, shape);
             fmt_shape(msd, sizeof msd, t->ndim, mshape);
-            dn_fail(err, "ckpt %s: tensor %u is %s %s in the file but %s %s in the model (other model settings?)",
-                    path, i, name, fs, t->name, msd);
+            /* motion checkpoints from before the anchor have none */
+            const char *hint = !strcmp(t->name, "blur.motion.anchor") ? "a motion run from before motion_anchor? "
+                                                                        "add --motion_anchor free"
+                                                                      : "other model settings?";
+            dn_fail(err, "ckpt %s: tensor %u is %s %s in the file but %s %s in the model (%s)", path, i, name, fs,
+                    t->name, msd, hint);
             goto done;
         }
     }
