@@ -461,7 +461,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         ema_dt = ema_dt == 0 ? dt : 0.9 * ema_dt + 0.1 * dt;
         ema_sps = ema_sps == 0 ? st.samples / dt : 0.9 * ema_sps + 0.1 * (st.samples / dt);
         if (iter == start + 1 && c->N_iters - start > 1) {
-            /* rays per step grow by kernel_ptnum once the DSK starts */
+            /* rays per step grow by the blur model's rays per pixel once it starts */
             long long left = c->N_iters - iter, pre = 0;
             double per_post = dt;
             if (m->has_blur && !st.used_kernel) {
@@ -474,7 +474,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
                 char eta[32], eh[32];
                 format_eta(est, eta, sizeof eta);
                 printf("Note: %lld iterations at %.3f it/s%s: about %s on this machine.\n", left + 1, 1.0 / dt,
-                       pre < left ? " (fewer once the DSK starts)" : "", eta);
+                       pre < left ? " (fewer once the blur model starts)" : "", eta);
                 if (!m->has_hash) {
                     /* field FLOPs per ray, mlp vs hash (same step otherwise) */
                     double ratio = model_flops_per_ray(c, 0) / model_flops_per_ray(c, 1);
