@@ -176,8 +176,8 @@ int cmd_render(int argc, char **argv) {
     if (set[2]) {
         if (c.render_factor > 1) printf("Note: render_factor applies to --path only\n");
         printf("Rendering %s from %s -> %s/trainset_%06lld/\n",
-               gt_dir ? "every view (training and held-out) without the DSK, scored against --gt"
-                      : "the training views without the DSK", ck, e.dir, (long long)st.step);
+               gt_dir ? "every view (training and held-out) without the blur model, scored against --gt"
+                      : "the training views without the blur model", ck, e.dir, (long long)st.step);
         fflush(stdout);
         rc = experiment_render_train(&e, st.step, gt_dir, dir, sizeof dir, NULL, &err);
         if (rc == RENDER_TRAIN_BAD_INPUT) {

@@ -39,7 +39,7 @@ static const CommandHelp COMMANDS[] = {
      "  --test                 the held-out views and their PSNR/SSIM -> renderonly_test_<step>/ (default)\n"
      "  --path                 the spiral path with depth maps (and video.mp4 with ffmpeg)\n"
      "                         -> renderonly_path_<step>/\n"
-     "  --train                the training views without the DSK, as the test views -> trainset_<step>/\n"
+     "  --train                the training views without the blur model, as the test views -> trainset_<step>/\n"
      "  --gt DIR               with --train: DIR holds a sharp image per view (paired by sorted name, the\n"
      "                         views' size, e.g. sharp_all/images_2 for factor 2): all views are rendered,\n"
      "                         PSNR/SSIM per view and the train and test means; metrics.csv\n"

@@ -825,7 +825,7 @@ static void trainset_section(Buf *b, const char *expdir) {
     }
     if (!csv) {
         bs(b, "<p>No <code>trainset_*/metrics.csv</code> yet: <code>deblur-nerf render --train --gt DIR</code> renders "
-              "every view without the DSK and scores it against DIR's sharp images, training views and held-out "
+              "every view without the blur model and scores it against DIR's sharp images, training views and held-out "
               "views apart.</p>\n");
         return;
     }
@@ -856,7 +856,7 @@ static void trainset_section(Buf *b, const char *expdir) {
         line = end;
     }
     free(csv);
-    bf(b, "<p>Every view rendered without the DSK at iteration %lld (<code>render --train --gt</code>; ", best);
+    bf(b, "<p>Every view rendered without the blur model at iteration %lld (<code>render --train --gt</code>; ", best);
     bs(b, "<a href=\"");
     char rel[600];
     snprintf(rel, sizeof rel, "%s/metrics.csv", name);
