@@ -1,0 +1,119 @@
+#!/usr/bin/env python3
+"""Learned camera paths (kernel_type motion) against a make_blur_scene.py scene's true ones.
+
+Usage: compare_paths.py SCENE CKPT [--anchor learn|start|middle|free] [--focal F]
+  SCENE  a scene folder made by make_blur_scene.py (render_meta.json, motion/poses_bounds.npy)
+  CKPT   a checkpoint (ckpt_N.bin) of a motion run on SCENE/motion (LLFF loader defaults:
+         bd_factor 0.75, recentred, not spherified)
+
+For each blurry view, the true path (render_meta.json: keys, or the linear end offset) and the
+learned one are sampled at 9 exposure times, and the scene points they see through the image
+centre at twice the median near bound are compared in pixels (a path is a set of poses: the
+better of both time orders counts). Prints per view and the medians: point error, path lengths,
+anchor time. Needs python3-numpy."""
+import argparse, json, struct, sys
+import numpy as np
+
+
+def load_ckpt(path):
+    b = open(path, 'rb').read()
+    pos = 8
+    _ver, es = struct.unpack_from('<II', b, pos); pos += 8
+    _step, _seed, _ep, _bp, total = struct.unpack_from('<qQQQQ', b, pos); pos += 40
+    nt, = struct.unpack_from('<I', b, pos); pos += 4
+    tensors = {}
+    for _ in range(nt):
+        L, = struct.unpack_from('<H', b, pos); pos += 2
+        name = b[pos:pos + L].decode(); pos += L
+        nd, = struct.unpack_from('<I', b, pos); pos += 4
+        sh = struct.unpack_from('<4I', b, pos); pos += 16
+        off, cnt = struct.unpack_from('<QQ', b, pos); pos += 16
+        tensors[name] = (sh[:nd], off, cnt)
+    data = np.frombuffer(b[pos:pos + total * es], dtype='<f4' if es == 4 else '<f8')
+    return {k: data[o:o + c].reshape(s) for k, (s, o, c) in tensors.items()}
+
+
+def loader_poses(pb):
+    """camera-to-world as the LLFF loader gives them (x right, y up, z back), scaled and recentred"""
+    poses, bds = pb[:, :15].reshape(-1, 3, 5), pb[:, 15:]
+    p = np.concatenate([poses[:, :, 1:2], -poses[:, :, 0:1], poses[:, :, 2:4]], 2)
+    sc = 1.0 / (bds.min() * 0.75)
+    p[:, :, 3] *= sc
+    n = lambda x: x / np.linalg.norm(x)
+    z = n(p[:, :, 2].sum(0)); x = n(np.cross(p[:, :, 1].sum(0), z)); y = n(np.cross(z, x))
+    c2w = np.vstack([np.stack([x, y, z, p[:, :, 3].mean(0)], 1), [0, 0, 0, 1]])
+    P4 = np.linalg.inv(c2w) @ np.concatenate([p, np.tile([0, 0, 0, 1.], (len(p), 1, 1))], 1)
+    return P4[:, :3, :], sc, bds * sc
+
+
+def rot_local(r):  # Blender's Rz Ry Rx
+    cx, sx, cy, sy, cz, sz = np.cos(r[0]), np.sin(r[0]), np.cos(r[1]), np.sin(r[1]), np.cos(r[2]), np.sin(r[2])
+    Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def qrot(w, u):  # the motion model's rotation: quaternion (1, w / 2)
+    a = 0.5 * w; aa = a @ a
+    return ((1 - aa) * u + 2 * (a @ u) * a + 2 * np.cross(a, u)) / (1 + aa)
+
+
+def basis(ctrl, t):
+    if ctrl == 4:
+        s = 1 - t
+        return np.array([s ** 3 / 6, (3 * t ** 3 - 6 * t * t + 4) / 6, (-3 * t ** 3 + 3 * t * t + 3 * t + 1) / 6, t ** 3 / 6])
+    return np.array([1 - t, t])
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('scene'); ap.add_argument('ckpt')
+    ap.add_argument('--anchor', default=None, help='the run\'s motion_anchor (default: learn if the checkpoint has one, else free)')
+    ap.add_argument('--focal', type=float, default=None)
+    a = ap.parse_args()
+    meta = json.load(open(a.scene + '/render_meta.json'))
+    P, sc, bds = loader_poses(np.load(a.scene + '/motion/poses_bounds.npy'))
+    t = load_ckpt(a.ckpt)
+    if 'blur.motion.ctrl' not in t:
+        sys.exit('%s: no blur.motion.ctrl (not a kernel_type motion run)' % a.ckpt)
+    v = t['blur.motion.ctrl'].astype(float)
+    ctrl = v.shape[1]
+    mode = a.anchor or ('learn' if 'blur.motion.anchor' in t else 'free')
+    anc = 1 / (1 + np.exp(-t['blur.motion.anchor'].astype(float))) if mode == 'learn' else None
+    f = a.focal or meta.get('focal_px', 350.0)
+    D = 2 * np.median(bds[:, 0])
+    rows = []
+    for i, m in enumerate(meta['motion']):
+        if m is None:
+            continue
+        if 'keys' in m:
+            keys = np.array(m['keys'])
+            off = lambda tau: np.array([np.interp(tau, keys[:, 0], keys[:, j]) for j in range(1, 7)])
+        else:
+            end = np.array(m['rot_rad'] + m['trans_cam'])
+            off = lambda tau, end=end: tau * end
+        R, c = P[i, :, :3], P[i, :, 3]
+        u = R @ np.array([0, 0, -1.0])
+        s = {'learn': anc[i] if anc is not None else 0.5, 'start': 0.0, 'middle': 0.5}.get(mode)
+        pt, pl = [], []
+        for tau in np.linspace(0, 1, 9):
+            k = off(tau)
+            pt.append(c + sc * (R @ k[3:]) + D * ((R @ rot_local(k[:3]) @ R.T) @ u))
+            w = basis(ctrl, tau) - (basis(ctrl, s) if s is not None else 0)
+            dl = w @ v[i]
+            pl.append(c + dl[3:] + D * qrot(dl[:3], u))
+        pt, pl = np.array(pt), np.array(pl)
+        err = min(np.linalg.norm(pt - pl, axis=1).mean(), np.linalg.norm(pt - pl[::-1], axis=1).mean())
+        L = lambda q: np.linalg.norm(np.diff(q, axis=0), axis=1).sum()
+        rows.append((i, f * err / D, f * L(pt) / D, f * L(pl) / D, s if s is not None else float('nan')))
+    print('view  point error px  true length px  learned length px  anchor time')
+    for r in rows:
+        print('%4d  %14.1f  %14.1f  %17.1f  %11.2f' % r)
+    r = np.array(rows)
+    print('median %13.1f  %14.1f  %17.1f  %11.2f   (%d blurry views, depth %.2f, anchor %s)'
+          % (*np.median(r[:, 1:], 0), len(rows), D, mode))
+
+
+if __name__ == '__main__':
+    main()
