@@ -20,18 +20,18 @@ typedef struct {
     int on;
 } BlurRng;
 
-/* Camera motion during the exposure: per view, ctrl control poses (6-vectors:
- * rotation w, translation v, applied to the given camera-to-world as
- * R' = Rq(w) R, t' = t + v with Rq the rotation of the quaternion (1, w/2)),
- * interpolated linearly (ctrl 2) or by a uniform cubic B-spline (ctrl 4) at
- * `samples` times spread evenly over the exposure (with `jitter`, stratified
- * at random in training); equal weights. */
 /* Where in the exposure the given pose lies: the path is shifted so that it
  * passes through the given pose at exposure time s (learned per view from
  * s = 0.5, or fixed at the start / middle); free: no such constraint (every
  * control pose moves freely, so the views can drift apart). */
 typedef enum { MOTION_ANCHOR_FREE = 0, MOTION_ANCHOR_LEARN, MOTION_ANCHOR_START, MOTION_ANCHOR_MIDDLE } MotionAnchor;
 
+/* Camera motion during the exposure: per view, ctrl control poses (6-vectors:
+ * rotation w, translation v, applied to the given camera-to-world as
+ * R' = Rq(w) R, t' = t + v with Rq the rotation of the quaternion (1, w/2)),
+ * interpolated linearly (ctrl 2) or by a uniform cubic B-spline (ctrl 4) at
+ * `samples` times spread evenly over the exposure (with `jitter`, stratified
+ * at random in training); equal weights. */
 typedef struct {
     int num_img, ctrl, samples;
     int jitter;        /* training: stratified random exposure times instead of fixed ones */

@@ -127,16 +127,17 @@ static double delta_weights(const MotionBlur *mb, const real *P, int v, int j, d
     return s;
 }
 
-/* the delta of view v at virtual camera j */
-static void delta_at(const MotionBlur *mb, const real *P, int v, int j, double u, real *xi) {
-    double w[4], ds;
-    delta_weights(mb, P, v, j, u, w, &ds);
+/* the delta of view v at virtual camera j, and the weights and anchor time
+ * it came from (kept for the backward) */
+static double delta_at(const MotionBlur *mb, const real *P, int v, int j, double u, real *xi, double *w, double *ds) {
+    const double s = delta_weights(mb, P, v, j, u, w, ds);
     const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
     for (int k = 0; k < 6; k++) {
-        double s = 0;
-        for (int q = 0; q < mb->ctrl; q++) s += w[q] * cp[q * 6 + k];
-        xi[k] = (real)s;
+        double acc = 0;
+        for (int q = 0; q < mb->ctrl; q++) acc += w[q] * cp[q * 6 + k];
+        xi[k] = (real)acc;
     }
+    return s;
 }
 
 void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, const BlurRng *rng, real *act,
@@ -150,7 +151,8 @@ void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, con
         const int v = b->img_idx[i];
         for (int j = 0; j < n; j++) {
             real xi[6], o[3], d[3];
-            delta_at(mb, P, v, j, act[i], xi);
+            double w[4], ds;
+            delta_at(mb, P, v, j, act[i], xi, w, &ds);
             motion_ray(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, o, d);
             real *ry = rays + ((size_t)i * n + j) * 6;
             for (int c = 0; c < 3; c++) {
@@ -177,10 +179,9 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
                 go[c] = dr[2 * c];
                 gd[c] = dr[2 * c + 1];
             }
-            delta_at(mb, P, v, j, act[i], xi);
-            motion_ray_backward(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, go, gd, dxi);
             double w[4], ds;
-            double s = delta_weights(mb, P, v, j, act[i], w, &ds);
+            const double s = delta_at(mb, P, v, j, act[i], xi, w, &ds);
+            motion_ray_backward(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, go, gd, dxi);
             for (int q = 0; q < mb->ctrl; q++)
                 for (int k = 0; k < 6; k++) gc[q * 6 + k] += (real)(w[q] * dxi[k]);
             if (ds > 0) { /* xi = sum_q (w_q(tau) - w_q(s)) c_q: d xi / d s = -sum_q w_q'(s) c_q */
