@@ -22,15 +22,6 @@
 
 #define GIB (1024.0 * 1024.0 * 1024.0)
 
-/* the blur model in the progress lines (once it is in use) */
-static const char *kernel_tag(const Model *m, int paren) {
-    switch (m->blur.kind) {
-    case BLUR_MOTION: return paren ? " (motion)" : " motion";
-    case BLUR_DEFOCUS: return paren ? " (defocus)" : " defocus";
-    default: return paren ? " (DSK)" : " DSK";
-    }
-}
-
 static double now_s(void) {
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
@@ -352,8 +343,12 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         snprintf(memtxt, sizeof memtxt, "memory about %.2f GiB (%.1f GiB available)", me.total / GIB, avail / GIB);
     else
         snprintf(memtxt, sizeof memtxt, "memory about %.2f GiB", me.total / GIB);
+    const char *kname = m->has_dsk ? "DSK" : m->has_blur ? c->kernel_type : "no kernel";
+    char ktag[CFG_STR + 4], ktag_paren[CFG_STR + 4]; /* the progress lines' tag once the blur model is in use */
+    snprintf(ktag, sizeof ktag, " %s", kname);
+    snprintf(ktag_paren, sizeof ktag_paren, " (%s)", kname);
     printf("Training %s: %d views (%d train, %d test), %dx%d, focal %.2f; %s, %s, N_rand %d; %lld iterations%s; %s\n",
-           c->expname, s->n, s->n_train, s->n_test, s->W, s->H, s->focal, m->has_dsk ? "DSK" : m->has_blur ? c->kernel_type : "no kernel", net, B,
+           c->expname, s->n, s->n_train, s->n_test, s->W, s->H, s->focal, kname, net, B,
            (long long)c->N_iters, resumed ? " (resumed)" : "", memtxt);
     model_note_unused_keys(c, stdout);
     fflush(stdout);
@@ -497,13 +492,13 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             for (int k = 0; k < 30; k++) b[k] = k < bar ? '#' : '.';
             b[30] = 0;
             printf("\r[%s] %lld/%lld %.2f it/s ETA %s loss %.4f PSNR %.2f%s", b, iter, (long long)c->N_iters,
-                   1.0 / ema_dt, eta, st.loss, st.psnr, st.used_kernel ? kernel_tag(m, 1) : "      ");
+                   1.0 / ema_dt, eta, st.loss, st.psnr, st.used_kernel ? ktag_paren : "      ");
             fflush(stdout);
             bar_shown = 1;
         } else if (c->i_print > 0 && iter % c->i_print == 0) {
             printf("[TRAIN] Iter: %lld Loss: %.4f PSNR: %.5f align: %.4f %.2f it/s %.2fM samples/s (%.0f/ray)%s\n",
                    iter, st.loss, st.psnr, st.align, 1.0 / ema_dt, ema_sps * 1e-6,
-                   (double)st.samples / (st.rays ? st.rays : 1), st.used_kernel ? kernel_tag(m, 0) : "");
+                   (double)st.samples / (st.rays ? st.rays : 1), st.used_kernel ? ktag : "");
             fflush(stdout);
         }
         if (train_signals_pending()) {
