@@ -28,7 +28,8 @@ run() { # run BASEDIR LOG ARGS...
 }
 for bb in hash mlp; do
     [ $bb = hash ] && B=$HASH E=demo_room1_motion || B=$MLP E=demo_room1_motion_mlp
-    for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4" "defocus"; do
+    for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4" "defocus" \
+        "motion --motion_ctrl 4 --motion_jitter --jitter_loss paired" "defocus --jitter_loss paired"; do
         tag=$bb-$(echo "$k" | tr -d ' -')
         run "$TMP/$tag-full" "$tag-full" $B --kernel_type $k --N_iters 8 || continue
         run "$TMP/$tag-split" "$tag-a" $B --kernel_type $k --N_iters 4 || continue
@@ -72,5 +73,8 @@ bad defocus_aperture_init --kernel_type defocus --defocus_aperture_init -0.1
 bad blur_lrate --kernel_type motion --blur_lrate 0
 bad motion_anchor --kernel_type motion --motion_anchor end
 bad motion_anchor_lrate --kernel_type motion --motion_anchor_lrate -1
+bad jitter_loss --kernel_type motion --jitter_loss double
+bad "jitter_loss paired needs motion_samples" --kernel_type motion --motion_jitter --jitter_loss paired --motion_samples 1
+bad "jitter_loss paired needs defocus_samples" --kernel_type defocus --jitter_loss paired --defocus_samples 1
 bad kernel_type --kernel_type shake
 cli_finish

@@ -78,7 +78,7 @@ int main(void) {
         int img0 = 0;
         real px0 = x, py0 = y;
         BlurBatch mbatch = {1, &img0, &px0, &py0, 40, 60, {50, 0, 30, 0, 50, 20, 0, 0, 1}, c2w};
-        real Pm[13], act0[1], rays0[3 * 6], wt0[3], aux0;
+        real Pm[13], act0[3], rays0[3 * 6], wt0[3], aux0;
         for (int k = 0; k < 12; k++) Pm[k] = (real)(0.02 * (k + 1) * (k % 2 ? -1 : 1)); /* 2 control poses */
         Pm[12] = 0;                                                                      /* anchor logit */
         const MotionAnchor an[4] = {MOTION_ANCHOR_START, MOTION_ANCHOR_MIDDLE, MOTION_ANCHOR_LEARN, MOTION_ANCHOR_FREE};
@@ -86,7 +86,7 @@ int main(void) {
         for (int t = 0; t < 4; t++) {
             BlurModel mm = blur_none;
             mm.kind = BLUR_MOTION;
-            mm.motion = (MotionBlur){1, 2, 3, 0, an[t], 0, 12};
+            mm.motion = (MotionBlur){1, 2, 3, 0, 0, an[t], 0, 12};
             blur_forward(&mm, Pm, &mbatch, NULL, act0, rays0, wt0, &aux0);
             for (int j = 0; j < 3; j++) {
                 real oj[3], dj[3];
@@ -108,7 +108,7 @@ int main(void) {
     }
 
     /* defocus: through blur_forward with 5 lens points of a view whose lens is (rho, kappa) */
-    DefocusBlur df = {1, 5, 0.01, 2.0, 0};
+    DefocusBlur df = {1, 5, 0.01, 2.0, 0, 0};
     BlurModel bm = blur_none;
     bm.kind = BLUR_DEFOCUS;
     bm.defocus = df;

@@ -57,13 +57,14 @@ static double loss_at(Model *m, const Cameras *cam, const PixelBatch *pb, StepWo
     return st.loss;
 }
 
-static void run_case(int NI, const char *tm, int check_all, const char *kernel, int ctrl) {
+static void run_case(int NI, const char *tm, int check_all, const char *kernel, int ctrl, const char *jloss) {
     Config c;
     small_config(&c, NI, tm);
     snprintf(c.kernel_type, sizeof c.kernel_type, "%s", kernel);
     c.motion_ctrl = ctrl;
     c.motion_jitter = ctrl == 4; /* random exposure times (fixed by seed and step) */
     c.motion_samples = 3;
+    snprintf(c.jitter_loss, sizeof c.jitter_loss, "%s", jloss);
     c.defocus_samples = 3;
     const int nimg = 3, B = 6;
     ModelScene sc = {nimg, 40, 60, 50, 0, 1, 1};
@@ -127,7 +128,7 @@ static void run_case(int NI, const char *tm, int check_all, const char *kernel, 
             if (e > lim) bad = 1;
             if (e / (fmax(fabs(fd), scale) + 1e-30) > worst) worst = e / (fmax(fabs(fd), scale) + 1e-30);
         }
-        printf("  NI=%d %-6s %-8s %-40s %s worst rel %.2e\n", NI, tm, kernel, T->name, bad ? "FAIL" : "ok  ", worst);
+        printf("  NI=%d %-6s %-8s %-6s %-40s %s worst rel %.2e\n", NI, tm, kernel, jloss, T->name, bad ? "FAIL" : "ok  ", worst);
         if (bad) tu_failures++;
         checked++;
     }
@@ -138,12 +139,18 @@ static void run_case(int NI, const char *tm, int check_all, const char *kernel, 
 }
 
 int main(void) {
-    run_case(0, "gamma", 1, "deformablesparsekernel", 2);
-    run_case(0, "learn", 1, "deformablesparsekernel", 2);
-    run_case(8, "gamma", 0, "deformablesparsekernel", 2);
-    run_case(8, "learn", 0, "deformablesparsekernel", 2);
-    run_case(0, "gamma", 1, "motion", 2);
-    run_case(0, "gamma", 1, "motion", 4);
-    run_case(0, "learn", 1, "defocus", 2);
+    run_case(0, "gamma", 1, "deformablesparsekernel", 2, "single");
+    run_case(0, "learn", 1, "deformablesparsekernel", 2, "single");
+    run_case(8, "gamma", 0, "deformablesparsekernel", 2, "single");
+    run_case(8, "learn", 0, "deformablesparsekernel", 2, "single");
+    run_case(0, "gamma", 1, "motion", 2, "single");
+    run_case(0, "gamma", 1, "motion", 4, "single");
+    run_case(0, "learn", 1, "defocus", 2, "single");
+    /* paired estimates (jitter_loss paired): the error-product loss, with the
+     * coarse network too (fine tensors only, as above: importance samples move
+     * with the coarse weights) and the learned tone curve */
+    run_case(0, "gamma", 1, "motion", 4, "paired");
+    run_case(8, "learn", 0, "motion", 4, "paired");
+    run_case(0, "learn", 1, "defocus", 2, "paired");
     return tu_finish("test64_step_fd");
 }

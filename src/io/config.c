@@ -32,6 +32,7 @@ static const char *const E_SIGMA[] = {"relu", "exp", "softplus", NULL};
 static const char *const E_DATASET[] = {"llff", "blender", NULL};
 static const char *const E_RANDMODE[] = {"input", "output", NULL};
 static const char *const E_ANCHOR[] = {"learn", "start", "middle", "free", NULL};
+static const char *const E_JLOSS[] = {"single", "paired", NULL};
 static const char *const E_BACKBONE[] = {"mlp", "hash", NULL};
 static const char *const E_SPARSITY[] = {"tv", "normalize", "robust", NULL}; /* argparse choices */
 
@@ -167,6 +168,7 @@ static const Key KEYS[] = {
     {"motion_jitter", K_FLAG, F(motion_jitter), "False", NULL, NULL},
     {"motion_anchor", K_STR, F(motion_anchor), "learn", E_ANCHOR, NULL},
     {"motion_anchor_lrate", K_DBL, F(motion_anchor_lrate), "3e-2", NULL, NULL},
+    {"jitter_loss", K_STR, F(jitter_loss), "single", E_JLOSS, NULL},
     {"defocus_samples", K_INT, F(defocus_samples), "7", NULL, NULL},
     {"defocus_aperture_init", K_DBL, F(defocus_aperture_init), "0.01", NULL, NULL},
     {"blur_lrate", K_DBL, F(blur_lrate), "1e-3", NULL, NULL},
@@ -541,11 +543,15 @@ int config_validate(const Config *c, DnErr *err) {
         NEED(c->motion_samples >= 1, "%s: motion_samples must be >= 1 (got %d)", src, c->motion_samples);
         NEED(c->motion_ctrl == 2 || c->motion_ctrl == 4,
              "%s: motion_ctrl must be 2 (linear) or 4 (cubic B-spline) (got %d)", src, c->motion_ctrl);
+        NEED(!c->motion_jitter || strcmp(c->jitter_loss, "paired") || c->motion_samples >= 2,
+             "%s: jitter_loss paired needs motion_samples >= 2 (got %d)", src, c->motion_samples);
     }
     if (strcmp(c->kernel_type, "defocus") == 0) {
         NEED(c->defocus_samples >= 1, "%s: defocus_samples must be >= 1 (got %d)", src, c->defocus_samples);
         NEED(c->defocus_aperture_init >= 0 && isfinite(c->defocus_aperture_init),
              "%s: defocus_aperture_init must be >= 0 (got %g)", src, c->defocus_aperture_init);
+        NEED(strcmp(c->jitter_loss, "paired") || c->defocus_samples >= 2,
+             "%s: jitter_loss paired needs defocus_samples >= 2 (got %d)", src, c->defocus_samples);
     }
     if (strcmp(c->kernel_type, "motion") == 0 || strcmp(c->kernel_type, "defocus") == 0) {
         NEED(c->blur_lrate > 0 && isfinite(c->blur_lrate), "%s: blur_lrate must be positive (got %g)", src,

@@ -27,6 +27,7 @@ typedef struct {
     double kernel_random_hwindow;
     char kernel_random_mode[CFG_STR];
     char motion_anchor[CFG_STR]; /* learn | start | middle | free: where the given pose lies on the path */
+    char jitter_loss[CFG_STR];   /* single | paired: the loss of the motion / defocus models' random samples */
     int kernel_img_embed, kernel_rand_embed, kernel_spatial_embed, kernel_depth_embed;
     int kernel_num_hidden, kernel_num_wide, kernel_shortcut;
     int kernel_spatialvariant_trans, kernel_global_trans, kernel_isglobal;

@@ -6,7 +6,7 @@
 #include "../core/rng.h"
 #include "../render/rays.h"
 
-const BlurModel blur_none = {BLUR_NONE, NULL, {0, 0, 0, 0, 0, 0, 0}, {0, 0, 0, 0, 0}, 0, 0, 0};
+const BlurModel blur_none = {BLUR_NONE, NULL, {0, 0, 0, 0, 0, 0, 0, 0}, {0, 0, 0, 0, 0, 0}, 0, 0, 0};
 
 /* in blur_motion.c / blur_defocus.c */
 void motion_register(MotionBlur *mb, ParamSet *ps);
@@ -48,10 +48,14 @@ int blur_rays_per_pixel(const BlurModel *b) {
 size_t blur_act_floats(const BlurModel *b, int B) {
     switch (b->kind) {
     case BLUR_DSK: return dsk_act_floats(b->dsk, B) + (size_t)B * b->dsk->num_pt * 2; /* + the jitter */
-    case BLUR_DEFOCUS: return (size_t)B; /* the pattern's angle per pixel */
-    case BLUR_MOTION: return (size_t)B;  /* the exposure-time jitter per pixel */
+    case BLUR_DEFOCUS: return 1 + 2 * (size_t)B; /* the pair split, two pattern angles per pixel */
+    case BLUR_MOTION: return 1 + 2 * (size_t)B;  /* the pair split, two exposure-time jitters per pixel */
     default: return 1;
     }
+}
+
+int blur_pair_split(const BlurModel *b, const real *act) {
+    return b->kind == BLUR_MOTION || b->kind == BLUR_DEFOCUS ? (int)act[0] : 0;
 }
 
 int blur_needs_ray_grad(const BlurModel *b) { return b->kind != BLUR_NONE; }

@@ -35,6 +35,7 @@ typedef enum { MOTION_ANCHOR_FREE = 0, MOTION_ANCHOR_LEARN, MOTION_ANCHOR_START,
 typedef struct {
     int num_img, ctrl, samples;
     int jitter;        /* training: stratified random exposure times instead of fixed ones */
+    int paired;        /* with jitter: two independent sets of times (blur_pair_split) */
     MotionAnchor anchor;
     size_t off;        /* "blur.motion.ctrl": num_img x ctrl x 6 */
     size_t off_anchor; /* "blur.motion.anchor": num_img logits of s (anchor learn) */
@@ -48,6 +49,7 @@ typedef struct {
 typedef struct {
     int num_img, samples;
     double aperture_init, focus_init; /* focus_init: distance (world units) */
+    int paired;                       /* training: two independent patterns (blur_pair_split) */
     size_t off;
 } DefocusBlur;
 
@@ -84,6 +86,16 @@ void blur_forward(const BlurModel *b, const real *P, const BlurBatch *batch, con
                   real *rays, real *weight, real *aux);
 /* The weight of the aux term in the loss at 1-based iteration iter. */
 double blur_aux_weight(const BlurModel *b, long long iter);
+/* After blur_forward: 0 when the rays of a pixel are one estimate of its
+ * blurry colour; else n > 0: rays [0, n) and [n, P) are two independent
+ * random estimates (the motion / defocus models in training with
+ * jitter_loss = paired), and the step's loss is the product of their
+ * errors, (y_a - t)(y_b - t). Its expectation is the squared error of the
+ * exact blur, where the squared error of one random estimate adds the
+ * estimate's variance: a penalty on colour changes along the path or over
+ * the lens that favours too short a blur and a smooth field. Blend weights
+ * of paired models are fixed (no gradient to them). */
+int blur_pair_split(const BlurModel *b, const real *act);
 /* Accumulates parameter gradients into G from d rays and d weight (same
  * layouts) and the aux term's weight in the loss. */
 void blur_backward(const BlurModel *b, const real *P, real *G, const BlurBatch *batch, const real *act,

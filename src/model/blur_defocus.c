@@ -9,6 +9,7 @@
 
 /* an RNG stream of its own (the others are in core/rng.h) */
 #define RNG_STREAM_LENS 0x500000000ull
+#define RNG_STREAM_LENS_B 0x580000000ull /* the second set's angle (paired) */
 
 void defocus_register(DefocusBlur *db, ParamSet *ps) {
     int shp[2] = {db->num_img, 2};
@@ -30,8 +31,19 @@ void defocus_lens_point(int k, int n, double phi, double *u, double *v) {
     *v = r * sin(a);
 }
 
-static double angle_of(const BlurRng *rng, int i) {
-    return rng && rng->on ? 6.283185307179586 * rng_uniform(rng->seed, RNG_STREAM_LENS + rng->step, (uint64_t)i) : 0;
+static double angle_of(const BlurRng *rng, uint64_t stream, int i) {
+    return rng && rng->on ? 6.283185307179586 * rng_uniform(rng->seed, stream + rng->step, (uint64_t)i) : 0;
+}
+
+/* lens point j of pixel i; paired (act[0] = na > 0), the first na points and
+ * the other n - na are two independent patterns over the whole lens, each
+ * rotated by its own angle */
+static void lens_point(const DefocusBlur *db, const real *act, int i, int j, double *u, double *v) {
+    const int n = db->samples, na = (int)act[0];
+    const real *phi = act + 1 + 2 * (size_t)i;
+    if (!na) defocus_lens_point(j, n, phi[0], u, v);
+    else if (j < na) defocus_lens_point(j, na, phi[0], u, v);
+    else defocus_lens_point(j - na, n - na, phi[1], u, v);
 }
 
 /* camera-frame lens direction (u, v, 0) in world axes */
@@ -42,7 +54,12 @@ static void lens_dir(const real *c2w, double u, double v, real *e) {
 void defocus_forward(const DefocusBlur *db, const real *P, const BlurBatch *b, const BlurRng *rng, real *act,
                      real *rays, real *weight) {
     const int n = db->samples;
-    for (int i = 0; i < b->B; i++) act[i] = (real)angle_of(rng, i);
+    const int jit = rng && rng->on;
+    act[0] = (real)(jit && db->paired && n >= 2 ? n / 2 : 0);
+    for (int i = 0; i < b->B; i++) {
+        act[1 + 2 * i] = (real)angle_of(rng, RNG_STREAM_LENS, i);
+        act[2 + 2 * i] = (real)angle_of(rng, RNG_STREAM_LENS_B, i);
+    }
 #pragma omp parallel for schedule(static) if (b->B > 256)
     for (int i = 0; i < b->B; i++) {
         const int v = b->img_idx[i];
@@ -52,7 +69,7 @@ void defocus_forward(const DefocusBlur *db, const real *P, const BlurBatch *b, c
         ray_for_pixel(c2w, b->K, b->rays_x[i], b->rays_y[i], o0, d0);
         for (int j = 0; j < n; j++) {
             double u, w;
-            defocus_lens_point(j, n, act[i], &u, &w);
+            lens_point(db, act, i, j, &u, &w);
             real e[3];
             lens_dir(c2w, u, w, e);
             real *ry = rays + ((size_t)i * n + j) * 6;
@@ -76,7 +93,7 @@ void defocus_backward(const DefocusBlur *db, const real *P, real *G, const BlurB
         double grho = 0, gkappa = 0;
         for (int j = 0; j < n; j++) {
             double u, w;
-            defocus_lens_point(j, n, act[i], &u, &w);
+            lens_point(db, act, i, j, &u, &w);
             real e[3];
             lens_dir(c2w, u, w, e);
             const real *dr = drays + ((size_t)i * n + j) * 6;

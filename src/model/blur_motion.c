@@ -9,7 +9,8 @@
 #include "../render/rays.h"
 #include "blur.h"
 
-#define RNG_STREAM_EXPOSURE 0x600000000ull /* exposure-time jitter, + step */
+#define RNG_STREAM_EXPOSURE 0x600000000ull   /* exposure-time jitter, + step */
+#define RNG_STREAM_EXPOSURE_B 0x680000000ull /* the second set's (paired) */
 
 void motion_register(MotionBlur *mb, ParamSet *ps) {
     int shp[3] = {mb->num_img, mb->ctrl, 6};
@@ -71,6 +72,16 @@ static double tau_of(int j, int n, double u) {
     return n > 1 ? (double)j / (n - 1) : 0.5;
 }
 
+/* exposure time of virtual camera j of pixel i; paired (act[0] = na > 0), the
+ * first na cameras and the other n - na are two independent stratified sets,
+ * each spread over the whole exposure with its own jitter */
+static double exposure_time(const MotionBlur *mb, const real *act, int i, int j) {
+    const int n = mb->samples, na = (int)act[0];
+    const real *u = act + 1 + 2 * (size_t)i;
+    if (!na) return tau_of(j, n, u[0]);
+    return j < na ? tau_of(j, na, u[0]) : tau_of(j - na, n - na, u[1]);
+}
+
 /* u' = Rq(w) u for the quaternion (1, a), a = w / 2:
  * u' = ((1 - a.a) u + 2 (a.u) a + 2 a x u) / (1 + a.a). */
 static void rotate(const real *w, const real *u, real *out) {
@@ -116,8 +127,8 @@ void motion_ray_backward(const real *c2w, const double *K, real x, real y, const
 /* the weights of view v's control poses in the delta of virtual camera j:
  * the basis at its time minus the basis at the anchor time (so that the
  * path passes through the given pose there); returns the anchor time */
-static double delta_weights(const MotionBlur *mb, const real *P, int v, int j, double u, double *w, double *ds) {
-    motion_basis(mb->ctrl, tau_of(j, mb->samples, u), w);
+static double delta_weights(const MotionBlur *mb, const real *P, int v, double tau, double *w, double *ds) {
+    motion_basis(mb->ctrl, tau, w);
     double s = anchor_time(mb, P, v, ds);
     if (s >= 0) {
         double ws[4];
@@ -129,8 +140,8 @@ static double delta_weights(const MotionBlur *mb, const real *P, int v, int j, d
 
 /* the delta of view v at virtual camera j, and the weights and anchor time
  * it came from (kept for the backward) */
-static double delta_at(const MotionBlur *mb, const real *P, int v, int j, double u, real *xi, double *w, double *ds) {
-    const double s = delta_weights(mb, P, v, j, u, w, ds);
+static double delta_at(const MotionBlur *mb, const real *P, int v, double tau, real *xi, double *w, double *ds) {
+    const double s = delta_weights(mb, P, v, tau, w, ds);
     const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
     for (int k = 0; k < 6; k++) {
         double acc = 0;
@@ -140,19 +151,24 @@ static double delta_at(const MotionBlur *mb, const real *P, int v, int j, double
     return s;
 }
 
+/* act: the pair split (blur_act_split), then per pixel the jitter of each of
+ * the two sets of exposure times (-1: fixed times) */
 void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, const BlurRng *rng, real *act,
                     real *rays, real *weight) {
     const int n = mb->samples;
-    for (int i = 0; i < b->B; i++)
-        act[i] = mb->jitter && rng && rng->on ? (real)rng_uniform(rng->seed, RNG_STREAM_EXPOSURE + rng->step, (uint64_t)i)
-                                              : (real)-1;
+    const int jit = mb->jitter && rng && rng->on;
+    act[0] = (real)(jit && mb->paired && n >= 2 ? n / 2 : 0);
+    for (int i = 0; i < b->B; i++) {
+        act[1 + 2 * i] = jit ? (real)rng_uniform(rng->seed, RNG_STREAM_EXPOSURE + rng->step, (uint64_t)i) : (real)-1;
+        act[2 + 2 * i] = jit ? (real)rng_uniform(rng->seed, RNG_STREAM_EXPOSURE_B + rng->step, (uint64_t)i) : (real)-1;
+    }
 #pragma omp parallel for schedule(static) if (b->B > 256)
     for (int i = 0; i < b->B; i++) {
         const int v = b->img_idx[i];
         for (int j = 0; j < n; j++) {
             real xi[6], o[3], d[3];
             double w[4], ds;
-            delta_at(mb, P, v, j, act[i], xi, w, &ds);
+            delta_at(mb, P, v, exposure_time(mb, act, i, j), xi, w, &ds);
             motion_ray(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, o, d);
             real *ry = rays + ((size_t)i * n + j) * 6;
             for (int c = 0; c < 3; c++) {
@@ -180,7 +196,7 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
                 gd[c] = dr[2 * c + 1];
             }
             double w[4], ds;
-            const double s = delta_at(mb, P, v, j, act[i], xi, w, &ds);
+            const double s = delta_at(mb, P, v, exposure_time(mb, act, i, j), xi, w, &ds);
             motion_ray_backward(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, go, gd, dxi);
             for (int q = 0; q < mb->ctrl; q++)
                 for (int k = 0; k < 6; k++) gc[q * 6 + k] += (real)(w[q] * dxi[k]);

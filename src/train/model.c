@@ -54,17 +54,18 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
         m->blur.align_end_iter = c->align_end_iter;
     } else if (!strcmp(c->kernel_type, "motion") || !strcmp(c->kernel_type, "defocus")) {
         BlurModel *b = &m->blur;
+        const int paired = !strcmp(c->jitter_loss, "paired");
         if (!strcmp(c->kernel_type, "motion")) {
             b->kind = BLUR_MOTION;
             MotionAnchor an = !strcmp(c->motion_anchor, "learn")    ? MOTION_ANCHOR_LEARN
                               : !strcmp(c->motion_anchor, "start")  ? MOTION_ANCHOR_START
                               : !strcmp(c->motion_anchor, "middle") ? MOTION_ANCHOR_MIDDLE
                                                                     : MOTION_ANCHOR_FREE;
-            b->motion = (MotionBlur){sc->num_img, c->motion_ctrl, c->motion_samples, c->motion_jitter, an, 0, 0};
+            b->motion = (MotionBlur){sc->num_img, c->motion_ctrl, c->motion_samples, c->motion_jitter, paired, an, 0, 0};
         } else {
             b->kind = BLUR_DEFOCUS;
             double fd = sc->focus_depth > 0 ? sc->focus_depth : 1.0;
-            b->defocus = (DefocusBlur){sc->num_img, c->defocus_samples, c->defocus_aperture_init, fd, 0};
+            b->defocus = (DefocusBlur){sc->num_img, c->defocus_samples, c->defocus_aperture_init, fd, paired, 0};
         }
         m->blur_t0 = m->ps.ntensors;
         blur_register(b, &m->ps);

@@ -26,6 +26,11 @@ int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
     A(lin, C3); A(lin0, C3); A(y, C3); A(y0, C3); A(dy, C3); A(dy0, C3); A(dlin, C3); A(dlin0, C3);
     A(tm_act, tonemap_act_floats(&m->tm, (int)C3)); A(tm_act0, tonemap_act_floats(&m->tm, (int)C3));
     A(rgb, (size_t)Bmax * 3); A(rgb0, (size_t)Bmax * 3);
+    for (int h = 0; h < 2; h++) { /* paired estimates (blur_pair_split) */
+        A(p_lin[h], C3); A(p_lin0[h], C3); A(p_y[h], C3); A(p_y0[h], C3); A(p_dy[h], C3); A(p_dy0[h], C3);
+        A(p_dlin[h], C3); A(p_dlin0[h], C3); A(pw_inv[h], (size_t)w->px_chunk);
+        A(p_act[h], tonemap_act_floats(&m->tm, (int)C3)); A(p_act0[h], tonemap_act_floats(&m->tm, (int)C3));
+    }
 #undef A
     return 0;
 fail:
@@ -42,6 +47,14 @@ void step_work_free(StepWork *w) {
         free(*f[i]);
         *f[i] = NULL;
     }
+    for (int h = 0; h < 2; h++) {
+        real **g[] = {&w->p_lin[h], &w->p_lin0[h], &w->p_y[h], &w->p_y0[h], &w->p_dy[h], &w->p_dy0[h],
+                      &w->p_dlin[h], &w->p_dlin0[h], &w->p_act[h], &w->p_act0[h], &w->pw_inv[h]};
+        for (size_t i = 0; i < sizeof g / sizeof g[0]; i++) {
+            free(*g[i]);
+            *g[i] = NULL;
+        }
+    }
 }
 
 static BlurBatch blur_batch(const Cameras *cam, const PixelBatch *b) {
@@ -55,6 +68,88 @@ static BlurBatch blur_batch(const Cameras *cam, const PixelBatch *b) {
     memcpy(db.K, cam->K, sizeof db.K);
     db.poses = cam->poses;
     return db;
+}
+
+/* One chunk of paired estimates (blur_pair_split: rays [0, na) and [na, Pk)
+ * of a pixel are two independent estimates a, b of its blurry colour): each
+ * blended (weights renormalised within its set) and tone-mapped; the loss
+ * (y_a - t)(y_b - t) is unbiased for the error of the exact blur, where
+ * (y - t)^2 of one random estimate adds its variance. The blend of all rays
+ * gives the step's outputs and its reported mse. */
+static void paired_chunk(Model *m, real *G, StepWork *w, const real *target, int p0, int np, int Pk, int na,
+                         double gscale, double *sse, double *sse0, double *lpair, double *lpair0, int ray_grad) {
+    const real *P = m->ps.data;
+    const int has_fine = m->has_fine;
+    const real *rgb_f = render_final_rgb(&m->rs, &w->rw), *rgb_c = w->rw.rgb_c;
+    const real *kw = w->kw + (size_t)p0 * Pk;
+    for (int q = 0; q < np; q++) {
+        for (int h = 0; h < 2; h++) {
+            double ws = 0;
+            for (int k = h ? na : 0; k < (h ? Pk : na); k++) ws += kw[q * Pk + k];
+            w->pw_inv[h][q] = (real)(1.0 / ws);
+        }
+        for (int c = 0; c < 3; c++) {
+            real s = 0, s0 = 0, sh[2] = {0, 0}, sh0[2] = {0, 0};
+            for (int k = 0; k < Pk; k++) {
+                const real wk = kw[q * Pk + k];
+                const int h = k >= na;
+                sh[h] += wk * rgb_f[3 * (q * Pk + k) + c];
+                if (has_fine) sh0[h] += wk * rgb_c[3 * (q * Pk + k) + c];
+            }
+            s = sh[0] + sh[1];
+            s0 = sh0[0] + sh0[1];
+            w->lin[3 * q + c] = s;
+            w->lin0[3 * q + c] = s0;
+            for (int h = 0; h < 2; h++) {
+                w->p_lin[h][3 * q + c] = sh[h] * w->pw_inv[h][q];
+                w->p_lin0[h][3 * q + c] = sh0[h] * w->pw_inv[h][q];
+            }
+        }
+    }
+    const int n3 = np * 3;
+    tonemap_forward(&m->tm, P, w->lin, n3, w->tm_act, w->y);
+    if (has_fine) tonemap_forward(&m->tm, P, w->lin0, n3, w->tm_act0, w->y0);
+    for (int h = 0; h < 2; h++) {
+        tonemap_forward(&m->tm, P, w->p_lin[h], n3, w->p_act[h], w->p_y[h]);
+        if (has_fine) tonemap_forward(&m->tm, P, w->p_lin0[h], n3, w->p_act0[h], w->p_y0[h]);
+    }
+    /* d/dy_a (y_a - t)(y_b - t) = y_b - t; gscale holds mse's factor 2 */
+    for (int i = 0; i < n3; i++) {
+        const double t = target[(size_t)p0 * 3 + i];
+        const double e = w->y[i] - t, ea = w->p_y[0][i] - t, eb = w->p_y[1][i] - t;
+        *sse += e * e;
+        *lpair += ea * eb;
+        w->p_dy[0][i] = (real)(0.5 * gscale * eb);
+        w->p_dy[1][i] = (real)(0.5 * gscale * ea);
+        w->rgb[(size_t)p0 * 3 + i] = w->y[i];
+        if (has_fine) {
+            const double e0 = w->y0[i] - t, ea0 = w->p_y0[0][i] - t, eb0 = w->p_y0[1][i] - t;
+            *sse0 += e0 * e0;
+            *lpair0 += ea0 * eb0;
+            w->p_dy0[0][i] = (real)(0.5 * gscale * eb0);
+            w->p_dy0[1][i] = (real)(0.5 * gscale * ea0);
+            w->rgb0[(size_t)p0 * 3 + i] = w->y0[i];
+        }
+    }
+    for (int h = 0; h < 2; h++) {
+        tonemap_backward(&m->tm, P, G, w->p_lin[h], n3, w->p_act[h], w->p_dy[h], w->p_dlin[h]);
+        if (has_fine) tonemap_backward(&m->tm, P, G, w->p_lin0[h], n3, w->p_act0[h], w->p_dy0[h], w->p_dlin0[h]);
+    }
+    /* d(ray colour) = weight / (its set's weight) * d(its set's blend) */
+    for (int q = 0; q < np; q++)
+        for (int k = 0; k < Pk; k++) {
+            const int r = q * Pk + k, h = k >= na;
+            const real a = kw[r] * w->pw_inv[h][q];
+            real gw = 0;
+            for (int c = 0; c < 3; c++) {
+                w->drgb_f[3 * r + c] = a * w->p_dlin[h][3 * q + c];
+                w->drgb_c[3 * r + c] = has_fine ? a * w->p_dlin0[h][3 * q + c] : 0;
+                gw += w->p_dlin[h][3 * q + c] * rgb_f[3 * r + c];
+                if (has_fine) gw += w->p_dlin0[h][3 * q + c] * rgb_c[3 * r + c];
+            }
+            /* the weights are fixed for paired models: kept for the layout only */
+            if (ray_grad) w->dkw[(size_t)p0 * Pk + r] = gw * w->pw_inv[h][q];
+        }
 }
 
 void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long long step, uint64_t seed, int rng_on,
@@ -85,7 +180,8 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
 
     /* mse = mean over B x 3 values; its gradient is 2 (y - t) / (3B). */
     const double gscale = 2.0 / (3.0 * B);
-    double sse = 0, sse0 = 0;
+    double sse = 0, sse0 = 0, lpair = 0, lpair0 = 0;
+    const int na = blur_pair_split(bm, w->blur_act);
     for (int p0 = 0; p0 < B; p0 += w->px_chunk) {
         const int np = B - p0 < w->px_chunk ? B - p0 : w->px_chunk;
         const int nr = np * Pk;
@@ -109,53 +205,56 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
         if (m->rs.hash)
             for (int r = 0; r < nr; r++) st->samples_used += w->rw.hw->used[r];
         const real *rgb_f = render_final_rgb(&m->rs, &w->rw);
-        const real *rgb_c = w->rw.rgb_c;
-
-        /* blend the kernel rays in linear space */
-        for (int q = 0; q < np; q++)
-            for (int c = 0; c < 3; c++) {
-                real s = 0, s0 = 0;
-                for (int k = 0; k < Pk; k++) {
-                    real wk = w->kw[(size_t)(p0 + q) * Pk + k];
-                    s += wk * rgb_f[3 * (q * Pk + k) + c];
-                    if (has_fine) s0 += wk * rgb_c[3 * (q * Pk + k) + c];
-                }
-                w->lin[3 * q + c] = s;
-                w->lin0[3 * q + c] = s0;
-            }
-        tonemap_forward(&m->tm, P, w->lin, np * 3, w->tm_act, w->y);
-        if (has_fine) tonemap_forward(&m->tm, P, w->lin0, np * 3, w->tm_act0, w->y0);
-        for (int i = 0; i < np * 3; i++) {
-            double t = b->target[(size_t)p0 * 3 + i];
-            double e = w->y[i] - t;
-            sse += e * e;
-            w->dy[i] = (real)(gscale * e);
-            w->rgb[(size_t)p0 * 3 + i] = w->y[i];
-            if (has_fine) {
-                double e0 = w->y0[i] - t;
-                sse0 += e0 * e0;
-                w->dy0[i] = (real)(gscale * e0);
-                w->rgb0[(size_t)p0 * 3 + i] = w->y0[i];
-            }
-        }
-        tonemap_backward(&m->tm, P, G, w->lin, np * 3, w->tm_act, w->dy, w->dlin);
-        if (has_fine) tonemap_backward(&m->tm, P, G, w->lin0, np * 3, w->tm_act0, w->dy0, w->dlin0);
-
-        /* d(ray colour) = kernel weight * d(blend); d(kernel weight) = <d blend, ray colour> */
         real *drgb_f = w->drgb_f, *drgb_c = w->drgb_c;
-        for (int q = 0; q < np; q++)
-            for (int k = 0; k < Pk; k++) {
-                int r = q * Pk + k;
-                real wk = w->kw[(size_t)(p0 + q) * Pk + k];
-                real gw = 0;
+        if (na) {
+            paired_chunk(m, G, w, b->target, p0, np, Pk, na, gscale, &sse, &sse0, &lpair, &lpair0, ray_grad);
+        } else {
+            const real *rgb_c = w->rw.rgb_c;
+            /* blend the kernel rays in linear space */
+            for (int q = 0; q < np; q++)
                 for (int c = 0; c < 3; c++) {
-                    drgb_f[3 * r + c] = wk * w->dlin[3 * q + c];
-                    drgb_c[3 * r + c] = has_fine ? wk * w->dlin0[3 * q + c] : 0;
-                    gw += w->dlin[3 * q + c] * rgb_f[3 * r + c];
-                    if (has_fine) gw += w->dlin0[3 * q + c] * rgb_c[3 * r + c];
+                    real s = 0, s0 = 0;
+                    for (int k = 0; k < Pk; k++) {
+                        real wk = w->kw[(size_t)(p0 + q) * Pk + k];
+                        s += wk * rgb_f[3 * (q * Pk + k) + c];
+                        if (has_fine) s0 += wk * rgb_c[3 * (q * Pk + k) + c];
+                    }
+                    w->lin[3 * q + c] = s;
+                    w->lin0[3 * q + c] = s0;
                 }
-                if (ray_grad) w->dkw[(size_t)(p0 + q) * Pk + k] = gw;
+            tonemap_forward(&m->tm, P, w->lin, np * 3, w->tm_act, w->y);
+            if (has_fine) tonemap_forward(&m->tm, P, w->lin0, np * 3, w->tm_act0, w->y0);
+            for (int i = 0; i < np * 3; i++) {
+                double t = b->target[(size_t)p0 * 3 + i];
+                double e = w->y[i] - t;
+                sse += e * e;
+                w->dy[i] = (real)(gscale * e);
+                w->rgb[(size_t)p0 * 3 + i] = w->y[i];
+                if (has_fine) {
+                    double e0 = w->y0[i] - t;
+                    sse0 += e0 * e0;
+                    w->dy0[i] = (real)(gscale * e0);
+                    w->rgb0[(size_t)p0 * 3 + i] = w->y0[i];
+                }
             }
+            tonemap_backward(&m->tm, P, G, w->lin, np * 3, w->tm_act, w->dy, w->dlin);
+            if (has_fine) tonemap_backward(&m->tm, P, G, w->lin0, np * 3, w->tm_act0, w->dy0, w->dlin0);
+
+            /* d(ray colour) = kernel weight * d(blend); d(kernel weight) = <d blend, ray colour> */
+            for (int q = 0; q < np; q++)
+                for (int k = 0; k < Pk; k++) {
+                    int r = q * Pk + k;
+                    real wk = w->kw[(size_t)(p0 + q) * Pk + k];
+                    real gw = 0;
+                    for (int c = 0; c < 3; c++) {
+                        drgb_f[3 * r + c] = wk * w->dlin[3 * q + c];
+                        drgb_c[3 * r + c] = has_fine ? wk * w->dlin0[3 * q + c] : 0;
+                        gw += w->dlin[3 * q + c] * rgb_f[3 * r + c];
+                        if (has_fine) gw += w->dlin0[3 * q + c] * rgb_c[3 * r + c];
+                    }
+                    if (ray_grad) w->dkw[(size_t)(p0 + q) * Pk + k] = gw;
+                }
+        }
         render_backward(&m->rs, P, G, &w->rw, nr, w->o, w->d, drgb_f, drgb_c, ray_grad ? w->d_o : NULL,
                         ray_grad ? w->d_d : NULL);
         if (ray_grad)
@@ -174,6 +273,9 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
     st->mse = sse / (3.0 * B);
     st->mse0 = has_fine ? sse0 / (3.0 * B) : 0;
     st->align = align;
-    st->loss = st->mse + st->mse0 + (use_align ? aux_w * align : 0);
+    /* paired estimates: the loss is their error product (blur_pair_split); the
+     * reported mse and PSNR are those of the blend of all rays */
+    const double data = na ? (lpair + lpair0) / (3.0 * B) : st->mse + st->mse0;
+    st->loss = data + (use_align ? aux_w * align : 0);
     st->psnr = -10.0 * log10(st->mse);
 }

@@ -2,7 +2,8 @@
  * training mode + the loss of run_nerf.py): DSK rays per pixel (from
  * kernel_start_iter on) or one plain ray; coarse and fine renders blended with
  * the kernel weights in linear space, tone-mapped, compared with the blurry
- * pixel; loss = mse(fine) + mse(coarse) + align_weight * align. Pixels are
+ * pixel; loss = mse(fine) + mse(coarse) + align_weight * align (for paired
+ * random estimates, blur_pair_split, the error product replaces the mse). Pixels are
  * processed in chunks whose activations are freed after their backward, so
  * memory does not grow with N_rand. */
 #ifndef DN_STEP_H
@@ -37,6 +38,9 @@ typedef struct {
     real *o, *d, *d_o, *d_d, *drgb_f, *drgb_c;        /* px_chunk x P x 3 */
     real *lin, *lin0, *y, *y0, *dy, *dy0, *dlin, *dlin0, *tm_act, *tm_act0; /* px_chunk x 3 */
     real *rgb, *rgb0;                                 /* B x 3: the step's tone-mapped outputs */
+    /* the two estimates of paired blur models (blur_pair_split): px_chunk x 3, pw_inv px_chunk */
+    real *p_lin[2], *p_lin0[2], *p_y[2], *p_y0[2], *p_dy[2], *p_dy0[2], *p_dlin[2], *p_dlin0[2], *p_act[2], *p_act0[2];
+    real *pw_inv[2];
 } StepWork;
 
 /* netchunk: samples per chunk (sets how many pixels are rendered at once). */
