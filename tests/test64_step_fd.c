@@ -95,7 +95,11 @@ static void run_case(int NI, const char *tm, int check_all, const char *kernel, 
     PixelBatch pb = {B, img, px, py, tg};
     StepWork w;
     if (step_work_alloc(&w, &m, B, 2 * 3 * (c.N_samples + NI)) != 0) exit(1); /* chunks of 2 pixels */
-    loss_at(&m, &cam, &pb, &w);
+    StepStats st0;
+    train_step_grad(&m, &cam, &pb, 3, 7, 1, &w, &st0);
+    /* the paired cases use the error product (the loss is not the mse then), the others the mse */
+    if (!strcmp(jloss, "paired")) CHECK(fabs(st0.loss - (st0.mse + st0.mse0)) > 1e-9);
+    else if (strcmp(kernel, "deformablesparsekernel")) CHECK(st0.loss == st0.mse + st0.mse0);
     real *g = malloc(sizeof(real) * m.ps.total);
     memcpy(g, m.ps.grad, sizeof(real) * m.ps.total);
 

@@ -48,7 +48,7 @@ int blur_rays_per_pixel(const BlurModel *b) {
 size_t blur_act_floats(const BlurModel *b, int B) {
     switch (b->kind) {
     case BLUR_DSK: return dsk_act_floats(b->dsk, B) + (size_t)B * b->dsk->num_pt * 2; /* + the jitter */
-    case BLUR_DEFOCUS: return 1 + 2 * (size_t)B; /* the pair split, two pattern angles per pixel */
+    case BLUR_DEFOCUS: return 1 + 4 * (size_t)B; /* the pair split; per pixel two pattern angles, two radial jitters */
     case BLUR_MOTION: return 1 + 2 * (size_t)B;  /* the pair split, two exposure-time jitters per pixel */
     default: return 1;
     }

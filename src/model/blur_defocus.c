@@ -7,10 +7,6 @@
 #include "../render/rays.h"
 #include "blur.h"
 
-/* an RNG stream of its own (the others are in core/rng.h) */
-#define RNG_STREAM_LENS 0x500000000ull
-#define RNG_STREAM_LENS_B 0x580000000ull /* the second set's angle (paired) */
-
 void defocus_register(DefocusBlur *db, ParamSet *ps) {
     int shp[2] = {db->num_img, 2};
     db->off = params_add(ps, "blur.defocus.lens", 2, shp);
@@ -23,27 +19,34 @@ void defocus_init(const DefocusBlur *db, real *P) {
     }
 }
 
-/* sunflower pattern: even area per point, no two on one radius */
-void defocus_lens_point(int k, int n, double phi, double *u, double *v) {
+/* point k of a sunflower pattern of n, turned by phi, with squared radius
+ * (k + t) / n: even area per point, no two on one radius; stratified over
+ * the disc's area for t uniform in [0, 1) */
+static void stratified_point(int k, int n, double t, double phi, double *u, double *v) {
     const double golden = 2.399963229728653; /* pi (3 - sqrt 5) */
-    double r = sqrt((k + 0.5) / n), a = k * golden + phi;
+    double r = sqrt((k + t) / n), a = k * golden + phi;
     *u = r * cos(a);
     *v = r * sin(a);
 }
+
+void defocus_lens_point(int k, int n, double phi, double *u, double *v) { stratified_point(k, n, 0.5, phi, u, v); }
 
 static double angle_of(const BlurRng *rng, uint64_t stream, int i) {
     return rng && rng->on ? 6.283185307179586 * rng_uniform(rng->seed, stream + rng->step, (uint64_t)i) : 0;
 }
 
-/* lens point j of pixel i; paired (act[0] = na > 0), the first na points and
- * the other n - na are two independent patterns over the whole lens, each
- * rotated by its own angle */
+/* lens point j of pixel i; act per pixel: two angles, two radial jitters.
+ * Paired (act[0] = na > 0), the first na points and the other n - na are two
+ * independent patterns over the whole lens, each turned by its own angle and
+ * with its own radial jitter, so that each is an unbiased estimate of the
+ * disc (turning alone keeps the points on fixed rings, whose set would
+ * differ between the two patterns) */
 static void lens_point(const DefocusBlur *db, const real *act, int i, int j, double *u, double *v) {
     const int n = db->samples, na = (int)act[0];
-    const real *phi = act + 1 + 2 * (size_t)i;
-    if (!na) defocus_lens_point(j, n, phi[0], u, v);
-    else if (j < na) defocus_lens_point(j, na, phi[0], u, v);
-    else defocus_lens_point(j - na, n - na, phi[1], u, v);
+    const real *a = act + 1 + 4 * (size_t)i;
+    if (!na) defocus_lens_point(j, n, a[0], u, v);
+    else if (j < na) stratified_point(j, na, a[2], a[0], u, v);
+    else stratified_point(j - na, n - na, a[3], a[1], u, v);
 }
 
 /* camera-frame lens direction (u, v, 0) in world axes */
@@ -57,8 +60,11 @@ void defocus_forward(const DefocusBlur *db, const real *P, const BlurBatch *b, c
     const int jit = rng && rng->on;
     act[0] = (real)(jit && db->paired && n >= 2 ? n / 2 : 0);
     for (int i = 0; i < b->B; i++) {
-        act[1 + 2 * i] = (real)angle_of(rng, RNG_STREAM_LENS, i);
-        act[2 + 2 * i] = (real)angle_of(rng, RNG_STREAM_LENS_B, i);
+        real *a = act + 1 + 4 * (size_t)i;
+        a[0] = (real)angle_of(rng, RNG_STREAM_LENS, i);
+        a[1] = (real)angle_of(rng, RNG_STREAM_LENS_B, i);
+        a[2] = jit ? (real)rng_uniform(rng->seed, RNG_STREAM_LENS_R + rng->step, (uint64_t)i) : (real)0.5;
+        a[3] = jit ? (real)rng_uniform(rng->seed, RNG_STREAM_LENS_R_B + rng->step, (uint64_t)i) : (real)0.5;
     }
 #pragma omp parallel for schedule(static) if (b->B > 256)
     for (int i = 0; i < b->B; i++) {

@@ -9,8 +9,6 @@
 #include "../render/rays.h"
 #include "blur.h"
 
-#define RNG_STREAM_EXPOSURE 0x600000000ull   /* exposure-time jitter, + step */
-#define RNG_STREAM_EXPOSURE_B 0x680000000ull /* the second set's (paired) */
 
 void motion_register(MotionBlur *mb, ParamSet *ps) {
     int shp[3] = {mb->num_img, mb->ctrl, 6};
@@ -151,7 +149,7 @@ static double delta_at(const MotionBlur *mb, const real *P, int v, double tau, r
     return s;
 }
 
-/* act: the pair split (blur_act_split), then per pixel the jitter of each of
+/* act: the pair split (blur_pair_split), then per pixel the jitter of each of
  * the two sets of exposure times (-1: fixed times) */
 void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, const BlurRng *rng, real *act,
                     real *rays, real *weight) {

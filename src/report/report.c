@@ -551,11 +551,13 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
         snprintf(v, sizeof v, "none (plain NeRF)");
     else if (!strcmp(c->kernel_type, "motion"))
         snprintf(v, sizeof v, "motion: %d control poses, %d samples%s, given pose: %s, starts at iteration %d, rate %g",
-                 c->motion_ctrl, c->motion_samples, c->motion_jitter ? " (jittered)" : "", c->motion_anchor,
-                 c->kernel_start_iter, c->blur_lrate);
+                 c->motion_ctrl, c->motion_samples,
+                 !c->motion_jitter ? "" : strcmp(c->jitter_loss, "paired") ? " (jittered)" : " (jittered, paired)",
+                 c->motion_anchor, c->kernel_start_iter, c->blur_lrate);
     else if (!strcmp(c->kernel_type, "defocus"))
-        snprintf(v, sizeof v, "defocus: %d lens points, aperture from %g, starts at iteration %d, rate %g",
-                 c->defocus_samples, c->defocus_aperture_init, c->kernel_start_iter, c->blur_lrate);
+        snprintf(v, sizeof v, "defocus: %d lens points%s, aperture from %g, starts at iteration %d, rate %g",
+                 c->defocus_samples, strcmp(c->jitter_loss, "paired") ? "" : " (paired)", c->defocus_aperture_init,
+                 c->kernel_start_iter, c->blur_lrate);
     else
         snprintf(v, sizeof v, "%s: %d points, starts at iteration %d, align weight %g", c->kernel_type,
                  c->kernel_ptnum, c->kernel_start_iter, c->kernel_align_weight);
@@ -568,7 +570,11 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
     else
         snprintf(v, sizeof v, "%d planned", c->N_iters);
     kv(b, "iterations", v);
-    snprintf(v, sizeof v, "%d rays per step, learning rate %g (decay %d k)", c->N_rand, c->lrate, c->lrate_decay);
+    if (c->lrate_final != 1)
+        snprintf(v, sizeof v, "%d rays per step, learning rate %g (decay %d k; x %g by the end of the run)", c->N_rand,
+                 c->lrate, c->lrate_decay, c->lrate_final);
+    else
+        snprintf(v, sizeof v, "%d rays per step, learning rate %g (decay %d k)", c->N_rand, c->lrate, c->lrate_decay);
     kv(b, "batch", v);
     const cJSON *mp = metrics ? cJSON_GetObjectItemCaseSensitive(metrics, "mean_psnr") : NULL;
     const cJSON *ms = metrics ? cJSON_GetObjectItemCaseSensitive(metrics, "mean_ssim") : NULL;
@@ -975,6 +981,13 @@ static int build(Buf *b, const char *expdir, const Config *c, FILE *notes, Repor
                 lx[nl] = log.v[(size_t)i * 5];
                 ly[nl++] = log.v[(size_t)i * 5 + 2];
             }
+        if (nl && nl < log.rows) {
+            /* jitter_loss paired: the error product can be negative */
+            char msg[160];
+            snprintf(msg, sizeof msg, "train_log.csv: %d of %d rows with a loss <= 0 are not on the loss curve's log axis",
+                     log.rows - nl, log.rows);
+            note(b, notes, sum, msg);
+        }
         bs(b, "<div class=\"plots\">\n");
         if (nl) {
             Plot pl = {"curve_loss", "Training loss (log scale)", "iteration", "loss", lx, ly, nl, 1, mark_it,

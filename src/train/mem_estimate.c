@@ -54,6 +54,7 @@ void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk
     double f = 0;
     f += (double)blur_act_floats(&m->blur, (int)B) + BP * 14; /* activations; rays, weights and their gradients */
     f += R * 18 + C3 * 8 + 2.0 * tonemap_act_floats(&m->tm, 3) * px + B * 6;
+    f += C3 * 16 + px * 2 + 4.0 * tonemap_act_floats(&m->tm, 3) * px; /* the paired estimates' buffers */
     f += m->has_hash ? hash_render_floats(&m->rs, R) : mlp_render_floats(&m->rs, R);
     e->step = f * rs;
 

@@ -147,8 +147,9 @@ static void paired_chunk(Model *m, real *G, StepWork *w, const real *target, int
                 gw += w->p_dlin[h][3 * q + c] * rgb_f[3 * r + c];
                 if (has_fine) gw += w->p_dlin0[h][3 * q + c] * rgb_c[3 * r + c];
             }
-            /* the weights are fixed for paired models: kept for the layout only */
-            if (ray_grad) w->dkw[(size_t)p0 * Pk + r] = gw * w->pw_inv[h][q];
+            (void)gw;
+            /* paired models' weights are fixed: no gradient to them */
+            if (ray_grad) w->dkw[(size_t)p0 * Pk + r] = 0;
         }
 }
 
