@@ -90,6 +90,17 @@ int main(void) {
     check_rate("tables rate at step 1000", rate_at(&m, &c, 1000, ti_tab, 1, &opt), 2e-2 * pow(0.1, 0.999));
     check_rate("MLP rate at step 1000", rate_at(&m, &c, 1000, ti_mlp, 1, &opt), 1e-3 * pow(0.1, 0.999));
 
+    /* lrate_final: every rate further x lrate_final^(it / N_iters), or of the
+     * progress given (a time budget's share), clamped to [0, 1] */
+    c.lrate_final = 0.1;
+    c.N_iters = 4000;
+    check_rate("tables rate at step 2001 of 4000, lrate_final 0.1", rate_at(&m, &c, 2001, ti_tab, 1, &opt),
+               2e-2 * 0.01 * pow(0.1, 2001.0 / 4000.0));
+    CHECK(lr_run_factor(0.1, 1) == 0.1 && lr_run_factor(0.1, 7) == 0.1 && lr_run_factor(0.1, -1) == 1);
+    CHECK(fabs(lr_run_factor(0.1, 0.5) - sqrt(0.1)) < 1e-15 && lr_run_factor(1, 0.3) == 1);
+    c.lrate_final = 1;
+    c.N_iters = 200000;
+
     /* a step that did not use the blur model: its tensors are not moved nor counted */
     rate_at(&m, &c, 5, ti_dsk, 0, &opt);
     for (int ti = 0; ti < m.ps.ntensors; ti++) {

@@ -59,6 +59,7 @@ static const Key KEYS[] = {
     {"N_rand", K_INT, F(N_rand), "4096", NULL, NULL},
     {"lrate", K_DBL, F(lrate), "5e-4", NULL, NULL},
     {"lrate_decay", K_INT, F(lrate_decay), "250", NULL, NULL},
+    {"lrate_final", K_DBL, F(lrate_final), "1", NULL, NULL},
     {"chunk", K_INT, F(chunk), "32768", NULL, NULL},
     {"netchunk", K_INT, F(netchunk), "65536", NULL, NULL}, /* ours too: samples per rendering chunk */
     {"no_reload", K_FLAG, F(no_reload), "False", NULL, NULL},
@@ -492,6 +493,7 @@ int config_validate(const Config *c, DnErr *err) {
     NEED(c->lrate > 0 && isfinite(c->lrate), "%s: lrate must be positive (got %g)", src, c->lrate);
     /* decay_steps = lrate_decay * 1000 divides the step in the published schedule. */
     NEED(c->lrate_decay > 0, "%s: lrate_decay must be positive (got %d)", src, c->lrate_decay);
+    NEED(c->lrate_final > 0 && c->lrate_final <= 1, "%s: lrate_final must be in (0, 1] (got %g)", src, c->lrate_final);
     NEED(c->multires >= 0, "%s: multires must be >= 0 (got %d)", src, c->multires);
     NEED(c->multires_views >= 0, "%s: multires_views must be >= 0 (got %d)", src, c->multires_views);
     /* The published -1 (identity embedding) is not implemented by the model. */

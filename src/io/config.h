@@ -14,6 +14,7 @@ typedef struct {
     int llffhold;
     int N_rand, N_samples, N_importance, N_iters;
     double lrate; int lrate_decay;
+    double lrate_final; /* every rate ends the run (N_iters or time budget) at this fraction (1: published) */
     int netdepth, netwidth, netdepth_fine, netwidth_fine;
     int multires, multires_views, i_embed;
     int use_viewdirs;

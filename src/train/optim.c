@@ -1,10 +1,20 @@
 #include "optim.h"
 #include <math.h>
 
+double lr_run_factor(double lrate_final, double progress) {
+    if (lrate_final == 1) return 1;
+    return pow(lrate_final, progress < 0 ? 0 : progress > 1 ? 1 : progress);
+}
+
 void model_optimizer_step(Model *m, const Config *c, Adam *opt, long long it, int blur_used) {
+    model_optimizer_step_at(m, c, opt, it, blur_used, c->N_iters > 0 ? (double)it / (double)c->N_iters : 0);
+}
+
+void model_optimizer_step_at(Model *m, const Config *c, Adam *opt, long long it, int blur_used, double progress) {
     ParamGroup g[8];
     int n = model_param_groups(m, c, g, 8);
     double decay = it == 0 ? 1.0 : lr_schedule(1.0, c->lrate_decay, it - 1);
+    decay *= lr_run_factor(c->lrate_final, progress);
     adam_tick(opt);
     /* tensor by tensor, each with its own step count (torch's per-parameter
      * state); the element-wise update is the same whatever the partition */
