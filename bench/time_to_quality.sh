@@ -30,9 +30,9 @@ clock=${CLOCK:-$([ "$threads" = 1 ] && echo cpu || echo wall)}
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
 kernels_motion=${KERNELS_motion:-motion deformablesparsekernel none}
 kernels_defocus=${KERNELS_defocus:-defocus deformablesparsekernel none}
-# The motion model with 3 jittered exposure times (27.2 dB at 10 minutes on room1
-# against 27.1 with the default 7 fixed ones; ARGS_motion to change)
-args_motion=${ARGS_motion---motion_samples 3 --motion_jitter}
+# The motion model with 4 jittered exposure times (28.97 dB at 20 minutes on room1
+# with the configs' lrate_final; ARGS_motion to change)
+args_motion=${ARGS_motion---motion_samples 4 --motion_jitter}
 args_of() { [ "$1" = motion ] && echo "$args_motion" || true; }
 kernels_of() { if [ "$1" = motion ]; then echo "$kernels_motion"; else echo "$kernels_defocus"; fi; }
 for scene in motion defocus; do

@@ -121,25 +121,32 @@ static int wants_help(int argc, char **argv) {
     return 0;
 }
 
-/* Debian's OpenBLAS 0.3.21 runs its AVX2 kernels on AVX-512 CPUs it does not
- * recognise; its SkylakeX kernels are ~1.5x faster here (bench_mlp). OpenBLAS
- * reads OPENBLAS_CORETYPE when it loads, before main, so set it and re-execute
- * once. A user's own setting is kept; DN_NO_REEXEC=1 disables this. */
-static void prefer_avx512_blas(char **argv) {
+/* Settings the libraries read when they load, before main: set them and
+ * re-execute once. Debian's OpenBLAS 0.3.21 runs its AVX2 kernels on AVX-512
+ * CPUs it does not recognise; its SkylakeX kernels are ~1.5x faster here
+ * (bench_mlp). libgomp's threads busy-wait at every barrier unless
+ * OMP_WAIT_POLICY is passive: on a machine busy with other work a waiting
+ * thread then burns the time slice its partner needs (bench/busy_machine.sh).
+ * A user's own settings are kept; DN_NO_REEXEC=1 disables this. */
+static void runtime_env(char **argv) {
+    if (getenv("DN_NO_REEXEC")) return;
+    int set = 0;
+    if (!getenv("OMP_WAIT_POLICY")) {
+        setenv("OMP_WAIT_POLICY", "passive", 1);
+        set = 1;
+    }
 #if defined(__x86_64__) && defined(__GNUC__)
-    if (getenv("OPENBLAS_CORETYPE") || getenv("DN_NO_REEXEC")) return;
     __builtin_cpu_init();
-    if (!__builtin_cpu_supports("avx512f")) return;
-    setenv("OPENBLAS_CORETYPE", "SkylakeX", 1);
-    execv("/proc/self/exe", argv);
-    unsetenv("OPENBLAS_CORETYPE"); /* exec failed: go on as we are */
-#else
-    (void)argv;
+    if (!getenv("OPENBLAS_CORETYPE") && __builtin_cpu_supports("avx512f")) {
+        setenv("OPENBLAS_CORETYPE", "SkylakeX", 1);
+        set = 1;
+    }
 #endif
+    if (set) execv("/proc/self/exe", argv); /* failed: go on as we are */
 }
 
 int main(int argc, char **argv) {
-    prefer_avx512_blas(argv);
+    runtime_env(argv);
     if (argc < 2 || !strcmp(argv[1], "-h") || !strcmp(argv[1], "--help") || !strcmp(argv[1], "help")) {
         /* help COMMAND: that command's usage */
         const CommandHelp *h = argc >= 3 && !strcmp(argv[1], "help") ? find_command(argv[2]) : NULL;
