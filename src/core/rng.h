@@ -22,7 +22,7 @@ enum {
     RNG_STREAM_PERTURB = 0x200000000ull, /* stratified sampling, + step */
     RNG_STREAM_NOISE = 0x300000000ull,   /* raw density noise, + step */
     RNG_STREAM_PDF = 0x400000000ull,     /* importance sampling, + step */
-    /* 0x500000000: the occupancy grid's (occgrid.h) */
+    RNG_STREAM_OCC = 0x500000000ull,        /* occupancy-grid updates, + step */
     RNG_STREAM_EXPOSURE = 0x600000000ull,   /* motion: exposure-time jitter, + step */
     RNG_STREAM_EXPOSURE_B = 0x680000000ull, /* motion: the second set's (paired) */
     RNG_STREAM_LENS = 0x700000000ull,       /* defocus: pattern angle, + step */

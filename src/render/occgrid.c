@@ -126,7 +126,7 @@ static int bit_at(const OccGrid *g, size_t i) { return (int)((g->bits[i >> 6] >>
 void occgrid_update(OccGrid *g, OccDensityFn fn, void *ctx, uint64_t seed, uint64_t step) {
     const int R = g->res;
     const size_t N = n_cells(g);
-    const uint64_t stream = OCC_RNG_STREAM + step;
+    const uint64_t stream = RNG_STREAM_OCC + step;
     const int full = g->updates < g->full_updates;
     const double frac = g->uniform_frac;
     const float decay = (float)g->decay;

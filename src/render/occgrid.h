@@ -15,8 +15,6 @@
 #include "../core/err.h"
 #include "../core/real.h"
 
-/* rng stream of the grid updates: OCC_RNG_STREAM + step (beside src/core/rng.h's). */
-#define OCC_RNG_STREAM 0x500000000ull
 
 typedef struct OccGrid {
     int res;            /* 128 */

@@ -570,11 +570,9 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
     else
         snprintf(v, sizeof v, "%d planned", c->N_iters);
     kv(b, "iterations", v);
-    if (c->lrate_final != 1)
-        snprintf(v, sizeof v, "%d rays per step, learning rate %g (decay %d k; x %g by the end of the run)", c->N_rand,
-                 c->lrate, c->lrate_decay, c->lrate_final);
-    else
-        snprintf(v, sizeof v, "%d rays per step, learning rate %g (decay %d k)", c->N_rand, c->lrate, c->lrate_decay);
+    char fin[64] = "";
+    if (c->lrate_final != 1) snprintf(fin, sizeof fin, "; x %g by the end of the run", c->lrate_final);
+    snprintf(v, sizeof v, "%d rays per step, learning rate %g (decay %d k%s)", c->N_rand, c->lrate, c->lrate_decay, fin);
     kv(b, "batch", v);
     const cJSON *mp = metrics ? cJSON_GetObjectItemCaseSensitive(metrics, "mean_psnr") : NULL;
     const cJSON *ms = metrics ? cJSON_GetObjectItemCaseSensitive(metrics, "mean_ssim") : NULL;

@@ -11,11 +11,11 @@
  * if not, the blur model's tensors are neither moved nor counted, as torch's
  * Adam skips parameters without a gradient. */
 void model_optimizer_step(Model *m, const Config *c, Adam *opt, long long it, int blur_used);
-/* The same with the run's progress in [0, 1] (the larger of it / N_iters and
- * the share of the time budget spent): every rate is further multiplied by
- * lrate_final^progress (lr_run_factor), so a run of any length ends at
- * lrate_final x its rates. model_optimizer_step uses it / N_iters. */
-void model_optimizer_step_at(Model *m, const Config *c, Adam *opt, long long it, int blur_used, double progress);
+/* The same with the share of a time budget spent (0: none): every rate is
+ * further multiplied by lrate_final^progress (lr_run_factor), progress the
+ * larger of it / N_iters and budget_share, so a run of any length ends at
+ * lrate_final x its rates. model_optimizer_step has no budget. */
+void model_optimizer_step_at(Model *m, const Config *c, Adam *opt, long long it, int blur_used, double budget_share);
 /* lrate_final^progress, progress clamped to [0, 1]; exactly 1 for lrate_final 1. */
 double lr_run_factor(double lrate_final, double progress);
 /* Hash backbone: before occ_warmup steps every cell is occupied; afterwards the

@@ -89,17 +89,15 @@ static void paired_chunk(Model *m, real *G, StepWork *w, const real *target, int
             w->pw_inv[h][q] = (real)(1.0 / ws);
         }
         for (int c = 0; c < 3; c++) {
-            real s = 0, s0 = 0, sh[2] = {0, 0}, sh0[2] = {0, 0};
+            real sh[2] = {0, 0}, sh0[2] = {0, 0};
             for (int k = 0; k < Pk; k++) {
                 const real wk = kw[q * Pk + k];
                 const int h = k >= na;
                 sh[h] += wk * rgb_f[3 * (q * Pk + k) + c];
                 if (has_fine) sh0[h] += wk * rgb_c[3 * (q * Pk + k) + c];
             }
-            s = sh[0] + sh[1];
-            s0 = sh0[0] + sh0[1];
-            w->lin[3 * q + c] = s;
-            w->lin0[3 * q + c] = s0;
+            w->lin[3 * q + c] = sh[0] + sh[1];
+            w->lin0[3 * q + c] = sh0[0] + sh0[1];
             for (int h = 0; h < 2; h++) {
                 w->p_lin[h][3 * q + c] = sh[h] * w->pw_inv[h][q];
                 w->p_lin0[h][3 * q + c] = sh0[h] * w->pw_inv[h][q];
@@ -140,14 +138,10 @@ static void paired_chunk(Model *m, real *G, StepWork *w, const real *target, int
         for (int k = 0; k < Pk; k++) {
             const int r = q * Pk + k, h = k >= na;
             const real a = kw[r] * w->pw_inv[h][q];
-            real gw = 0;
             for (int c = 0; c < 3; c++) {
                 w->drgb_f[3 * r + c] = a * w->p_dlin[h][3 * q + c];
                 w->drgb_c[3 * r + c] = has_fine ? a * w->p_dlin0[h][3 * q + c] : 0;
-                gw += w->p_dlin[h][3 * q + c] * rgb_f[3 * r + c];
-                if (has_fine) gw += w->p_dlin0[h][3 * q + c] * rgb_c[3 * r + c];
             }
-            (void)gw;
             /* paired models' weights are fixed: no gradient to them */
             if (ray_grad) w->dkw[(size_t)p0 * Pk + r] = 0;
         }

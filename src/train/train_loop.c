@@ -447,11 +447,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             }
         } else {
             n_bad = 0;
-            /* the run's progress: iterations, or the share of the time budget spent */
-            double progress = (double)it / (double)c->N_iters;
-            if (o->time_budget_min > 0 && train_time / (60.0 * o->time_budget_min) > progress)
-                progress = train_time / (60.0 * o->time_budget_min);
-            model_optimizer_step_at(m, c, &opt, it, st.used_kernel, progress);
+            const double share = o->time_budget_min > 0 ? train_time / (60.0 * o->time_budget_min) : 0;
+            model_optimizer_step_at(m, c, &opt, it, st.used_kernel, share);
         }
         model_update_occupancy(m, it, seed);
         model_set_iteration(m, iter); /* renders between steps see what render shows for this checkpoint */
