@@ -58,7 +58,7 @@ done
 bad() { # bad WANT ARGS...: exit 2, one line naming the key
     local want=$1
     shift
-    "$BIN" train --basedir "$TMP/bad" $HASH $COMMON --N_iters 2 "$@" >"$TMP/bad.out" 2>"$TMP/bad.err"
+    "$BIN" train --basedir "$TMP/bad" ${BAD_BACKBONE:-$HASH} $COMMON --N_iters 2 "$@" >"$TMP/bad.out" 2>"$TMP/bad.err"
     local rc=$?
     if [ $rc -eq 2 ] && [ "$(wc -l <"$TMP/bad.err")" -eq 1 ] && grep -q "$want" "$TMP/bad.err" && [ ! -d "$TMP/bad" ]; then
         ok "$* -> $(cat "$TMP/bad.err")"
@@ -77,4 +77,6 @@ bad jitter_loss --kernel_type motion --jitter_loss double
 bad "jitter_loss paired needs motion_samples" --kernel_type motion --motion_jitter --jitter_loss paired --motion_samples 1
 bad "jitter_loss paired needs defocus_samples" --kernel_type defocus --jitter_loss paired --defocus_samples 1
 bad kernel_type --kernel_type shake
+bad distortion_loss --distortion_loss -0.01
+BAD_BACKBONE=$MLP bad "distortion_loss needs backbone = hash" --distortion_loss 0.01
 cli_finish

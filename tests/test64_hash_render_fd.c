@@ -5,7 +5,9 @@
  * to parameters, against central finite differences in double; with the
  * colour activations sigmoid, exp and none (rgb_activate) and with the raw
  * density noise (raw_noise_std, fixed draws), and with the coarse-to-fine
- * level weights part-way (hash_anneal_iters).
+ * level weights part-way (hash_anneal_iters), and with the distortion loss
+ * (distortion_loss: its value against the double sum over sample pairs, its
+ * gradient as above).
  * Tolerance: 1e-6 relative to max(|fd|, the largest gradient of the check) +
  * 1e-10 (eps 1e-6 on smooth functions: truncation ~1e-12, round-off ~1e-10). */
 #include <math.h>
@@ -13,6 +15,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "../src/core/rng.h"
+#include "../src/render/hash_render.h"
 #include "../src/render/render_rays.h"
 #include "../src/train/model.h"
 #include "hash_fixture.h"
@@ -22,12 +25,39 @@
 
 /* rng: NULL, or a fixed stream (raw density noise; jitter off), the same draws every call */
 static const RenderRng *loss_rng;
+static double dist_w; /* weight of the distortion loss in the checked loss (0: off) */
 
 static double loss_of(Model *m, RenderWork *w, const real *o, const real *d, const real *G) {
     render_forward(&m->rs, m->ps.data, w, NR, o, d, loss_rng);
     const real *rgb = render_final_rgb(&m->rs, w);
     double L = 0;
     for (int i = 0; i < NR * 3; i++) L += rgb[i] * G[i];
+    if (dist_w > 0) {
+        real v[NR];
+        hash_render_distortion(&m->rs, w, NR, v);
+        for (int r = 0; r < NR; r++) L += dist_w * v[r];
+    }
+    return L;
+}
+
+/* The distortion loss of ray r by its definition, a double sum over sample pairs
+ * (weights from the forward's densities; depths normalised over [near, far]). */
+static double dist_brute(const RenderSetup *s, const RenderWork *w, int r) {
+    const HashRenderWork *h = w->hw;
+    const double dt = s->march_step, inv = 1 / (s->far - s->near);
+    const real *dn = w->dn + 3 * r;
+    const double len = sqrt((double)dn[0] * dn[0] + (double)dn[1] * dn[1] + (double)dn[2] * dn[2]);
+    const int k0 = h->off[r], end = h->off[r + 1], ku = k0 + h->used[r];
+    double wt[4096], T = 1, L = 0;
+    for (int k = k0; k < ku; k++) {
+        double a = (s->ndc && k == end - 1) ? 1 : 1 - exp(-(double)h->sigma[k] * dt * len);
+        wt[k - k0] = T * a;
+        T *= 1 - a;
+    }
+    for (int i = k0; i < ku; i++) {
+        for (int j = k0; j < ku; j++) L += wt[i - k0] * wt[j - k0] * fabs((double)(h->t[i] - h->t[j])) * inv;
+        L += wt[i - k0] * wt[i - k0] * ((s->ndc && i == end - 1) ? 0 : dt * inv) / 3;
+    }
     return L;
 }
 
@@ -43,7 +73,7 @@ static int check(const char *what, double g, double fd, double scale) {
 
 /* act: rgb_activate; noise: raw_noise_std (fixed draws, so the loss is smooth in
  * everything else) */
-static void run(int ndc, int white, const char *act, double noise, double anneal) {
+static void run(int ndc, int white, const char *act, double noise, double anneal, double dist) {
     Config c;
     hash_fixture_config(&c, ndc, 1.0 / 24);
     c.white_bkgd = white;
@@ -72,7 +102,23 @@ static void run(int ndc, int white, const char *act, double noise, double anneal
         d[3 * r + 2] = (real)(-1.0 - 0.1 * rng_uniform(4, 2, r)); /* forward-facing: towards -z */
     }
     for (int i = 0; i < NR * 3; i++) G[i] = (real)rng_normal(4, 3, i);
+    dist_w = dist;
+    w.dist_scale = (real)dist;
     loss_of(&m, &w, o, d, G);
+    if (dist > 0) {
+        real v[NR];
+        hash_render_distortion(&m.rs, &w, NR, v);
+        double vmax = 0;
+        for (int r = 0; r < NR; r++) {
+            double b = dist_brute(&m.rs, &w, r);
+            vmax = fmax(vmax, b);
+            if (!(fabs(v[r] - b) <= 1e-12 + 1e-9 * b)) {
+                printf("  distortion of ray %d: %.12g, by its definition %.12g: FAIL\n", r, (double)v[r], b);
+                tu_failures++;
+            }
+        }
+        CHECK(vmax > 1e-4); /* the rays' weights are spread: the loss is not trivially 0 */
+    }
     params_zero_grad(&m.ps);
     real d_o[NR * 3], d_d[NR * 3];
     render_backward(&m.rs, m.ps.data, m.ps.grad, &w, NR, o, d, G, NULL, d_o, d_d);
@@ -118,21 +164,30 @@ static void run(int ndc, int white, const char *act, double noise, double anneal
             np++;
         }
     }
-    printf("  ndc=%d white=%d rgb_activate=%s raw_noise_std=%g: rays d origin/d direction (%d values) and %d "
+    if (dist > 0) {
+        real v[NR];
+        render_forward(&m.rs, m.ps.data, &w, NR, o, d, loss_rng); /* the backward stored each ray's loss */
+        hash_render_distortion(&m.rs, &w, NR, v);
+        for (int r = 0; r < NR; r++) CHECK(fabs(w.hw->dist[r] - v[r]) <= 1e-12 + 1e-9 * fabs(v[r]));
+    }
+    dist_w = 0;
+    printf("  ndc=%d white=%d rgb_activate=%s raw_noise_std=%g distortion=%g: rays d origin/d direction (%d values) and %d "
            "parameter entries: %s\n",
-           ndc, white, act, noise, NR * 6, np, ok ? "ok" : "FAIL");
+           ndc, white, act, noise, dist, NR * 6, np, ok ? "ok" : "FAIL");
     free(g);
     render_work_free(&w);
     model_free(&m);
 }
 
 int main(void) {
-    run(1, 0, "sigmoid", 0, -1);
-    run(0, 0, "sigmoid", 0, -1);
-    run(0, 1, "sigmoid", 0, -1);
-    run(1, 0, "none", 1.0, -1);
-    run(0, 0, "exp", 0.5, -1);
-    run(1, 0, "sigmoid", 0, 0.4); /* levels 0-1 on, 2 part-way, 3 off */
+    run(1, 0, "sigmoid", 0, -1, 0);
+    run(0, 0, "sigmoid", 0, -1, 0);
+    run(0, 1, "sigmoid", 0, -1, 0);
+    run(1, 0, "none", 1.0, -1, 0);
+    run(0, 0, "exp", 0.5, -1, 0);
+    run(1, 0, "sigmoid", 0, 0.4, 0); /* levels 0-1 on, 2 part-way, 3 off */
+    run(1, 0, "sigmoid", 0, -1, 0.7); /* the distortion loss, NDC (far-end sample) and box */
+    run(0, 1, "sigmoid", 0.5, -1, 0.7);
     /* the noise reaches the render: a different loss than without it */
     {
         Config c;

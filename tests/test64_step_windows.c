@@ -4,9 +4,12 @@
  * align_start_iter <= i <= align_end_iter (both ends inclusive). Checked
  * through train_step_grad: which rays it renders (kernel or plain), whether
  * the loss holds the align term, and that the DSK gets no gradient before it
- * starts. */
+ * starts. Then the distortion loss (distortion_loss) through the same step: in
+ * the loss with its weight, and its gradient (mean over the step's rays) against
+ * central finite differences of the step's loss on hash table entries. */
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include "../src/train/step.h"
 #include "hash_fixture.h"
@@ -73,6 +76,49 @@ int main(void) {
     m.kernel_start_iter = 0;
     train_step_grad(&m, &cam, &pb, 0, 1, 1, &w, &st);
     CHECK(st.used_kernel == 1);
+
+    /* distortion loss: loss = mse + align + weight x mean distortion; FD of the loss.
+     * Spread the densities so that rays hold several samples of weight. */
+    m.kernel_start_iter = 1;
+    m.distortion = 0.5;
+    for (size_t i = 0; i < m.field.grid.table_floats; i++)
+        m.ps.data[m.field.grid.table + i] = (real)(0.3 * sin(0.7 * (double)i));
+    const long long stp = 20; /* after the align window: loss = mse + distortion */
+    train_step_grad(&m, &cam, &pb, stp, 1, 1, &w, &st);
+    CHECK(st.dist > 1e-5);
+    CHECK(fabs(st.loss - (st.mse + 0.5 * st.dist)) <= 1e-12 * st.loss);
+    real *g = malloc(sizeof(real) * m.ps.total);
+    memcpy(g, m.ps.grad, sizeof(real) * m.ps.total);
+    double gmax = 0;
+    size_t imax = 0;
+    for (size_t i = 0; i < m.field.grid.table_floats; i++)
+        if (fabs(g[m.field.grid.table + i]) > gmax) gmax = fabs(g[m.field.grid.table + (imax = i)]);
+    CHECK(gmax > 1e-8);
+    int bad = 0, n = 0;
+    for (size_t i = imax; i < m.field.grid.table_floats && n < 40; i++) {
+        size_t j = m.field.grid.table + i;
+        if (g[j] == 0) continue;
+        const double eps = 1e-6;
+        real keep = m.ps.data[j];
+        m.ps.data[j] = keep + eps;
+        train_step_grad(&m, &cam, &pb, stp, 1, 1, &w, &st);
+        double lp = st.loss;
+        m.ps.data[j] = keep - eps;
+        train_step_grad(&m, &cam, &pb, stp, 1, 1, &w, &st);
+        double lm = st.loss;
+        m.ps.data[j] = keep;
+        double fd = (lp - lm) / (2 * eps);
+        if (!(fabs(fd - g[j]) <= 1e-6 * fmax(fabs(fd), gmax) + 1e-12)) bad++;
+        n++;
+    }
+    printf("distortion loss 0.5: %d table entries, gradient against finite differences of the step loss: %s\n", n,
+           bad ? "FAIL" : "ok");
+    CHECK(n >= 10 && bad == 0);
+    /* and it changes the gradient: without it the same step's gradient differs */
+    m.distortion = 0;
+    train_step_grad(&m, &cam, &pb, stp, 1, 1, &w, &st);
+    CHECK(fabs(m.ps.grad[m.field.grid.table + imax] - g[m.field.grid.table + imax]) > 1e-6 * gmax);
+    free(g);
 
     step_work_free(&w);
     model_free(&m);

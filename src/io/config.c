@@ -174,6 +174,7 @@ static const Key KEYS[] = {
     {"defocus_aperture_init", K_DBL, F(defocus_aperture_init), "0.01", NULL, NULL},
     {"blur_lrate", K_DBL, F(blur_lrate), "1e-3", NULL, NULL},
     {"hash_anneal_iters", K_INT, F(hash_anneal_iters), "0", NULL, NULL},
+    {"distortion_loss", K_DBL, F(distortion_loss), "0", NULL, NULL},
     {"box_min", K_DBL, F(box_min), "-1.5", NULL, NULL},
     {"box_max", K_DBL, F(box_max), "1.5", NULL, NULL},
     /* Sampling bounds when not in NDC; -1: the dataset's (blender 2, 6 as
@@ -540,6 +541,9 @@ int config_validate(const Config *c, DnErr *err) {
              "%s: lr_tables, lr_mlp, eps_tables, eps_mlp must be positive, weight_decay_mlp >= 0", src);
         NEED(c->box_max > c->box_min, "%s: box_max must exceed box_min", src);
         NEED(c->hash_anneal_iters >= 0, "%s: hash_anneal_iters must be >= 0 (got %d)", src, c->hash_anneal_iters);
+        NEED(c->distortion_loss >= 0, "%s: distortion_loss must be >= 0 (got %g)", src, c->distortion_loss);
+    } else {
+        NEED(c->distortion_loss == 0, "%s: distortion_loss needs backbone = hash (got %g)", src, c->distortion_loss);
     }
     if (strcmp(c->kernel_type, "motion") == 0) {
         NEED(c->motion_samples >= 1, "%s: motion_samples must be >= 1 (got %d)", src, c->motion_samples);

@@ -56,6 +56,7 @@ typedef struct {
     int motion_ctrl, motion_samples, motion_jitter, defocus_samples; /* kernel_type motion / defocus */
     double defocus_aperture_init, blur_lrate, motion_anchor_lrate;
     int hash_anneal_iters; /* hash: coarse-to-fine over this many iterations (0: off) */
+    double distortion_loss; /* hash: weight of mip-NeRF 360's distortion loss per ray (0: off) */
     double box_min, box_max;              /* scene box for no_ndc scenes (a cube) */
     /* blender / instant-ngp scenes (issue 4) */
     int half_res, testskip;

@@ -42,7 +42,7 @@ int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_traini
     A(h->t, N); A(h->pts, N * 3); A(h->sh_s, N * SD); A(h->sigma, N); A(h->rgb, N * 3);
     A(h->sh, (size_t)R * SD); A(h->ray_T, R);
     if (for_training) {
-        A(h->noise, N); A(h->dsigma, N); A(h->drgb, N * 3); A(h->dpts, N * 3); A(h->dsh_s, N * SD); A(h->dsh, (size_t)R * SD);
+        A(h->noise, N); A(h->dist, R); A(h->dsigma, N); A(h->drgb, N * 3); A(h->dpts, N * 3); A(h->dsh_s, N * SD); A(h->dsh, (size_t)R * SD);
         A(w->don, (size_t)R * 3); A(w->ddn, (size_t)R * 3);
     }
 #undef A
@@ -60,7 +60,7 @@ void hash_render_free(RenderWork *w) {
         free(h->used);
         free(h->off);
         real *p[] = {h->t, h->pts, h->sh_s, h->sigma, h->rgb, h->dsigma, h->drgb, h->dpts, h->dsh_s, h->sh, h->dsh,
-                     h->ray_T, h->noise};
+                     h->ray_T, h->noise, h->dist};
         for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) free(p[i]);
         hash_field_work_free(&h->fw);
         free(h);
@@ -236,6 +236,26 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
     }
 }
 
+void hash_render_distortion(const RenderSetup *s, const RenderWork *w, int nr, real *out) {
+    const HashRenderWork *h = w->hw;
+    const real dt = (real)s->march_step, inv = (real)(1.0 / (s->far - s->near)), t0 = (real)s->near;
+    for (int r = 0; r < nr; r++) {
+        const real *dn = w->dn + 3 * r;
+        const real len = (real)sqrt((double)dn[0] * dn[0] + (double)dn[1] * dn[1] + (double)dn[2] * dn[2]);
+        const int k0 = h->off[r], end = h->off[r + 1], ku = k0 + h->used[r];
+        double T = 1, W = 0, MW = 0, L = 0;
+        for (int k = k0; k < ku; k++) {
+            const double alpha = sample_alpha(s, k, end, h->sigma[k], dt, len), wk = T * alpha;
+            const double m = (h->t[k] - t0) * inv, sk = (s->ndc && k == end - 1) ? 0 : dt * inv;
+            L += 2 * wk * (m * W - MW) + wk * wk * sk / 3;
+            W += wk;
+            MW += wk * m;
+            T *= 1 - alpha;
+        }
+        out[r] = (real)L;
+    }
+}
+
 void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
                           const real *d, const real *drgb, real *d_o, real *d_d) {
     HashRenderWork *h = w->hw;
@@ -257,11 +277,22 @@ void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWo
         real A[3] = {0, 0, 0}, Aacc = 0;
         /* T_k for k in [k0, ku): recompute from the front, store in dsigma temporarily */
         real T = 1;
+        /* distortion loss: total weight and weighted depth, then in the reverse sweep
+         * d L / d w_k = 2 sum_j w_j |m_k - m_j| + 2/3 w_k s_k from the sums after k,
+         * and d L / d a_k = T_k (g_k - G_k) with G_k = the g behind k seen with unit
+         * transmittance (the colour's rule, g in place of c) */
+        const real ds = w->dist_scale, inv = (real)(1.0 / (s->far - s->near)), t0 = (real)s->near;
+        real Wt = 0, MWt = 0;
         for (int k = k0; k < ku; k++) {
             h->dsigma[k] = T;
             real alpha = sample_alpha(s, k, end, h->sigma[k], dt, len);
+            if (ds > 0) {
+                Wt += T * alpha;
+                MWt += T * alpha * (h->t[k] - t0) * inv;
+            }
             T *= 1 - alpha;
         }
+        real SW = 0, SMW = 0, Gd = 0, Ld = 0;
         for (int k = ku - 1; k >= k0; k--) {
             real Tk = h->dsigma[k];
             int last = s->ndc && k == end - 1;
@@ -273,6 +304,16 @@ void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWo
                 h->drgb[3 * (size_t)k + c] = g[c] * Tk * alpha;
             }
             da -= wb * (g[0] + g[1] + g[2]) * Tk * (1 - Aacc); /* d(1 - acc) / d a_k */
+            if (ds > 0) {
+                const real wk = Tk * alpha, m = (h->t[k] - t0) * inv, sk = last ? 0 : dt * inv;
+                const real Wlt = Wt - wk - SW, MWlt = MWt - wk * m - SMW; /* sums before k */
+                const real gk = 2 * (m * Wlt - MWlt + SMW - m * SW) + (real)(2.0 / 3.0) * wk * sk;
+                Ld += 2 * wk * (m * Wlt - MWlt) + wk * wk * sk / 3;
+                da += ds * Tk * (gk - Gd);
+                Gd = alpha * gk + (1 - alpha) * Gd;
+                SW += wk;
+                SMW += wk * m;
+            }
             for (int c = 0; c < 3; c++) A[c] = alpha * ck[c] + (1 - alpha) * A[c];
             Aacc = alpha + (1 - alpha) * Aacc;
             if (last) {
@@ -287,6 +328,7 @@ void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWo
             h->dsigma[k] = 0;
             h->drgb[3 * (size_t)k] = h->drgb[3 * (size_t)k + 1] = h->drgb[3 * (size_t)k + 2] = 0;
         }
+        if (ds > 0) h->dist[r] = Ld;
         real *ddn = w->ddn + 3 * r;
         for (int c = 0; c < 3; c++) ddn[c] = len > 0 ? dlen * dn[c] / len : 0;
     }

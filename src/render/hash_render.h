@@ -20,6 +20,7 @@ typedef struct HashRenderWork {
     real *sh, *dsh;                /* per ray: SH of the view direction */
     real *ray_T;                   /* per ray: transmittance left */
     real *noise;                   /* per sample (training): raw density noise */
+    real *dist;                    /* per ray (training): distortion loss of the last backward with dist_scale > 0 */
     int total;                     /* samples in the last forward */
     HashFieldWork fw;
 } HashRenderWork;
@@ -28,6 +29,14 @@ int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_traini
 void hash_render_free(RenderWork *w);
 void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int nr, const real *o, const real *d,
                          const RenderRng *rng);
+/* mip-NeRF 360's distortion loss of each ray of the last forward, on the
+ * composited samples, with depths normalised to [0, 1] over [near, far]:
+ * L = sum_ij w_i w_j |m_i - m_j| + 1/3 sum_i w_i^2 s_i (s = the step; 0 for
+ * NDC's far-end sample). It pulls each ray's weight into one short interval:
+ * fewer floaters and no semi-transparent haze. out: nr values. */
+void hash_render_distortion(const RenderSetup *s, const RenderWork *w, int nr, real *out);
+/* Backward; with w->dist_scale > 0 it adds dist_scale x d L / d(density) of
+ * every ray (and stores each ray's L in hw->dist). */
 void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
                           const real *d, const real *drgb, real *d_o, real *d_d);
 

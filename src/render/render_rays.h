@@ -53,6 +53,9 @@ typedef struct {
     int noise_used;                  /* the last forward drew density noise */
     struct HashRenderWork *hw;       /* hash backbone buffers */
     int need_ray_grad;               /* set before a training forward whose backward wants d o, d d */
+    /* hash backbone: weight of each ray's distortion loss in the backward
+     * (0: off; set by the caller before render_backward) */
+    real dist_scale;
 } RenderWork;
 
 int render_work_alloc(RenderWork *w, const RenderSetup *s, int R, int for_training);

@@ -135,6 +135,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
     r->raw_noise_std = c->raw_noise_std;
     m->kernel_start_iter = c->kernel_start_iter;
     m->anneal_iters = m->has_hash ? c->hash_anneal_iters : 0;
+    m->distortion = m->has_hash ? c->distortion_loss : 0;
     m->render_rmnearplane = c->render_rmnearplane;
     return 0;
 }

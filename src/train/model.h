@@ -36,6 +36,7 @@ typedef struct {
     RenderSetup rs;        /* training settings; rs.coarse/fine point into this struct: do not copy */
     int kernel_start_iter; /* iteration (1-based, as published) from which the DSK is used */
     int anneal_iters;      /* hash: coarse-to-fine levels over this many iterations (0: off) */
+    double distortion;     /* hash: weight of the distortion loss (mean over the step's rays; 0: off) */
     int render_rmnearplane;
 } Model;
 

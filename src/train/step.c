@@ -175,7 +175,7 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
 
     /* mse = mean over B x 3 values; its gradient is 2 (y - t) / (3B). */
     const double gscale = 2.0 / (3.0 * B);
-    double sse = 0, sse0 = 0, lpair = 0, lpair0 = 0;
+    double sse = 0, sse0 = 0, lpair = 0, lpair0 = 0, dist = 0;
     const int na = blur_pair_split(bm, w->blur_act);
     for (int p0 = 0; p0 < B; p0 += w->px_chunk) {
         const int np = B - p0 < w->px_chunk ? B - p0 : w->px_chunk;
@@ -250,8 +250,11 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
                     if (ray_grad) w->dkw[(size_t)(p0 + q) * Pk + k] = gw;
                 }
         }
+        w->rw.dist_scale = (real)(m->distortion / ((double)B * Pk));
         render_backward(&m->rs, P, G, &w->rw, nr, w->o, w->d, drgb_f, drgb_c, ray_grad ? w->d_o : NULL,
                         ray_grad ? w->d_d : NULL);
+        if (m->distortion > 0)
+            for (int r = 0; r < nr; r++) dist += w->rw.hw->dist[r];
         if (ray_grad)
             for (int q = 0; q < np; q++)
                 for (int k = 0; k < Pk; k++) {
@@ -271,6 +274,7 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
     /* paired estimates: the loss is their error product (blur_pair_split); the
      * reported mse and PSNR are those of the blend of all rays */
     const double data = na ? (lpair + lpair0) / (3.0 * B) : st->mse + st->mse0;
-    st->loss = data + (use_align ? aux_w * align : 0);
+    st->dist = dist / ((double)B * Pk);
+    st->loss = data + (use_align ? aux_w * align : 0) + m->distortion * st->dist;
     st->psnr = -10.0 * log10(st->mse);
 }

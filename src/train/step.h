@@ -26,6 +26,7 @@ typedef struct {
 
 typedef struct {
     double loss, mse, mse0, align, psnr;
+    double dist; /* distortion loss, mean over the step's rays (0 when off) */
     int used_kernel, used_align;
     long long rays, samples; /* rendered in the step (samples: field evaluations) */
     long long samples_used; /* hash backbone: samples before early termination */
