@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # `deblur-nerf colmap`: (1) --convert the tiny fixture model (bin and txt) into
-# a scene that `info` loads, --compare-poses, bad input, and the pipeline's own
-# steps with a stand-in colmap script; (2) with colmap installed and the fern
+# a scene that `info` loads, --compare-poses (in row order, and by image name
+# with views missing on either side), bad input, and the pipeline's own steps
+# with a stand-in colmap script; (2) with colmap installed and the fern
 # photos at hand, the whole pipeline on the 20 fern images at 504x378, its poses
 # against fern's shipped poses_bounds.npy, and a 20-iteration training run on
 # the new scene. (2) takes minutes of CPU, so it runs only with DN_SLOW_TESTS=1.
@@ -108,6 +109,61 @@ kept=$(sed -n "s/^deblur-nerf colmap: colmap's output is in //p" "$TMP/f.err")
     [ ! -e "$TMP/fail_scene" ] && ! ls -A "$TMP" | grep -q '^\.fail_scene' &&
     ok "colmap failing: exit 1, the error and where its log was kept; no scene, no temporary folder" ||
     fail "pipeline with a failing colmap: exit $rc: $(cat "$TMP/f.err")"
+
+# --compare-poses by image name: scenes cut from the demo's 34 poses, a view
+# left out on one side or the other (rows of a float64 .npy are 136 bytes after
+# its 128-byte header; the header's shape is rewritten)
+npy_without() { # npy_without SRC ROW DST: SRC without row ROW
+    local n=$((($(wc -c <"$1") - 128) / 136))
+    { head -c 128 "$1" | LC_ALL=C sed "s/($n, 17)/($((n - 1)), 17)/"; head -c $((128 + $2 * 136)) "$1" | tail -c +129
+      tail -c +$((129 + ($2 + 1) * 136)) "$1"; } >"$3"
+}
+DEMO=$SRC/demo/room1_motion
+scene_without() { # scene_without DIR ROW: the demo's poses and image names without view ROW
+    mkdir -p "$1/images_2"
+    npy_without "$DEMO/poses_bounds.npy" "$2" "$1/poses_bounds.npy"
+    for f in "$DEMO/images_2/"*.png; do touch "$1/images_2/$(basename "$f")"; done
+    rm "$1/images_2/$(printf %03d.png "$2")"
+}
+scene_without "$TMP/no5" 5
+scene_without "$TMP/no20" 20
+cmp_out() { "$BIN" colmap --compare-poses "$@" >"$TMP/cn.out" 2>"$TMP/cn.err"; }
+rms_of() { sed -n 's/^position   RMS centre error \([0-9.e+-]*\) .*/\1/p' "$TMP/cn.out"; }
+cmp_out "$TMP/no5" "$DEMO"
+rc=$?
+[ $rc -eq 0 ] && grep -q '^paired     33 views by image name$' "$TMP/cn.out" && grep -q '^only in B  1: 005$' "$TMP/cn.out" &&
+    ! grep -q '^only in A' "$TMP/cn.out" && awk -v e="$(rms_of)" 'BEGIN { exit !(e != "" && e < 1e-9) }' &&
+    ok "--compare-poses by name: 33 of the demo's 34 views paired, 005 named as only in B, RMS error $(rms_of)" ||
+    fail "--compare-poses by name (A lacks 005): exit $rc: $(cat "$TMP/cn.out" "$TMP/cn.err")"
+cmp_out "$TMP/no5" "$TMP/no20"
+rc=$?
+[ $rc -eq 0 ] && grep -q '^paired     32 views by image name$' "$TMP/cn.out" && grep -q '^only in A  1: 020$' "$TMP/cn.out" &&
+    grep -q '^only in B  1: 005$' "$TMP/cn.out" && awk -v e="$(rms_of)" 'BEGIN { exit !(e != "" && e < 1e-9) }' &&
+    ok "--compare-poses by name, a view missing on each side: 32 paired, 020 only in A, 005 only in B" ||
+    fail "--compare-poses by name (no5 vs no20): exit $rc: $(cat "$TMP/cn.out" "$TMP/cn.err")"
+# a bare .npy takes its names from --names; in row order they would not pair
+ls "$TMP/no5/images_2" >"$TMP/no5.txt"
+cmp_out "$TMP/no5/poses_bounds.npy" "$DEMO" --names "$TMP/no5.txt"
+rc=$?
+[ $rc -eq 0 ] && grep -q '^paired     33 views by image name$' "$TMP/cn.out" && grep -q '^only in B  1: 005$' "$TMP/cn.out" &&
+    ok "--compare-poses A.npy --names LIST against a scene folder: paired by name as with folders" ||
+    fail "--compare-poses with --names: exit $rc: $(cat "$TMP/cn.out" "$TMP/cn.err")"
+# the names must belong to their rows: shifted by one after 004, the error is large
+seq 0 32 | awk '{ printf "%03d.png\n", $1 }' >"$TMP/shifted.txt"
+cmp_out "$TMP/no5/poses_bounds.npy" "$DEMO" --names "$TMP/shifted.txt"
+rc=$?
+[ $rc -eq 1 ] && grep -q '^OUT OF TOLERANCE' "$TMP/cn.out" && awk -v e="$(rms_of)" 'BEGIN { exit !(e > 0.01) }' &&
+    ok "--compare-poses with names shifted against their rows: out of tolerance (RMS $(rms_of)), exit 1" ||
+    fail "--compare-poses with shifted names: exit $rc: $(cat "$TMP/cn.out" "$TMP/cn.err")"
+cmp_out "$TMP/no5/poses_bounds.npy" "$DEMO/poses_bounds.npy"
+[ $? -eq 2 ] && grep -q 'has 33 poses but .* has 34 (rows are paired in order' "$TMP/cn.err" ||
+    fail "--compare-poses of bare .npy files of different lengths: $(cat "$TMP/cn.err")"
+head -5 "$TMP/no5.txt" >"$TMP/short.txt"
+expect2 "--names of the wrong length" "short.txt: 5 names but .*has 33 poses" --compare-poses "$TMP/no5/poses_bounds.npy" "$DEMO" --names "$TMP/short.txt"
+expect2 "--names for two bare .npy given once" "give --names twice" --compare-poses "$TMP/no5/poses_bounds.npy" "$DEMO/poses_bounds.npy" --names "$TMP/no5.txt"
+mkdir -p "$TMP/renamed/images" && cp "$TMP/no5/poses_bounds.npy" "$TMP/renamed/" &&
+    for i in $(seq 1 33); do touch "$TMP/renamed/images/IMG_$i.JPG"; done
+expect2 "no names in common" "have 0 view names in common (IMG_1 vs 000)" --compare-poses "$TMP/renamed" "$DEMO"
 
 if [ $FAILS -ne 0 ]; then
     echo "cli_colmap: $FAILS failure(s)"

@@ -67,9 +67,11 @@ static const CommandHelp COMMANDS[] = {
     {"colmap",
      "  colmap IMAGES_DIR SCENE_DIR [--factor N] [--camera SIMPLE_RADIAL|PINHOLE] [--matcher exhaustive|sequential]\n"
      "         run COLMAP on photos and write an LLFF scene (poses_bounds.npy, images/, images_N/)\n"
+     "  colmap VIDEO SCENE_DIR [--frames 40 | --fps F] [--factor N] [...]\n"
+     "         the same on frames spread evenly over a video (ffmpeg), frame_0001.png ... in time order\n"
      "  colmap --convert SPARSE_DIR SCENE_DIR [--images DIR] [--factor N]\n"
      "         convert an existing COLMAP model (.bin or .txt)\n"
-     "  colmap --compare-poses A.npy B.npy [--tol_pos 0.05] [--tol_deg 2]\n"
+     "  colmap --compare-poses A B [--names LIST] [--tol_pos 0.05] [--tol_deg 2]\n"
      "         align A's cameras onto B's; RMS centre error / scene size, max rotation error\n",
      "options:\n"
      "  --factor N             also write images_N/ downscaled by N (default 1)\n"
@@ -78,8 +80,15 @@ static const CommandHelp COMMANDS[] = {
      "  --max_image_size N, --max_features N   COLMAP's SIFT extraction limits\n"
      "  --threads N            COLMAP's threads (default: all)\n"
      "  --images DIR           with --convert: the photos (needed for --factor)\n"
+     "  --frames N             a video: N frames spread evenly over it (default 40)\n"
+     "  --fps F                a video: instead, one frame each 1/F seconds\n"
      "  --tol_pos X, --tol_deg D   with --compare-poses: the limits for exit status 0\n"
-     "Needs the colmap program on PATH (sudo apt-get install colmap), except --convert and --compare-poses.\n"},
+     "  --names LIST           with --compare-poses: the image names of a bare .npy's rows, one a line (given\n"
+     "                         twice when both sides are .npy files: A's, then B's)\n"
+     "--compare-poses A B: each a scene folder (poses_bounds.npy and its images) or a .npy file; views are paired\n"
+     "by image name (without extension) when both sides have names, else row by row.\n"
+     "Needs the colmap program on PATH (sudo apt-get install colmap), except --convert and --compare-poses;\n"
+     "a video needs ffmpeg (sudo apt-get install ffmpeg).\n"},
 };
 #define N_COMMANDS ((int)(sizeof COMMANDS / sizeof COMMANDS[0]))
 

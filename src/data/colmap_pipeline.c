@@ -12,6 +12,7 @@
 #include <time.h>
 #include <unistd.h>
 #include "../io/colmap_model.h"
+#include "../io/find_program.h"
 #include "colmap_scene.h"
 #include "colmap_to_llff.h"
 #include "llff_images.h"
@@ -27,23 +28,6 @@ static double now_s(void) {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
-
-static int find_colmap(char *out, size_t cap) {
-    const char *path = getenv("PATH");
-    if (!path) return -1;
-    const char *p = path;
-    while (*p) {
-        const char *c = strchr(p, ':');
-        size_t len = c ? (size_t)(c - p) : strlen(p);
-        if (len) {
-            snprintf(out, cap, "%.*s/colmap", (int)len, p);
-            struct stat st;
-            if (stat(out, &st) == 0 && S_ISREG(st.st_mode) && access(out, X_OK) == 0) return 0;
-        }
-        p += len + (c ? 1 : 0);
-    }
-    return -1;
 }
 
 /* Runs argv (argv[0] = the colmap path) with stdout and stderr into logfd. */
@@ -149,16 +133,20 @@ static void keep_log(const char *log, char *out, size_t cap) {
     if (rename(log, dst) == 0 || fs_copy_file(log, dst, &err) == 0) snprintf(out, cap, "%s", dst);
 }
 
+/* What the input images are called in messages: photos, or a video's frames. */
+static const char *noun(const ColmapPipelineOptions *o) { return o->noun ? o->noun : "photos"; }
+
 /* The photos of the scene that COLMAP left out, and what to try. */
-static void report_unregistered(char **photos, int nph, const LlffPoses *lp, const char *matcher) {
+static void report_unregistered(char **photos, int nph, const LlffPoses *lp, const ColmapPipelineOptions *o) {
+    const char *matcher = o->matcher;
     printf("unregistered %d:", nph - lp->n);
     for (int i = 0; i < nph; i++) {
         char **hit = bsearch(&photos[i], lp->names, (size_t)lp->n, sizeof *lp->names, cmp_str);
         if (!hit) printf(" %s", photos[i]);
     }
-    printf("\nwarning    COLMAP could not register %d of %d photos. Blurry images often fail to register; %s. "
+    printf("\nwarning    COLMAP could not register %d of %d %s. Blurry images often fail to register; %s. "
            "The scene contains only the %d registered images.\n",
-           nph - lp->n, nph,
+           nph - lp->n, nph, noun(o),
            strcmp(matcher, "exhaustive") ? "try --matcher exhaustive, or fewer or sharper views"
                                          : "try fewer or sharper views",
            lp->n);
@@ -210,16 +198,16 @@ static int write_scene(const ColmapPipelineOptions *o, char **photos, int nph, c
     int nmodels, rc = -1;
     if (colmap_read_largest_model(sparse, &m, chosen, sizeof chosen, &nmodels, err)) {
         if (strstr(err->msg, "no COLMAP model"))
-            dn_fail(err, "COLMAP registered none of the %d photos (no model); blurry images often fail to "
-                         "register: try --matcher exhaustive, fewer or sharper views", nph);
+            dn_fail(err, "COLMAP registered none of the %d %s (no model); blurry images often fail to "
+                         "register: try --matcher exhaustive, fewer or sharper views", nph, noun(o));
         goto done;
     }
     if (colmap_to_llff(&m, chosen, &lp, err)) goto done;
-    printf("model      sparse/%s: %d of %d photos registered, %ld points%s\n", strrchr(chosen, '/') + 1, lp.n, nph,
-           m.n_points, nmodels > 1 ? " (the largest of several models)" : "");
+    printf("model      sparse/%s: %d of %d %s registered, %ld points%s\n", strrchr(chosen, '/') + 1, lp.n, nph,
+           noun(o), m.n_points, nmodels > 1 ? " (the largest of several models)" : "");
     printf("camera     %s %ldx%ld, focal %.4f px\n", o->camera, lp.width, lp.height, lp.focal);
     colmap_print_notes(lp.notes);
-    if (lp.n < nph) report_unregistered(photos, nph, &lp, o->matcher);
+    if (lp.n < nph) report_unregistered(photos, nph, &lp, o);
     *n_views = lp.n;
     if (poses_bounds_save(tmp, &lp, err) || llff_write_images(o->images_dir, &lp, o->factor, tmp, err)) goto done;
     rc = 0;
@@ -229,20 +217,20 @@ done:
     return rc;
 }
 
+int colmap_pipeline_check(const char *scene_dir, char *colmap, size_t cap, DnErr *err) {
+    if (find_program("colmap", colmap, cap))
+        return dn_fail(err, "the colmap program is not installed (install it with: %s)", INSTALL_HINT);
+    if (fs_exists(scene_dir)) return dn_fail(err, "%s: already exists (remove it, or name a new scene folder)", scene_dir);
+    return 0;
+}
+
 int colmap_pipeline_run(const ColmapPipelineOptions *o, char *kept_log, size_t cap, DnErr *err) {
     err->msg[0] = 0;
     kept_log[0] = 0;
     char colmap[4200];
-    if (find_colmap(colmap, sizeof colmap)) {
-        dn_fail(err, "the colmap program is not installed (install it with: %s)", INSTALL_HINT);
-        return 2;
-    }
+    if (colmap_pipeline_check(o->scene_dir, colmap, sizeof colmap, err)) return 2;
     if (!fs_is_dir(o->images_dir)) {
         dn_fail(err, "%s: no such directory", o->images_dir);
-        return 2;
-    }
-    if (fs_exists(o->scene_dir)) {
-        dn_fail(err, "%s: already exists (remove it, or name a new scene folder)", o->scene_dir);
         return 2;
     }
     char **photos = NULL;
@@ -275,7 +263,7 @@ int colmap_pipeline_run(const ColmapPipelineOptions *o, char *kept_log, size_t c
         dn_fail(err, "%s: cannot write: %s", tmp, strerror(errno));
         goto fail;
     }
-    printf("photos     %d in %s\n", nph, o->images_dir);
+    printf("%-10s %d in %s\n", noun(o), nph, o->source ? o->source : o->images_dir);
     if (run_colmap(o, colmap, tmp, logfd, log, err) || write_scene(o, photos, nph, tmp, &nv, err)) goto fail;
     unlink(db); /* the features database is large and only COLMAP reads it */
     close(logfd);

@@ -12,7 +12,12 @@ typedef struct {
     const char *camera;                        /* SIMPLE_RADIAL or PINHOLE */
     const char *matcher;                       /* exhaustive or sequential */
     int max_image_size, max_features, threads; /* 0: COLMAP's defaults (threads: all cores) */
+    const char *source, *noun;                 /* for messages (NULL: images_dir, "photos"); a video's frames */
 } ColmapPipelineOptions;
+
+/* What the pipeline needs before it starts: colmap on PATH (its path into
+ * colmap) and no scene_dir yet. 0, or -1 with the message (bad input). */
+int colmap_pipeline_check(const char *scene_dir, char *colmap, size_t cap, DnErr *err);
 
 /* Progress on stdout; colmap's own output goes to SCENE_DIR/colmap.log. The
  * scene is built beside SCENE_DIR and renamed into place, so a failure leaves

@@ -36,25 +36,3 @@ int poses_bounds_read(const char *path, double **rows, int *n, DnErr *err) {
     npy_free(&a);
     return 0;
 }
-
-int poses_bounds_compare_files(const char *a_path, const char *b_path, PoseAgreement *out, DnErr *err) {
-    double *a = NULL, *b = NULL;
-    int na, nb;
-    if (poses_bounds_read(a_path, &a, &na, err)) return -1;
-    if (poses_bounds_read(b_path, &b, &nb, err)) {
-        free(a);
-        return -1;
-    }
-    int rc = 0;
-    if (na != nb) {
-        rc = dn_fail(err, "%s has %d poses but %s has %d (rows are paired in order)", a_path, na, b_path, nb);
-    } else {
-        DnErr why;
-        out->n = na;
-        rc = compare_poses_bounds(a, b, na, &out->rel_rms, &out->max_deg, &out->scale, &why);
-        if (rc) dn_fail(err, "%s vs %s: %s", a_path, b_path, why.msg);
-    }
-    free(a);
-    free(b);
-    return rc;
-}

@@ -1,5 +1,6 @@
 /* poses_bounds.npy as `deblur-nerf colmap` writes and compares it (the
- * training loader, with its own checks, is src/data/llff.c). */
+ * training loader, with its own checks, is src/data/llff.c; the comparison
+ * is poses_compare.h). */
 #ifndef DN_POSES_BOUNDS_FILE_H
 #define DN_POSES_BOUNDS_FILE_H
 #include "../core/err.h"
@@ -10,15 +11,5 @@ int poses_bounds_save(const char *dir, const LlffPoses *lp, DnErr *err);
 
 /* Any float (N >= 1, 17) array, finite, into *rows (malloc'd, N x 17). */
 int poses_bounds_read(const char *path, double **rows, int *n, DnErr *err);
-
-typedef struct {
-    int n;          /* poses, paired in order */
-    double rel_rms; /* RMS centre error after the similarity, relative to B's scene size */
-    double max_deg; /* largest rotation error */
-    double scale;   /* of the similarity taking A onto B */
-} PoseAgreement;
-
-/* Reads both files and aligns A's camera centres onto B's (compare_poses_bounds). */
-int poses_bounds_compare_files(const char *a_path, const char *b_path, PoseAgreement *out, DnErr *err);
 
 #endif
