@@ -263,7 +263,7 @@ int colmap_pipeline_run(const ColmapPipelineOptions *o, char *kept_log, size_t c
         dn_fail(err, "%s: cannot write: %s", tmp, strerror(errno));
         goto fail;
     }
-    printf("%-10s %d in %s\n", noun(o), nph, o->source ? o->source : o->images_dir);
+    if (!o->source) printf("photos     %d in %s\n", nph, o->images_dir); /* a video's source said it already */
     if (run_colmap(o, colmap, tmp, logfd, log, err) || write_scene(o, photos, nph, tmp, &nv, err)) goto fail;
     unlink(db); /* the features database is large and only COLMAP reads it */
     close(logfd);

@@ -12,7 +12,7 @@ typedef struct {
     const char *camera;                        /* SIMPLE_RADIAL or PINHOLE */
     const char *matcher;                       /* exhaustive or sequential */
     int max_image_size, max_features, threads; /* 0: COLMAP's defaults (threads: all cores) */
-    const char *source, *noun;                 /* for messages (NULL: images_dir, "photos"); a video's frames */
+    const char *source, *noun;                 /* a video's frames: the video, "frames" (NULL: photos) */
 } ColmapPipelineOptions;
 
 /* What the pipeline needs before it starts: colmap on PATH (its path into
