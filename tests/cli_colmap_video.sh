@@ -133,14 +133,15 @@ DEMO=$SRC/demo/room1_motion
 ffmpeg -v error -framerate 4 -i "$DEMO/images_2/%03d.png" -c:v libx264 -pix_fmt yuv420p "$TMP/room1.mp4" ||
     fail "cannot make the room1 video"
 t0=$(date +%s.%N)
-"$BIN" colmap "$TMP/room1.mp4" "$TMP/room1" --frames 17 --threads 2 >"$TMP/p.out" 2>"$TMP/p.err"
+"$BIN" colmap "$TMP/room1.mp4" "$TMP/room1" --frames 17 --factor 2 --threads 2 >"$TMP/p.out" 2>"$TMP/p.err"
 rc=$?
 echo "     colmap on 17 frames of a 34-frame 210x140 video: $(since "$t0") s"
 sed 's/^/     | /' "$TMP/p.out"
 [ $rc -eq 0 ] || fail "colmap on the room1 video: exit $rc: $(cat "$TMP/p.err")"
 reg=$(sed -n 's/^model      sparse\/0: \([0-9]*\) of 17 frames registered.*/\1/p' "$TMP/p.out")
 [ -n "$reg" ] && [ "$reg" -ge 15 ] && [ "$(ls "$TMP/room1/images" | wc -l)" -eq "$reg" ] &&
-    ok "room1 video: $reg of 17 frames registered, as many in images/" ||
+    [ "$(ls "$TMP/room1/images_2" | wc -l)" -eq "$reg" ] && [ "$(png_size "$TMP/room1/images_2/frame_0001.png")" = 105x70 ] &&
+    ok "room1 video: $reg of 17 frames registered, as many in images/ and in images_2/ (105x70)" ||
     fail "room1 video: registered '$reg' of 17, images/ has $(ls "$TMP/room1/images" 2>&1 | wc -l)"
 # frame k is view 2k-2 of room1, whose views 0, 8, 16, ... are the sharp ones:
 # frames 1, 5, 9, 13, 17 are the sharp frames info reports (lap_var > 2.5 x median)
@@ -160,9 +161,10 @@ sed 's/^/     | /' "$TMP/c.out"
     ok "the video's poses agree with the demo's (paired by name, within 0.25 of the scene size and 8 degrees)" ||
     fail "--compare-poses of the video's scene: exit $rc"
 t0=$(date +%s.%N)
-"$BIN" train --config "$SRC/configs/demo_room1_motion.txt" --datadir "$TMP/room1" --factor 0 --basedir "$TMP/logs" \
-    --N_iters 20 --N_rand 64 --hash_log2_size 12 --kernel_start_iter 10 --i_print 10 --i_weights 20 --i_testset 1000 \
-    >"$TMP/t.out" 2>"$TMP/t.err"
+# the tiny hash model at factor 2 with one test view: about a second, ASan too
+tiny_hash "$TMP/logs"
+"$BIN" train --config "$CFG" --datadir "$TMP/room1" --factor 2 --llffhold 100 --basedir "$TMP/logs" $TINY \
+    --N_iters 20 --i_print 10 --i_weights 20 >"$TMP/t.out" 2>"$TMP/t.err"
 rc=$?
 echo "     train 20 iterations on the video's scene: $(since "$t0") s"
 [ $rc -eq 0 ] && grep -q '^\[TRAIN\] Iter: 20 ' "$TMP/t.out" && ok "the video's scene trains (20 iterations)" ||
