@@ -128,7 +128,7 @@ fi
 command -v colmap >/dev/null ||
     cli_skip "cli_colmap_video: extraction tests passed; skipped COLMAP on a video: colmap is not installed"
 [ "${DN_SLOW_TESTS:-0}" = 1 ] ||
-    cli_skip "cli_colmap_video: extraction tests passed; skipped COLMAP on a video (a minute of CPU): set DN_SLOW_TESTS=1"
+    cli_skip "cli_colmap_video: extraction tests passed; skipped COLMAP on a video (half a minute of CPU): set DN_SLOW_TESTS=1"
 DEMO=$SRC/demo/room1_motion
 ffmpeg -v error -framerate 4 -i "$DEMO/images_2/%03d.png" -c:v libx264 -pix_fmt yuv420p "$TMP/room1.mp4" ||
     fail "cannot make the room1 video"

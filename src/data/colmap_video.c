@@ -20,16 +20,9 @@ static double now_s(void) {
 /* Exit status for a video_frames return code. */
 static int status_of(int rc) { return rc == VF_BAD_INPUT ? 2 : rc == VF_STOPPED ? 130 : 1; }
 
-/* The checks that need no ffmpeg run: tools on PATH, no scene yet, a non-empty file. */
+/* The checks that need no ffmpeg run: a non-empty file (first: a mistyped photo
+ * folder lands here), the tools on PATH, no scene yet. */
 static int preflight(const ColmapVideoOptions *o, DnErr *err) {
-    const char *missing;
-    if (video_tools_find(&missing)) {
-        dn_fail(err, "the %s program is not installed (it reads videos; install it with: sudo apt-get install ffmpeg)",
-                missing);
-        return 2;
-    }
-    char colmap[4200];
-    if (colmap_pipeline_check(o->colmap.scene_dir, colmap, sizeof colmap, err)) return 2;
     struct stat st;
     if (stat(o->video, &st)) {
         dn_fail(err, "%s: %s (expected a folder of photos or a video file)", o->video, strerror(errno));
@@ -43,6 +36,14 @@ static int preflight(const ColmapVideoOptions *o, DnErr *err) {
         dn_fail(err, "%s: empty file, not a video", o->video);
         return 2;
     }
+    const char *missing;
+    if (video_tools_find(&missing)) {
+        dn_fail(err, "the %s program is not installed (it reads videos; install it with: sudo apt-get install ffmpeg)",
+                missing);
+        return 2;
+    }
+    char colmap[4200];
+    if (colmap_pipeline_check(o->colmap.scene_dir, colmap, sizeof colmap, err)) return 2;
     return 0;
 }
 
