@@ -316,6 +316,47 @@ static void test_fd(void) {
     fd_variant("no-shortcut", d, 1);
     d = small_config(); d.in_embed = 0; d.spatial_embed = 0; d.num_hidden = 1;
     fd_variant("raw-input", d, 1);
+    d = small_config(); d.anchor_w = 0.2;
+    fd_variant("anchor_weight", d, 1);
+}
+
+/* kernel_anchor_weight a: weight = (1 - a) softmax + a on point 0; the weights
+ * still sum to 1, point 0 keeps at least a, and a = 0 is the published output. */
+static void test_anchor_weight(void) {
+    Dsk d = small_config();
+    ParamSet ps;
+    params_init(&ps);
+    dsk_register(&d, &ps, "kernelsnet");
+    CHECK(params_alloc(&ps) == 0);
+    for (size_t j = 0; j < ps.total; j++) ps.data[j] = (real)(0.3 * rng_normal(77, 1, j));
+    enum { B = 4 };
+    int ii[B] = {0, 1, 2, 1};
+    real rx[B] = {3.5, 20.5, 41.5, 59.5}, ry[B] = {1.5, 11.5, 30.5, 39.5}, poses[36];
+    for (int j = 0; j < 36; j++) poses[j] = (real)rng_normal(77, 2, j);
+    DskBatch b = {.B = B, .img_idx = ii, .rays_x = rx, .rays_y = ry, .H = 40, .W = 60, .poses = poses,
+                  .K = {50, 0, 30, 0, 55, 20, 0, 0, 1}};
+    const size_t R = (size_t)B * d.num_pt;
+    real *act = malloc(dsk_act_floats(&d, B) * sizeof(real)), rays0[B * 5 * 6], rays1[B * 5 * 6], w0[B * 5],
+         w1[B * 5], al0, al1;
+    dsk_forward(&d, ps.data, &b, NULL, act, rays0, w0, &al0);
+    d.anchor_w = 0.25;
+    dsk_forward(&d, ps.data, &b, NULL, act, rays1, w1, &al1);
+    int ok = memcmp(rays0, rays1, sizeof rays0) == 0 && al0 == al1;
+    for (int i = 0; i < B; i++) {
+        double s = 0;
+        for (int k = 0; k < d.num_pt; k++) {
+            size_t r = (size_t)i * d.num_pt + k;
+            double want = 0.75 * w0[r] + (k == 0 ? 0.25 : 0);
+            ok &= fabs(w1[r] - want) <= 1e-15;
+            s += w1[r];
+        }
+        ok &= fabs(s - 1) <= 1e-14 && w1[(size_t)i * d.num_pt] >= 0.25;
+    }
+    (void)R;
+    printf("%-56s %s\n", "kernel_anchor_weight 0.25: rays unchanged, weights", ok ? "ok  " : "FAIL");
+    if (!ok) tu_failures++;
+    free(act);
+    params_free(&ps);
 }
 
 /* Semantics not covered by the golden case: jitter scaling, global_trans origins. */
@@ -404,6 +445,7 @@ static void test_init(void) {
 int main(void) {
     test_golden();
     test_fd();
+    test_anchor_weight();
     test_semantics();
     test_init();
     return tu_finish("test64_dsk");

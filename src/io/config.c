@@ -99,6 +99,7 @@ static const Key KEYS[] = {
     {"align_start_iter", K_LL, F(align_start_iter), "0", NULL, NULL},
     {"align_end_iter", K_LL, F(align_end_iter), "10000000000", NULL, NULL},
     {"kernel_align_weight", K_DBL, F(kernel_align_weight), "0", NULL, NULL},
+    {"kernel_anchor_weight", K_DBL, F(kernel_anchor_weight), "0", NULL, NULL},
     {"prior_start_iter", K_LL, NONE, "0", NULL, UNUSEDLOSS},
     {"prior_end_iter", K_LL, NONE, "10000000000", NULL, UNUSEDLOSS},
     {"kernel_prior_weight", K_DBL, NONE, "0", NULL, UNUSEDLOSS},
@@ -568,6 +569,8 @@ int config_validate(const Config *c, DnErr *err) {
     if (strcmp(c->kernel_type, "deformablesparsekernel") == 0) {
         NEED(c->kernel_ptnum >= 1, "%s: kernel_ptnum must be >= 1 (got %d)", src, c->kernel_ptnum);
         NEED(c->kernel_hwindow > 0, "%s: kernel_hwindow must be positive (got %d)", src, c->kernel_hwindow);
+        NEED(c->kernel_anchor_weight >= 0 && c->kernel_anchor_weight < 1,
+             "%s: kernel_anchor_weight must be in [0, 1) (got %g)", src, c->kernel_anchor_weight);
         NEED(c->kernel_num_hidden >= 1 && c->kernel_num_hidden <= 8, "%s: kernel_num_hidden must be in [1, 8] (got %d)",
              src, c->kernel_num_hidden);
         NEED(c->kernel_num_wide > 0, "%s: kernel_num_wide must be positive (got %d)", src, c->kernel_num_wide);

@@ -25,6 +25,7 @@ typedef struct {
     int no_reload; char ft_path[CFG_STR];
     char kernel_type[CFG_STR];            /* deformablesparsekernel | none | motion | defocus */
     int kernel_ptnum, kernel_hwindow;
+    double kernel_anchor_weight; /* ours: the DSK's point 0 keeps this share of the weight (0: published) */
     double kernel_random_hwindow;
     char kernel_random_mode[CFG_STR];
     char motion_anchor[CFG_STR]; /* learn | start | middle | free: where the given pose lies on the path */

@@ -211,7 +211,7 @@ void dsk_forward(const Dsk *d, const real *P, const DskBatch *b, const real *jit
         for (int k = 0; k < NP; k++) {
             size_t r = (size_t)i * NP + k;
             a.wsm[r] = (real)(a.wsm[r] / s);
-            weight[r] = a.wsm[r];
+            weight[r] = d->anchor_w > 0 ? (real)((1 - d->anchor_w) * a.wsm[r] + (k == 0 ? d->anchor_w : 0)) : a.wsm[r];
             real t0 = 0, t1 = 0;
             if (d->global_trans) {
                 const real *pt = P + d->pattern_trans + ((size_t)pat_view(d, v) * NP + k) * 2;
@@ -269,8 +269,11 @@ void dsk_backward(const Dsk *d, const real *P, real *G, const DskBatch *b, const
     for (int i = 0; i < B; i++) {
         int v = b->img_idx[i];
         const real *pose = b->poses + (size_t)v * 12;
+        /* d softmax = (1 - anchor_w) d weight */
+        const double ks = d->anchor_w > 0 ? 1 - d->anchor_w : 1;
         double sw = 0;
         for (int k = 0; k < NP; k++) sw += (double)a.wsm[i * NP + k] * dweight[i * NP + k];
+        sw *= ks;
         for (int k = 0; k < NP; k++) {
             size_t r = (size_t)i * NP + k;
             const real *dr = drays + r * 6;
@@ -301,7 +304,7 @@ void dsk_backward(const Dsk *d, const real *P, real *G, const DskBatch *b, const
             dO[r * oc + op + 1] = dny;
             dpos[r * 2] = dnx;
             dpos[r * 2 + 1] = dny;
-            dO[r * oc + op + 2] = (real)(a.wsm[r] * (dweight[r] - sw));
+            dO[r * oc + op + 2] = (real)(a.wsm[r] * (ks * dweight[r] - sw));
         }
     }
 

@@ -22,6 +22,10 @@ typedef struct {
     double init_radius;      /* kernel_pattern_init_radius */
     int in_embed, img_embed, spatial_embed, num_hidden, num_wide;
     int shortcut, sv_trans, global_trans, isglobal;
+    /* ours (kernel_anchor_weight; 0 = published): weight_k = (1 - a) softmax_k + a [k = 0],
+     * so the pixel's own ray (point 0, held on the pixel by the align loss) stays a
+     * real sample of the exposure and pins each view's registration to its pose */
+    double anchor_w;
     int in_cnl, out_cnl;     /* derived */
     size_t pattern_pos, pattern_trans, img_embed_off; /* offsets */
     Linear lin[DSK_MAX_HIDDEN]; /* linears.{0,2,...}: in_cnl->W, then W->W */

@@ -41,6 +41,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
         d->sv_trans = c->kernel_spatialvariant_trans;
         d->global_trans = c->kernel_global_trans;
         d->isglobal = c->kernel_isglobal;
+        d->anchor_w = c->kernel_anchor_weight;
         if (c->kernel_depth_embed > 0)
             return dn_fail(err, "%s: kernel_depth_embed > 0 is not supported (deprecated in the published code)",
                            c->config[0] ? c->config : "config");
