@@ -78,5 +78,6 @@ bad "jitter_loss paired needs motion_samples" --kernel_type motion --motion_jitt
 bad "jitter_loss paired needs defocus_samples" --kernel_type defocus --jitter_loss paired --defocus_samples 1
 bad kernel_type --kernel_type shake
 bad distortion_loss --distortion_loss -0.01
+bad kernel_anchor_weight --kernel_type deformablesparsekernel --kernel_anchor_weight 1
 BAD_BACKBONE=$MLP bad "distortion_loss needs backbone = hash" --distortion_loss 0.01
 cli_finish
