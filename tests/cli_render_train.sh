@@ -79,15 +79,17 @@ if [ $rc -ne 0 ]; then
 else
     n=$(npng "$OUTD")
     [ "$n" -eq 34 ] || fail "render --train --gt: $n PNGs, want 34"
-    ntr=$(grep -Ec '^ +[0-9]+ +[0-9]{3}\.png +train +[0-9.]+ +[0-9.]+$' "$TMP/g.out")
-    nte=$(grep -Ec '^ +[0-9]+ +[0-9]{3}\.png +test +[0-9.]+ +[0-9.]+$' "$TMP/g.out")
+    ntr=$(grep -Ec '^ +[0-9]+ +[0-9]{3}\.png +train +[0-9.]+ +[0-9.]+ +[-+][0-9.]+ [-+][0-9.]+ +[0-9.]+$' "$TMP/g.out")
+    nte=$(grep -Ec '^ +[0-9]+ +[0-9]{3}\.png +test +[0-9.]+ +[0-9.]+ +[-+][0-9.]+ [-+][0-9.]+ +[0-9.]+$' "$TMP/g.out")
     [ "$ntr" -eq 29 ] && [ "$nte" -eq 5 ] || fail "per-view lines: $ntr train (want 29), $nte test (want 5): $(head -5 "$TMP/g.out")"
     grep -Eq '^ +0 +000\.png +test ' "$TMP/g.out" && grep -Eq '^ +1 +001\.png +train ' "$TMP/g.out" ||
         fail "view 0 is not marked test or view 1 not train"
     grep -Eq '^ +train mean \(29 views\) +[0-9.]+ +[0-9.]+$' "$TMP/g.out" || fail "no train mean line"
     grep -Eq '^ +test mean \(5 views\) +[0-9.]+ +[0-9.]+$' "$TMP/g.out" || fail "no test mean line"
+    grep -Eq '^ +best shift: mean [0-9.]+ px \(train\), [0-9.]+ px \(test\); it would add [0-9.]+ dB \(train\), [0-9.]+ dB \(test\)$' \
+        "$TMP/g.out" || fail "no best-shift line"
     C=$OUTD/metrics.csv
-    [ "$(head -1 "$C")" = "view,name,split,psnr,ssim" ] || fail "metrics.csv header: $(head -1 "$C")"
+    [ "$(head -1 "$C")" = "view,name,split,psnr,ssim,shift_x,shift_y,shift_gain_db" ] || fail "metrics.csv header: $(head -1 "$C")"
     [ "$(tail -n +2 "$C" | wc -l)" -eq 34 ] || fail "metrics.csv: $(tail -n +2 "$C" | wc -l) rows, want 34"
     awk -F, 'NR > 1 { if ($3 == "test") t++; else if ($3 == "train") r++; else bad++; if ($1 != NR - 2) bad++ }
              END { exit !(t == 5 && r == 29 && !bad) }' "$C" || fail "metrics.csv: not views 0..33, 5 test, 29 train"
@@ -109,6 +111,11 @@ awk -v p="$p3" 'BEGIN { exit !(p + 0 > 45) }' && [ $rc -eq 0 ] ||
     fail "view 3 against its own render: exit $rc, PSNR '$p3' (want > 45): $(head -c 300 "$TMP/g2.err")"
 c3=$(awk -F, '$1 == 3 { print $4 }' "$OUTD/metrics.csv")
 awk -v a="$p3" -v b="$c3" 'BEGIN { d = a - b; exit !(d < 0.001 && d > -0.001) }' || fail "metrics.csv view 3: $c3, printed $p3"
+# against its own render (8-bit) a shift adds next to nothing (this early render is nearly
+# flat, so a bilinear shift may smooth its rounding a little: under 0.1 dB)
+g3=$(awk -F, '$1 == 3 { print $8 }' "$OUTD/metrics.csv")
+awk -v g="$g3" 'BEGIN { exit !(g != "" && g + 0 >= 0 && g + 0 < 0.1) }' ||
+    fail "metrics.csv view 3 against its own render: the best shift adds '$g3' dB, want < 0.1"
 [ -z "$(leftovers)" ] || fail "rerun: left $(leftovers)"
 [ $FAILS -eq $F0 ] && ok "view 3 against its own render: PSNR $p3 dB; rerun replaced $OUTD"
 
@@ -117,8 +124,10 @@ awk -v a="$p3" -v b="$c3" 'BEGIN { d = a - b; exit !(d < 0.001 && d > -0.001) }'
 H=$EXP/report.html
 tm=$(awk -F, 'NR > 1 && $3 == "train" { s += $4; n++ } END { printf "%.3f", s / n }' "$OUTD/metrics.csv")
 sm=$(awk -F, 'NR > 1 && $3 == "test" { s += $4; n++ } END { printf "%.3f", s / n }' "$OUTD/metrics.csv")
+tg=$(awk -F, 'NR > 1 && $3 == "train" { s += $8; n++ } END { printf "%.2f", s / n }' "$OUTD/metrics.csv")
 grep -q "<td>train mean</td><td class=\"n\">29</td><td class=\"n\">$tm</td>" "$H" &&
     grep -q "<td>test mean</td><td class=\"n\">5</td><td class=\"n\">$sm</td>" "$H" &&
+    grep -q "<td>train mean</td><td class=\"n\">29</td><td class=\"n\">$tm</td><td class=\"n\">[0-9.]*</td><td class=\"n\">$tg</td>" "$H" &&
     grep -q 'href="trainset_000004/metrics.csv"' "$H" &&
     ok "report: train mean $tm dB (29 views), test mean $sm dB (5 views)" ||
     fail "report: no train mean $tm / test mean $sm rows: $(grep -o '<td>t[a-z]* mean</td>[^<]*<[^<]*<[^<]*<[^<]*' "$H")"

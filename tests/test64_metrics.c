@@ -20,6 +20,7 @@
 #include <string.h>
 #include <unistd.h>
 #include "../src/eval/metrics.h"
+#include "../src/eval/shift.h"
 #include "../src/io/image.h"
 #include "../src/io/npy.h"
 #include "testutil.h"
@@ -179,7 +180,37 @@ static void test_cmd_eval(void) {
     CHECK(rmdir(da) == 0 && rmdir(db) == 0);
 }
 
+/* image_best_shift: a smooth image and the same image sampled (exactly, from its
+ * formula) at positions moved by a known sub-pixel amount; the fit finds it to
+ * the 0.125 px grid and gains the PSNR; an unshifted pair stays at 0. */
+static float smooth_img(double x, double y, int c) {
+    return (float)(0.5 + 0.2 * sin(0.21 * x + 0.5 * c) * cos(0.17 * y) + 0.15 * sin(0.05 * x * (1 + 0.3 * c) + 0.11 * y));
+}
+static void test_best_shift(void) {
+    enum { W = 96, H = 64 };
+    static float ref[W * H * 3], test[W * H * 3];
+    static const double cases[][2] = {{1.25, -0.75}, {-1.875, 0.5}, {0, 0}};
+    for (int k = 0; k < 3; k++) {
+        const double dx = cases[k][0], dy = cases[k][1];
+        for (int y = 0; y < H; y++)
+            for (int x = 0; x < W; x++)
+                for (int c = 0; c < 3; c++) {
+                    ref[(y * W + x) * 3 + c] = smooth_img(x, y, c);
+                    test[(y * W + x) * 3 + c] = smooth_img(x + dx, y + dy, c); /* test(x - dx) = ref(x) */
+                }
+        ShiftFit f;
+        image_best_shift(ref, test, W, H, 2.0, &f);
+        int ok = fabs(f.dx - dx) <= 0.0625 + 1e-9 && fabs(f.dy - dy) <= 0.0625 + 1e-9 && f.psnr >= f.psnr0;
+        if (dx != 0 || dy != 0) ok &= f.psnr > f.psnr0 + 10 && f.psnr > 40;
+        else ok &= f.dx == 0 && f.dy == 0 && f.psnr0 > 100;
+        printf("best shift of an image moved by (%g, %g): (%g, %g), PSNR %.2f -> %.2f %s\n", dx, dy, f.dx, f.dy,
+               f.psnr0, f.psnr, ok ? "ok" : "FAIL");
+        if (!ok) tu_failures++;
+    }
+}
+
 int main(void) {
+    test_best_shift();
     for (int k = 0; k < 4; k++) {
         char na[32], nb[32], nv[32], lab[64];
         snprintf(na, sizeof na, "pair%d_a", k);

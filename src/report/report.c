@@ -833,16 +833,29 @@ static void trainset_section(Buf *b, const char *expdir) {
               "views apart.</p>\n");
         return;
     }
-    /* rows: view,name,split,psnr,ssim; the name may be quoted, so split,psnr,ssim are read from the end */
+    /* rows: view,name,split,psnr,ssim[,shift_x,shift_y,shift_gain_db]; the name may be
+     * quoted, so the fields are read from the end */
     int n[2] = {0, 0}, bad = 0;
-    double sp[2] = {0, 0}, ss[2] = {0, 0};
+    double sp[2] = {0, 0}, ss[2] = {0, 0}, sg[2] = {0, 0};
     char *line = strchr(csv, '\n');
+    const int shifts = line && line - csv >= 14 && !strncmp(line - 14, ",shift_gain_db", 14);
     while (line && *++line) {
         char *end = strchr(line, '\n');
         if (end) *end = 0;
         size_t len = strlen(line);
         if (len && line[len - 1] == '\r') line[--len] = 0;
-        char *c3 = strrchr(line, ','), *c2 = NULL, *c1 = NULL;
+        double gain = 0;
+        int gbad = 0;
+        for (int f = 0; shifts && len && f < 3; f++) { /* shift_gain_db, shift_y, shift_x */
+            char *cf = strrchr(line, ','), *e;
+            if (!cf) { gbad = 1; break; }
+            if (f == 0) {
+                gain = strtod(cf + 1, &e);
+                gbad |= e == cf + 1 || *e;
+            }
+            *cf = 0;
+        }
+        char *c3 = gbad ? NULL : strrchr(line, ','), *c2 = NULL, *c1 = NULL;
         if (c3) { *c3 = 0; c2 = strrchr(line, ','); }
         if (c2) { *c2 = 0; c1 = strrchr(line, ','); }
         if (len) {
@@ -855,6 +868,7 @@ static void trainset_section(Buf *b, const char *expdir) {
                 n[k]++;
                 sp[k] += p;
                 ss[k] += q;
+                sg[k] += gain;
             }
         }
         line = end;
@@ -870,12 +884,20 @@ static void trainset_section(Buf *b, const char *expdir) {
     bs(b, "</a>): PSNR and SSIM against sharp images, the means of the training views (the model saw them only "
           "blurred) and of the held-out views.</p>\n");
     bs(b, "<div class=\"card tbl\"><table class=\"metrics trainset\"><tr><th>views</th><th class=\"n\">count</th>"
-          "<th class=\"n\">PSNR (dB)</th><th class=\"n\">SSIM</th></tr>\n");
+          "<th class=\"n\">PSNR (dB)</th><th class=\"n\">SSIM</th>");
+    /* what registering each render with its ground truth would add: a blur model that drifted */
+    if (shifts) bs(b, "<th class=\"n\">best shift adds (dB)</th>");
+    bs(b, "</tr>\n");
     static const char *const lab[2] = {"train mean", "test mean"};
     for (int k = 0; k < 2; k++) {
         bf(b, "<tr><td>%s</td><td class=\"n\">%d</td>", lab[k], n[k]);
-        if (n[k]) bf(b, "<td class=\"n\">%.3f</td><td class=\"n\">%.4f</td></tr>\n", sp[k] / n[k], ss[k] / n[k]);
-        else bs(b, "<td class=\"n\">n/a</td><td class=\"n\">n/a</td></tr>\n");
+        if (n[k]) bf(b, "<td class=\"n\">%.3f</td><td class=\"n\">%.4f</td>", sp[k] / n[k], ss[k] / n[k]);
+        else bs(b, "<td class=\"n\">n/a</td><td class=\"n\">n/a</td>");
+        if (shifts) {
+            if (n[k]) bf(b, "<td class=\"n\">%.2f</td>", sg[k] / n[k]);
+            else bs(b, "<td class=\"n\">n/a</td>");
+        }
+        bs(b, "</tr>\n");
     }
     bs(b, "</table></div>\n");
     if (bad) bf(b, "<p class=\"sub\">%d malformed row(s) of metrics.csv skipped.</p>\n", bad);

@@ -1,5 +1,6 @@
 #include "render_train.h"
 #include <errno.h>
+#include <math.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -10,8 +11,11 @@
 #include "../data/scene_folder.h"
 #include "../eval/image_list.h"
 #include "../eval/metrics.h"
+#include "../eval/shift.h"
 #include "../io/image.h"
 #include "signals.h"
+
+#define SHIFT_MAX_PX 3.0 /* the drift seen so far is up to 2 px */
 
 /* The ground truth of every view, checked before anything is rendered: one
  * image per view (sorted names), each readable and of the views' size. gt: n x
@@ -104,8 +108,9 @@ int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, c
     int *views = malloc(sizeof(int) * (size_t)(s->n > 0 ? s->n : 1));
     float *rgb = malloc(sizeof(float) * 3 * np);
     double *psnr = malloc(sizeof(double) * (size_t)(s->n > 0 ? s->n : 1)), *ssim = malloc(sizeof(double) * (size_t)(s->n > 0 ? s->n : 1));
+    ShiftFit *sh = malloc(sizeof(ShiftFit) * (size_t)(s->n > 0 ? s->n : 1));
     int rc = 0, nv = 0;
-    if (!views || !rgb || !psnr || !ssim) rc = dn_fail(err, "out of memory for rendering");
+    if (!views || !rgb || !psnr || !ssim || !sh) rc = dn_fail(err, "out of memory for rendering");
     for (int v = 0; rc == 0 && v < s->n; v++)
         if (gt || !is_test_view(s, v)) views[nv++] = v;
     if (rc == 0 && nv == 0) rc = dn_fail(err, "%s: no training views", e->cfg.datadir);
@@ -114,7 +119,9 @@ int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, c
         if (make_dirs(tmp, err) != 0) rc = -1;
     }
     if (rc == 0) {
-        if (gt) printf("  %4s  %-20s %-5s %9s %7s\n", "view", "name", "split", "PSNR", "SSIM");
+        if (gt)
+            printf("  %4s  %-20s %-5s %9s %7s %15s %9s\n", "view", "name", "split", "PSNR", "SSIM", "best shift px",
+                   "gain dB");
         fflush(stdout);
     }
     struct timespec t0, t1;
@@ -144,8 +151,12 @@ int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, c
             image_metrics(rgb, gt + (size_t)v * 3 * np, W, H, &m);
             psnr[k] = m.psnr;
             ssim[k] = m.ssim;
-            printf("  %4d  %-20s %-5s %9.3f %7.4f", v, s->names[v], is_test_view(s, v) ? "test" : "train", m.psnr,
-                   m.ssim);
+            /* a view whose field sits shifted (a blur model that drifted with it) */
+            image_best_shift(gt + (size_t)v * 3 * np, rgb, W, H, SHIFT_MAX_PX, &sh[k]);
+            char sbuf[32];
+            snprintf(sbuf, sizeof sbuf, "%+.2f %+.2f", sh[k].dx, sh[k].dy);
+            printf("  %4d  %-20s %-5s %9.3f %7.4f %15s %9.3f", v, s->names[v], is_test_view(s, v) ? "test" : "train",
+                   m.psnr, m.ssim, sbuf, sh[k].psnr - sh[k].psnr0);
             if (strcmp(s->names[v], list.names[v])) printf("   (gt %s)", list.names[v]);
             printf("\n");
             fflush(stdout);
@@ -156,8 +167,12 @@ int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, c
     clock_gettime(CLOCK_MONOTONIC, &t1);
     TrainViewMeans mv = {0, 0, 0, 0, 0, 0};
     if (rc == 0 && gt) {
+        double gain[2] = {0, 0}, slen[2] = {0, 0};
         for (int k = 0; k < nv; k++) {
-            if (is_test_view(s, views[k])) {
+            const int te = is_test_view(s, views[k]);
+            gain[te] += sh[k].psnr - sh[k].psnr0;
+            slen[te] += hypot(sh[k].dx, sh[k].dy);
+            if (te) {
                 mv.n_test++;
                 mv.test_psnr += psnr[k];
                 mv.test_ssim += ssim[k];
@@ -180,16 +195,22 @@ int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, c
         }
         printf("  (ground truth: %s, paired by sorted name; LPIPS: not computed, needs pretrained AlexNet weights)\n",
                gt_dir);
+        /* the shift columns: the translation (within SHIFT_MAX_PX) that registers the
+         * render best with its ground truth, and the PSNR it adds (on the interior) */
+        printf("  best shift: mean %.2f px (train), %.2f px (test); it would add %.2f dB (train), %.2f dB (test)\n",
+               mv.n_train ? slen[0] / mv.n_train : 0, mv.n_test ? slen[1] / mv.n_test : 0,
+               mv.n_train ? gain[0] / mv.n_train : 0, mv.n_test ? gain[1] / mv.n_test : 0);
         snprintf(path, sizeof path, "%s/metrics.csv", tmp);
         FILE *f = fopen(path, "w");
         if (!f) {
             rc = dn_fail(err, "%s: cannot write: %s", path, strerror(errno));
         } else {
-            int bad = fprintf(f, "view,name,split,psnr,ssim\n") < 0;
+            int bad = fprintf(f, "view,name,split,psnr,ssim,shift_x,shift_y,shift_gain_db\n") < 0;
             for (int k = 0; k < nv; k++) {
                 fprintf(f, "%d,", views[k]);
                 csv_field(f, s->names[views[k]]);
-                bad |= fprintf(f, ",%s,%.6f,%.6f\n", is_test_view(s, views[k]) ? "test" : "train", psnr[k], ssim[k]) < 0;
+                bad |= fprintf(f, ",%s,%.6f,%.6f,%.3f,%.3f,%.6f\n", is_test_view(s, views[k]) ? "test" : "train",
+                               psnr[k], ssim[k], sh[k].dx, sh[k].dy, sh[k].psnr - sh[k].psnr0) < 0;
             }
             bad |= ferror(f);
             if (fclose(f) != 0 || bad) rc = dn_fail(err, "%s: cannot write: %s", path, strerror(errno));
@@ -217,6 +238,7 @@ int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, c
     free(rgb);
     free(psnr);
     free(ssim);
+    free(sh);
     free(gt);
     image_list_free(&list);
     return rc;
