@@ -79,7 +79,6 @@ bad "jitter_loss paired needs defocus_samples" --kernel_type defocus --jitter_lo
 bad kernel_type --kernel_type shake
 bad distortion_loss --distortion_loss -0.01
 bad kernel_anchor_weight --kernel_type deformablesparsekernel --kernel_anchor_weight 1
-bad "kernel_anchor_weight applies to kernel_type deformablesparsekernel" --kernel_type motion --kernel_anchor_weight 0.2
 bad "jitter_loss paired needs kernel_type motion with motion_jitter" --kernel_type motion --jitter_loss paired
 bad "jitter_loss paired needs kernel_type motion with motion_jitter" --kernel_type deformablesparsekernel --jitter_loss paired
 BAD_BACKBONE=$MLP bad "distortion_loss needs backbone = hash" --distortion_loss 0.01

@@ -589,13 +589,13 @@ int config_validate(const Config *c, DnErr *err) {
     }
     if (strcmp(c->kernel_type, "none") != 0) /* every blur model */
         NEED(c->kernel_start_iter >= 0, "%s: kernel_start_iter must be >= 0 (got %d)", src, c->kernel_start_iter);
-    /* ours, asked of a blur model they do nothing for: refused rather than ignored */
+    /* asked of a blur model it does nothing for: refused rather than ignored (the DSK's
+     * kernel_* keys, kernel_anchor_weight included, are ignored by the other kernels, as
+     * published, so that a config can switch kernel_type on the command line) */
     const int is_motion = strcmp(c->kernel_type, "motion") == 0, is_defocus = strcmp(c->kernel_type, "defocus") == 0;
     NEED(strcmp(c->jitter_loss, "paired") || (is_motion && c->motion_jitter) || is_defocus,
          "%s: jitter_loss paired needs kernel_type motion with motion_jitter, or defocus (got kernel_type %s%s)", src,
          c->kernel_type, is_motion ? " without motion_jitter" : "");
-    NEED(c->kernel_anchor_weight == 0 || strcmp(c->kernel_type, "deformablesparsekernel") == 0,
-         "%s: kernel_anchor_weight applies to kernel_type deformablesparsekernel (got %s)", src, c->kernel_type);
 #undef NEED
     return 0;
 }
