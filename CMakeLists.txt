@@ -36,7 +36,7 @@ endforeach()
 
 # Sources that do not depend on the numeric type.
 set(DN_COMMON_SRC
-  src/core/err.c src/core/rng.c src/core/cmp.c
+  src/core/err.c src/core/rng.c src/core/cmp.c src/core/clock.c src/core/interrupt.c
   src/io/npy.c src/io/read_file.c src/io/image.c src/io/config.c src/io/video.c src/io/colormap.c
   src/data/llff.c src/io/colmap_model.c src/data/colmap_to_llff.c src/data/blender.c
   src/data/scene_folder.c src/data/llff_images.c src/data/poses_bounds_file.c src/data/colmap_scene.c

@@ -9,9 +9,10 @@
 #include <strings.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
-#include <time.h>
 #include <unistd.h>
 #include "../io/colmap_model.h"
+#include "../core/clock.h"
+#include "../core/interrupt.h"
 #include "../io/find_program.h"
 #include "colmap_scene.h"
 #include "colmap_to_llff.h"
@@ -21,14 +22,6 @@
 
 #define INSTALL_HINT "sudo apt-get install colmap"
 
-static volatile sig_atomic_t g_interrupted;
-static void on_signal(int sig) { g_interrupted = sig; }
-
-static double now_s(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
 
 /* Runs argv (argv[0] = the colmap path) with stdout and stderr into logfd. */
 static int run_tool(char *const *argv, int logfd, const char *what, const char *logpath, DnErr *err) {
@@ -37,7 +30,7 @@ static int run_tool(char *const *argv, int logfd, const char *what, const char *
     dprintf(logfd, "\n");
     printf("colmap     %s ... ", what);
     fflush(stdout);
-    double t0 = now_s();
+    double t0 = dn_wall_s();
     pid_t pid = fork();
     if (pid < 0) {
         printf("\n");
@@ -57,13 +50,13 @@ static int run_tool(char *const *argv, int logfd, const char *what, const char *
         pid_t r = waitpid(pid, &st, 0);
         if (r == pid) break;
         if (r < 0 && errno == EINTR) {
-            if (g_interrupted) kill(pid, SIGTERM);
+            if (dn_interrupted) kill(pid, SIGTERM);
             continue;
         }
         printf("\n");
         return dn_fail(err, "waiting for colmap: %s", strerror(errno));
     }
-    if (g_interrupted) {
+    if (dn_interrupted) {
         printf("interrupted\n");
         return -1;
     }
@@ -72,7 +65,7 @@ static int run_tool(char *const *argv, int logfd, const char *what, const char *
         if (WIFEXITED(st)) return dn_fail(err, "colmap %s failed (exit status %d); see %s", what, WEXITSTATUS(st), logpath);
         return dn_fail(err, "colmap %s was killed by signal %d; see %s", what, WTERMSIG(st), logpath);
     }
-    printf("%.1f s\n", now_s() - t0);
+    printf("%.1f s\n", dn_wall_s() - t0);
     return 0;
 }
 
@@ -177,11 +170,11 @@ static int run_colmap(const ColmapPipelineOptions *o, char *colmap, const char *
     char *mp[] = {colmap, "mapper", "--database_path", db, "--image_path", (char *)o->images_dir, "--output_path",
                   sparse, "--Mapper.num_threads", thr, "--Mapper.init_min_tri_angle", "4",
                   "--Mapper.extract_colors", "0", NULL};
-    double t0 = now_s();
+    double t0 = dn_wall_s();
     if (run_tool(fe, logfd, "feature_extractor", log, err) || run_tool(ma, logfd, matcher, log, err) ||
         run_tool(mp, logfd, "mapper", log, err))
         return -1;
-    printf("colmap     %.1f s in all\n", now_s() - t0);
+    printf("colmap     %.1f s in all\n", dn_wall_s() - t0);
     return 0;
 }
 
@@ -253,12 +246,8 @@ int colmap_pipeline_run(const ColmapPipelineOptions *o, char *kept_log, size_t c
     snprintf(log, sizeof log, "%s/colmap.log", tmp);
     snprintf(db, sizeof db, "%s/database.db", tmp);
     int rc = 1, nv = 0, logfd = open(log, O_WRONLY | O_CREAT | O_TRUNC | O_APPEND, 0644);
-    struct sigaction sa, old_int, old_term;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal; /* no SA_RESTART: waitpid returns on Ctrl-C and we clean up */
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, &old_int);
-    sigaction(SIGTERM, &sa, &old_term);
+    InterruptScope intr; /* waitpid returns on Ctrl-C and we clean up */
+    interrupt_catch(&intr);
     if (logfd < 0 || mkdir(sparse, 0755)) {
         dn_fail(err, "%s: cannot write: %s", tmp, strerror(errno));
         goto fail;
@@ -280,10 +269,9 @@ fail:
     if (logfd >= 0) close(logfd);
     if (fs_exists(log)) keep_log(log, kept_log, cap);
     fs_rm_rf(tmp);
-    if (g_interrupted) rc = 130;
+    if (dn_interrupted) rc = 130;
 done:
-    sigaction(SIGINT, &old_int, NULL);
-    sigaction(SIGTERM, &old_term, NULL);
+    interrupt_release(&intr);
     free_names(photos, nph);
     return rc;
 }

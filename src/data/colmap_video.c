@@ -1,21 +1,13 @@
 #include "colmap_video.h"
 #include <errno.h>
-#include <signal.h>
 #include <stdio.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <time.h>
+#include "../core/clock.h"
+#include "../core/interrupt.h"
 #include "../io/video_frames.h"
 #include "scene_folder.h"
 
-static volatile sig_atomic_t g_stop;
-static void on_signal(int sig) { g_stop = sig; }
-
-static double now_s(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-}
 
 /* Exit status for a video_frames return code. */
 static int status_of(int rc) { return rc == VF_BAD_INPUT ? 2 : rc == VF_STOPPED ? 130 : 1; }
@@ -50,20 +42,20 @@ static int preflight(const ColmapVideoOptions *o, DnErr *err) {
 /* Probes the video and writes its frames into dir; the lines that say what came out. */
 static int extract(const ColmapVideoOptions *o, const char *dir, DnErr *err) {
     VideoProbe vp;
-    int rc = video_probe(o->video, &vp, &g_stop, err);
+    int rc = video_probe(o->video, &vp, &dn_interrupted, err);
     if (rc) return status_of(rc);
     printf("video      %s: %dx%d, %ld frames", o->video, vp.width, vp.height, vp.frames);
     if (vp.duration > 0) printf(", %.2f s", vp.duration);
     printf("\n");
-    double t0 = now_s();
+    double t0 = dn_wall_s();
     int n = 0;
-    rc = video_extract_frames(o->video, &vp, o->n_frames, o->fps, dir, &n, &g_stop, err);
+    rc = video_extract_frames(o->video, &vp, o->n_frames, o->fps, dir, &n, &dn_interrupted, err);
     if (rc) return status_of(rc);
     printf("frames     %d extracted (", n);
     if (o->n_frames > 0 && o->n_frames >= vp.frames) printf("all: the video has only %ld", vp.frames);
     else if (o->n_frames > 0) printf("1 in %.3g, spread evenly", (double)vp.frames / n);
     else printf("%g per second", o->fps);
-    printf("), frame_*.png in time order, %.1f s\n", now_s() - t0);
+    printf("), frame_*.png in time order, %.1f s\n", dn_wall_s() - t0);
     return 0;
 }
 
@@ -79,16 +71,10 @@ int colmap_video_run(const ColmapVideoOptions *o, char *kept_log, size_t cap, Dn
         dn_fail(err, "%s: cannot create a temporary folder beside it: %s", o->colmap.scene_dir, strerror(errno));
         return 1;
     }
-    struct sigaction sa, old_int, old_term;
-    memset(&sa, 0, sizeof sa);
-    sa.sa_handler = on_signal; /* no SA_RESTART: a read from ffmpeg returns on Ctrl-C and we clean up */
-    sigemptyset(&sa.sa_mask);
-    g_stop = 0;
-    sigaction(SIGINT, &sa, &old_int);
-    sigaction(SIGTERM, &sa, &old_term);
+    InterruptScope intr; /* a read from ffmpeg returns on Ctrl-C and we clean up */
+    interrupt_catch(&intr);
     rc = extract(o, frames, err);
-    sigaction(SIGINT, &old_int, NULL);
-    sigaction(SIGTERM, &old_term, NULL);
+    interrupt_release(&intr);
     if (rc == 130) err->msg[0] = 0;
     if (!rc) {
         ColmapPipelineOptions p = o->colmap;

@@ -7,7 +7,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/file.h>
-#include <time.h>
 #include <unistd.h>
 #include "../core/rng.h"
 #include "adam.h"
@@ -17,22 +16,12 @@
 #include "mem_estimate.h"
 #include "occ_file.h"
 #include "optim.h"
+#include "../core/clock.h"
 #include "resume.h"
 #include "signals.h"
 
 #define GIB (1024.0 * 1024.0 * 1024.0)
 
-static double now_s(void) {
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-static double cpu_s(void) {
-    struct timespec t;
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-    return t.tv_sec + 1e-9 * t.tv_nsec;
-}
 
 /* The pool of training pixels, as (view, row, col) packed in one index. */
 typedef struct {
@@ -353,7 +342,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     model_note_unused_keys(c, stdout);
     fflush(stdout);
 
-    const double t_start = now_s();
+    const double t_start = dn_wall_s();
     double ema_dt = 0, ema_sps = 0, train_time = 0; /* seconds spent in steps only (not in evaluation or saving) */
     double next_eval = o->eval_minutes > 0 ? 60.0 * o->eval_minutes : INFINITY;
     if (o->eval_minutes > 0) {
@@ -419,7 +408,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             ibatch = 0;
         }
         PixelBatch pb = {nb, img, px, py, tg};
-        double (*clk)(void) = o->cpu_clock ? cpu_s : now_s;
+        double (*clk)(void) = o->cpu_clock ? dn_cpu_s : dn_wall_s;
         const double t_step = clk();
         train_step_grad(m, &cam, &pb, it, seed, 1, &w, &st);
         const long long iter = it + 1;
@@ -587,7 +576,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             fflush(stdout);
         }
     }
-    if (rc == 0 && !interrupted) printf("Done: %.1f s of training (%.1f s in all).\n", train_time, now_s() - t_start);
+    if (rc == 0 && !interrupted) printf("Done: %.1f s of training (%.1f s in all).\n", train_time, dn_wall_s() - t_start);
 done:
     if (signals_on) train_signals_restore();
     if (lockfd >= 0) close(lockfd);
