@@ -6,8 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <time.h>
 #include <cJSON.h>
+#include "../core/clock.h"
 #include "../data/blender.h"
 #include "../core/cmp.h"
 #include "../eval/metrics.h"
@@ -166,8 +166,7 @@ int experiment_render_views(Experiment *e, const double *poses, int n, const cha
     for (int v = 0; v < n && rc == 0; v++) {
         real c2w[12];
         for (int i = 0; i < 12; i++) c2w[i] = (real)poses[12 * v + i];
-        struct timespec t0, t1;
-        clock_gettime(CLOCK_MONOTONIC, &t0);
+        const double t0 = dn_wall_s();
         /* SIGINT / SIGTERM: stop between chunks of rays, keep nothing of this view */
         if (render_image_until(&rs, &e->model.tm, e->model.ps.data, &work, c2w, e->K, H, W, rgb, depth,
                                train_signals_pending)) {
@@ -177,7 +176,7 @@ int experiment_render_views(Experiment *e, const double *poses, int n, const cha
             rc = EXPERIMENT_INTERRUPTED;
             break;
         }
-        clock_gettime(CLOCK_MONOTONIC, &t1);
+        const double t1 = dn_wall_s();
         if (rgb_out) memcpy(rgb_out + (size_t)v * 3 * np, rgb, sizeof(float) * 3 * np);
         if (outdir) {
             char path[2600];
@@ -193,8 +192,7 @@ int experiment_render_views(Experiment *e, const double *poses, int n, const cha
             }
         }
         if (!quiet)
-            fprintf(stderr, "  rendered view %d/%d in %.2f s\n", v + 1, n,
-                    (t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec));
+            fprintf(stderr, "  rendered view %d/%d in %.2f s\n", v + 1, n, t1 - t0);
     }
     if (rc != 0) {
         video_abort(vw);

@@ -6,8 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <time.h>
 #include <unistd.h>
+#include "../core/clock.h"
 #include "../data/scene_folder.h"
 #include "../eval/image_list.h"
 #include "../eval/metrics.h"
@@ -124,8 +124,7 @@ int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, c
                    "gain dB");
         fflush(stdout);
     }
-    struct timespec t0, t1;
-    clock_gettime(CLOCK_MONOTONIC, &t0);
+    const double t0 = dn_wall_s();
     for (int k = 0; rc == 0 && k < nv; k++) {
         const int v = views[k];
         int r = experiment_render_views(e, s->poses + 12 * (size_t)v, 1, NULL, 0, rgb, 1, err);
@@ -164,7 +163,7 @@ int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, c
             fprintf(stderr, "  rendered view %d (%d/%d)\n", v, k + 1, nv);
         }
     }
-    clock_gettime(CLOCK_MONOTONIC, &t1);
+    const double t1 = dn_wall_s();
     TrainViewMeans mv = {0, 0, 0, 0, 0, 0};
     if (rc == 0 && gt) {
         double gain[2] = {0, 0}, slen[2] = {0, 0};
@@ -231,8 +230,7 @@ int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, c
     }
     if (rc != 0) fs_rm_rf(tmp);
     else if (!gt)
-        printf("  %d training views in %.1f s (no --gt: no metrics)\n", nv,
-               (t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec));
+        printf("  %d training views in %.1f s (no --gt: no metrics)\n", nv, t1 - t0);
     if (rc == 0 && means) *means = mv;
     free(views);
     free(rgb);
