@@ -3,7 +3,12 @@
  * otherwise): trains `warmup` iterations (the occupancy grid takes shape), then
  * times `steps` full DSK steps (march + encode + MLPs + compositing, forward and
  * backward, Adam) and prints samples/s, rays/s and seconds per step.
- * Usage (from the repository root): bench_hash_step [config] [warmup (300)] [steps (20)] [log2_size (19)] */
+ * Usage (from the repository root):
+ *   bench_hash_step [config] [warmup (300)] [steps (20)] [log2_size (19)] [train_early_stop (the config's)] [ckpt]
+ * ckpt: start from this checkpoint (and its .occ grid) of the same config, e.g.
+ * a finished run's, instead of from scratch.
+ * The field is still hazy after a few hundred iterations (rays rarely become
+ * opaque); a warm-up of 1500 (the demo's length) times the steps of a trained one. */
 #include <omp.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -11,6 +16,7 @@
 #include "../src/core/rng.h"
 #include "../src/train/experiment.h"
 #include "../src/train/optim.h"
+#include "../src/train/resume.h"
 
 int main(int argc, char **argv) {
     const char *cfg = argc > 1 ? argv[1] : "configs/demo_room1_motion.txt";
@@ -25,6 +31,7 @@ int main(int argc, char **argv) {
     }
     snprintf(c.backbone, sizeof c.backbone, "hash");
     c.hash_log2_size = log2;
+    if (argc > 5) c.train_early_stop = atoi(argv[5]) != 0;
     c.kernel_start_iter = 1; /* every timed step uses the DSK */
     Experiment e;
     if (experiment_open(&e, &c, 1, &err) != 0) {
@@ -35,6 +42,14 @@ int main(int argc, char **argv) {
     model_init_params(m, 1);
     Adam opt;
     adam_init(&opt, m->ps.total);
+    if (argc > 6) {
+        CkptState cs;
+        int missing = 0;
+        if (load_checkpoint_file(argv[6], &m->ps, &opt, &cs, &m->occ, &missing, &err) != 0) {
+            fprintf(stderr, "%s\n", err.msg);
+            return 2;
+        }
+    }
     const int B = c.N_rand;
     StepWork w;
     if (step_work_alloc(&w, m, B, c.netchunk) != 0) return 1;
@@ -43,7 +58,7 @@ int main(int argc, char **argv) {
     const Scene *s = &e.scene;
     Cameras cam = experiment_cameras(&e);
     double t_steps = 0, t_occ = 0;
-    long long samples = 0, rays = 0, used = 0;
+    long long samples = 0, rays = 0, used = 0, probe = 0;
     for (int it = 0; it < warm + steps; it++) {
         for (int q = 0; q < B; q++) {
             uint64_t r = rng_bits(5, (uint64_t)it, (uint64_t)q);
@@ -67,15 +82,17 @@ int main(int argc, char **argv) {
             t_occ += t2 - t1;
             samples += st.samples;
             used += st.samples_used;
+            probe += st.samples_probe;
             rays += st.rays;
         }
     }
     printf("hash backbone, %s, %dx%d, N_rand %d (x%d kernel rays), 2^%d table, %d threads\n", cfg, s->W, s->H, B,
-           m->dsk.num_pt, log2, omp_get_max_threads());
+           blur_rays_per_pixel(&m->blur), log2, omp_get_max_threads());
     printf("  %d steps after %d warm-up: %.3f s/step, %.0f rays/s, %.2f M samples/s (%.0f samples/ray)\n", steps,
            warm, t_steps / steps, rays / t_steps, samples / t_steps * 1e-6, (double)samples / rays);
     printf("  composited before early termination: %.0f samples/ray (%.0f%% of those evaluated)\n",
            (double)used / rays, 100.0 * used / (samples ? samples : 1));
+    printf("  density-only probe (train_early_stop %d): %.0f samples/ray\n", c.train_early_stop, (double)probe / rays);
     printf("  occupancy grid upkeep: %.1f ms/step on average (%.1f%% occupied)\n", 1e3 * t_occ / steps,
            100 * occgrid_occupancy(&m->occ));
     return 0;

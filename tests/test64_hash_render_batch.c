@@ -4,7 +4,8 @@
  * termination). Rays of different sample counts side by side exercise the
  * compaction (a right-to-left compaction once overwrote the tail of a long
  * ray with the head of the next, shifting samples to wrong depths).
- * Same samples, same arithmetic per sample: equal to 1e-12 relative (double). */
+ * Same samples, same arithmetic per sample: equal to 1e-12 relative (double).
+ * And the training probe (train_early_stop) against the full batch. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -79,8 +80,89 @@ static void run(int ndc) {
     model_free(&m);
 }
 
+/* train_early_stop: the density probe cuts each ray where its transmittance
+ * falls under 1e-4, so the training forward evaluates fewer samples; the
+ * composited samples are the same as without the probe (same depths, same
+ * arithmetic), so colours, depths and parameter gradients agree to rounding.
+ * Where the probe's running product exp(-x) and the compositing's 1 - alpha
+ * disagree in the last bit at the threshold, a ray may keep one sample more
+ * or less: such rays (there are none in practice) are only held to 1e-4. */
+static void run_probe(int ndc) {
+    Config c;
+    hash_fixture_config(&c, ndc, 1.0 / 40);
+    c.perturb = 1;
+    c.raw_noise_std = 0.5; /* the probe must draw the forward's noise */
+    Model m;
+    hash_fixture_build(&m, &c);
+    const HashField *f = &m.field;
+    for (size_t i = 0; i < f->grid.table_floats; i++) m.ps.data[f->grid.table + i] = (real)(3.0 * rng_normal(1, 2, i));
+    const TinyMlp *dm = &m.field.density;
+    m.ps.data[dm->l[dm->nl - 1].b] += 2;
+    model_rebuild_occupancy(&m, 5, 1000);
+    real o[NR * 3], d[NR * 3], g[NR * 3];
+    for (int r = 0; r < NR; r++) {
+        for (int k = 0; k < 3; k++) {
+            o[3 * r + k] = (real)(0.4 * rng_normal(4, 0, 3 * r + k));
+            d[3 * r + k] = (real)(0.6 * rng_normal(4, 1, 3 * r + k));
+            g[3 * r + k] = (real)rng_normal(4, 3, 3 * r + k);
+        }
+        d[3 * r + 2] = (real)(-1.0 - 0.1 * rng_uniform(4, 2, r));
+    }
+    RenderWork pw, fw;
+    if (render_work_alloc(&pw, &m.rs, NR, 1) || render_work_alloc(&fw, &m.rs, NR, 1)) exit(1);
+    const size_t NP = m.ps.total;
+    real *Gp = calloc(NP, sizeof(real)), *Gf = calloc(NP, sizeof(real));
+    RenderRng rng = {7, 3, 0};
+    m.rs.train_early_stop = 0;
+    render_forward(&m.rs, m.ps.data, &fw, NR, o, d, &rng);
+    render_backward(&m.rs, m.ps.data, Gf, &fw, NR, o, d, g, NULL, NULL, NULL);
+    m.rs.train_early_stop = 1;
+    render_forward(&m.rs, m.ps.data, &pw, NR, o, d, &rng);
+    render_backward(&m.rs, m.ps.data, Gp, &pw, NR, o, d, g, NULL, NULL, NULL);
+    int probed = 0, cut = 0, off_by_one = 0;
+    double e = 0, e1 = 0;
+    for (int r = 0; r < NR; r++) {
+        const HashRenderWork *P = pw.hw, *F = fw.hw;
+        probed += P->probe[r];
+        CHECK(P->count[r] <= F->count[r]);
+        cut += P->count[r] < F->count[r];
+        int same = P->used[r] == F->used[r];
+        off_by_one += !same;
+        double er = fabs(pw.depth_c[r] - fw.depth_c[0 + r]) / fmax(fabs(fw.depth_c[r]), 1e-3);
+        for (int k = 0; k < 3; k++) er = fmax(er, fabs(pw.rgb_c[3 * r + k] - fw.rgb_c[3 * r + k]));
+        if (same)
+            e = fmax(e, er);
+        else
+            e1 = fmax(e1, er);
+    }
+    double gn = 0, gd = 0;
+    for (size_t i = 0; i < NP; i++) {
+        gn += (double)Gf[i] * Gf[i];
+        gd += ((double)Gp[i] - Gf[i]) * ((double)Gp[i] - Gf[i]);
+    }
+    const double eg = sqrt(gd / (gn > 0 ? gn : 1));
+    printf("  probe ndc=%d: %d of %d rays probed, %d cut (samples %d -> %d), %d off by one; colour/depth %.2g, "
+           "gradient %.2g\n",
+           ndc, probed, NR, cut, fw.hw->total, pw.hw->total, off_by_one, e, eg);
+    CHECK(probed > NR / 4);           /* the grid sees the dense field */
+    CHECK(cut > NR / 4);              /* the case needs rays cut */
+    CHECK(pw.hw->total < fw.hw->total);
+    CHECK(pw.hw->probe_total > 0);
+    CHECK(e <= 1e-12);
+    CHECK(e1 <= 1e-4);
+    CHECK(off_by_one <= NR / 16); /* rounding at the threshold only, not a rule */
+    CHECK(eg <= (off_by_one ? 1e-3 : 1e-10));
+    free(Gp);
+    free(Gf);
+    render_work_free(&pw);
+    render_work_free(&fw);
+    model_free(&m);
+}
+
 int main(void) {
     run(1);
     run(0);
+    run_probe(1);
+    run_probe(0);
     return tu_finish("test64_hash_render_batch");
 }

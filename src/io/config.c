@@ -154,6 +154,7 @@ static const Key KEYS[] = {
     {"color_layers", K_INT, F(color_layers), "2", NULL, NULL},
     {"sh_degree", K_INT, F(sh_degree), "4", NULL, NULL},
     {"march_step", K_DBL, F(march_step), "0.00390625", NULL, NULL},
+    {"train_early_stop", K_INT, F(train_early_stop), "1", NULL, NULL},
     {"occ_res", K_INT, F(occ_res), "128", NULL, NULL},
     {"occ_update_every", K_INT, F(occ_update_every), "16", NULL, NULL},
     {"occ_warmup", K_INT, F(occ_warmup), "256", NULL, NULL},
@@ -534,6 +535,8 @@ int config_validate(const Config *c, DnErr *err) {
         NEED(c->march_step > 0 && c->march_step <= 0.5, "%s: march_step must be in (0, 0.5] (got %g)", src,
              c->march_step);
         NEED(c->occ_res >= 8 && c->occ_res <= 512, "%s: occ_res must be in [8, 512] (got %d)", src, c->occ_res);
+        NEED(c->train_early_stop == 0 || c->train_early_stop == 1, "%s: train_early_stop must be 0 or 1 (got %d)", src,
+             c->train_early_stop);
         NEED(c->occ_update_every >= 1 && c->occ_warmup >= 0, "%s: occ_update_every must be >= 1, occ_warmup >= 0",
              src);
         NEED(c->occ_threshold >= 0 && c->occ_decay > 0 && c->occ_decay < 1,

@@ -51,6 +51,7 @@ typedef struct {
     double hash_base_res, hash_finest_res;
     int density_hidden, density_layers, geo_features, color_hidden, color_layers, sh_degree;
     double march_step;
+    int train_early_stop; /* hash: a density probe cuts every training ray where T < 1e-4 (1) or not (0) */
     int occ_res, occ_update_every, occ_warmup;
     double occ_threshold, occ_decay;
     double lr_tables, eps_tables, lr_mlp, eps_mlp, weight_decay_mlp;

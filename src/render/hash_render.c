@@ -14,10 +14,17 @@
  * activations for the backward pass and evaluates them in one batch). */
 #define INFER_SEGMENT 24
 
-/* Opacity of sample k of a ray of `end` samples: in NDC the last one (the far
- * end) is opaque, the published infinite last interval; otherwise 1 - exp(-sigma dt |d|). */
-static inline real sample_alpha(const RenderSetup *s, int k, int end, real sigma, real dt, real len) {
-    return (s->ndc && k == end - 1) ? (real)1 : (real)(1.0 - exp(-(double)sigma * dt * len));
+/* Training probe: rounds of this many density-only samples per live ray find
+ * where each ray's transmittance falls under T_STOP (see probe_truncate). */
+#define PROBE_SEGMENT 24
+/* ... on the rays whose optical depth the occupancy grid puts above ln(1 / T_STOP) */
+#define PROBE_DEPTH 9.2103
+
+/* Opacity of sample k of a ray of `end` samples: when the ray ends with NDC's
+ * far-end sample (far = 1) that one is opaque, the published infinite last
+ * interval; otherwise 1 - exp(-sigma dt |d|). */
+static inline real sample_alpha(int far, int k, int end, real sigma, real dt, real len) {
+    return (far && k == end - 1) ? (real)1 : (real)(1.0 - exp(-(double)sigma * dt * len));
 }
 
 int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_training) {
@@ -35,7 +42,9 @@ int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_traini
     h->count = calloc(R, sizeof(int));
     h->used = calloc(R, sizeof(int));
     h->off = calloc(R + 1, sizeof(int));
-    if (!h->count || !h->used || !h->off) goto fail;
+    h->far = calloc(R, sizeof(unsigned char));
+    h->probe = calloc(R, sizeof(unsigned char));
+    if (!h->count || !h->used || !h->off || !h->far || !h->probe) goto fail;
 #define A(fl, k) if (!(fl = dn_alloc_real(k))) goto fail
     A(w->v, (size_t)R * 3); A(w->on, (size_t)R * 3); A(w->dn, (size_t)R * 3);
     A(w->rgb_c, (size_t)R * 3); A(w->depth_c, R); A(w->acc_c, R);
@@ -59,6 +68,8 @@ void hash_render_free(RenderWork *w) {
         free(h->count);
         free(h->used);
         free(h->off);
+        free(h->far);
+        free(h->probe);
         real *p[] = {h->t, h->pts, h->sh_s, h->sigma, h->rgb, h->dsigma, h->drgb, h->dpts, h->dsh_s, h->sh, h->dsh,
                      h->ray_T, h->noise, h->dist};
         for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) free(p[i]);
@@ -114,7 +125,7 @@ static void forward_segmented(const RenderSetup *s, const real *P, RenderWork *w
             for (int q = h->off[r]; q < h->off[r + 1]; q++) {
                 const int k = cur[r]++;
                 const real t = h->t[(size_t)r * K + k];
-                real alpha = sample_alpha(s, k, end, h->sigma[q], dt, len);
+                real alpha = sample_alpha(h->far[r], k, end, h->sigma[q], dt, len);
                 real wk = alpha * T;
                 for (int c = 0; c < 3; c++) rgb[c] += wk * h->rgb[3 * (size_t)q + c];
                 w->depth_c[r] += wk * t;
@@ -128,6 +139,78 @@ static void forward_segmented(const RenderSetup *s, const real *P, RenderWork *w
     if (s->vol.white_bkgd)
         for (int r = 0; r < nr; r++)
             for (int c = 0; c < 3; c++) w->rgb_c[3 * r + c] += 1 - w->acc_c[r];
+}
+
+/* The published raw density noise of kept sample k of ray r (training). */
+static inline real sample_noise(const RenderSetup *s, const RenderRng *rng, int r, int k) {
+    const uint64_t id = (uint64_t)(rng->ray_base + r) * 2;
+    return (real)(s->raw_noise_std * rng_normal(rng->seed, RNG_STREAM_NOISE + rng->step, id * 65536u + (uint64_t)k));
+}
+
+/* Training: the samples behind the point where a ray's transmittance falls
+ * under T_STOP carry weights < T_STOP and nearly no gradient, but cost a full
+ * forward and backward each. Density-only rounds of PROBE_SEGMENT samples per
+ * live ray (the same density and noise as the training forward) find that
+ * point, and each ray's kept samples are cut after it (it loses its far-end
+ * sample then: the ray is opaque before it). Rays that never get there keep
+ * all their samples, so the result is the full one up to weights < T_STOP.
+ * Only the rays marked in h->probe (the grid expects them to turn opaque) are
+ * probed: a hazy field would pay for the probe and save nothing.
+ * Runs on the per-ray slots of step 1 (before compaction). */
+static void probe_truncate(const RenderSetup *s, const real *P, RenderWork *w, int nr, const RenderRng *rng) {
+    HashRenderWork *h = w->hw;
+    const HashField *f = s->hash;
+    const int K = h->per_ray;
+    const real dt = (real)s->march_step;
+    const int noisy = rng && s->raw_noise_std > 0;
+    real lo[3], sc[3];
+    for (int c = 0; c < 3; c++) {
+        lo[c] = (real)f->lo[c];
+        sc[c] = (real)(1.0 / (f->hi[c] - f->lo[c]));
+    }
+    int *cur = h->used;
+    for (int r = 0; r < nr; r++) {
+        cur[r] = 0;
+        h->ray_T[r] = 1;
+    }
+    for (;;) {
+        h->off[0] = 0;
+        for (int r = 0; r < nr; r++) {
+            /* the far-end sample is opaque by definition: never probed */
+            int left = !h->probe[r] || h->ray_T[r] < (real)T_STOP ? 0 : h->count[r] - h->far[r] - cur[r];
+            h->off[r + 1] = h->off[r] + (left < PROBE_SEGMENT ? left : PROBE_SEGMENT);
+        }
+        const int n = h->off[nr];
+        if (n == 0) break;
+        h->probe_total += n;
+#pragma omp parallel for schedule(dynamic, 16)
+        for (int r = 0; r < nr; r++) {
+            const real *on = w->on + 3 * r, *dn = w->dn + 3 * r;
+            for (int q = h->off[r]; q < h->off[r + 1]; q++) {
+                real t = h->t[(size_t)r * K + cur[r] + (q - h->off[r])];
+                for (int c = 0; c < 3; c++) h->pts[3 * (size_t)q + c] = (on[c] + t * dn[c] - lo[c]) * sc[c];
+            }
+        }
+        hash_field_density01(f, P, &h->fw, h->pts, n, h->sigma);
+#pragma omp parallel for schedule(dynamic, 16)
+        for (int r = 0; r < nr; r++) {
+            const real *dn = w->dn + 3 * r;
+            const real len = (real)sqrt((double)dn[0] * dn[0] + (double)dn[1] * dn[1] + (double)dn[2] * dn[2]);
+            real T = h->ray_T[r];
+            for (int q = h->off[r]; q < h->off[r + 1]; q++) {
+                const int k = cur[r]++;
+                real sg = h->sigma[q];
+                if (noisy) sg = (real)((double)sg * exp((double)sample_noise(s, rng, r, k)));
+                T *= (real)exp(-(double)sg * dt * len);
+                if (T < (real)T_STOP) {
+                    h->count[r] = k + 1;
+                    h->far[r] = 0;
+                    break;
+                }
+            }
+            h->ray_T[r] = T;
+        }
+    }
 }
 
 void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int nr, const real *o, const real *d,
@@ -162,6 +245,7 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
          * published renderer's infinite last interval. In a box there is nothing
          * behind the far end: no such sample, so the background (white_bkgd) shows. */
         if (s->ndc) tr[c++] = t1;
+        h->far[r] = (unsigned char)(s->ndc != 0);
         /* render_rmnearplane (test views): the published mask z[i+1] > rmnear zeroes
          * the density of the samples next to the near plane; here those samples
          * are dropped (the far-end sample stays) */
@@ -172,11 +256,17 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
             c -= drop;
         }
         h->count[r] = c;
+        /* train_early_stop: probe only the rays the grid expects to turn opaque
+         * (its EMA is a running max, so it rather overestimates) */
+        h->probe[r] = h->dsigma && s->train_early_stop && s->occ &&
+                      occgrid_thickness(s->occ, w->on + 3 * r, w->dn + 3 * r, lo, hi, tr, c - h->far[r]) > PROBE_DEPTH;
     }
     if (!h->dsigma) {
         forward_segmented(s, P, w, nr);
         return;
     }
+    h->probe_total = 0;
+    if (s->train_early_stop) probe_truncate(s, P, w, nr, rng);
     /* 2: compact the per-ray slots into one batch */
     h->off[0] = 0;
     for (int r = 0; r < nr; r++) h->off[r + 1] = h->off[r] + h->count[r];
@@ -200,12 +290,8 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
     const real *noise = NULL;
     if (rng && s->raw_noise_std > 0) {
 #pragma omp parallel for schedule(dynamic, 16)
-        for (int r = 0; r < nr; r++) {
-            const uint64_t id = (uint64_t)(rng->ray_base + r) * 2;
-            for (int k = h->off[r]; k < h->off[r + 1]; k++)
-                h->noise[k] = (real)(s->raw_noise_std * rng_normal(rng->seed, RNG_STREAM_NOISE + rng->step,
-                                                                   id * 65536u + (uint64_t)(k - h->off[r])));
-        }
+        for (int r = 0; r < nr; r++)
+            for (int k = h->off[r]; k < h->off[r + 1]; k++) h->noise[k] = sample_noise(s, rng, r, k - h->off[r]);
         noise = h->noise;
     }
     hash_field_forward(f, P, &h->fw, h->pts, n, h->sh_s, SD, noise, h->sigma, h->rgb, h->dsigma && w->need_ray_grad);
@@ -217,7 +303,7 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
         real T = 1, acc = 0, rgb[3] = {0, 0, 0}, depth = 0;
         int k = h->off[r], end = h->off[r + 1];
         for (; k < end; k++) {
-            real alpha = sample_alpha(s, k, end, h->sigma[k], dt, len);
+            real alpha = sample_alpha(h->far[r], k, end, h->sigma[k], dt, len);
             real wk = alpha * T;
             for (int c = 0; c < 3; c++) rgb[c] += wk * h->rgb[3 * (size_t)k + c];
             depth += wk * h->t[k];
@@ -245,8 +331,8 @@ void hash_render_distortion(const RenderSetup *s, const RenderWork *w, int nr, r
         const int k0 = h->off[r], end = h->off[r + 1], ku = k0 + h->used[r];
         double T = 1, W = 0, MW = 0, L = 0;
         for (int k = k0; k < ku; k++) {
-            const double alpha = sample_alpha(s, k, end, h->sigma[k], dt, len), wk = T * alpha;
-            const double m = (h->t[k] - t0) * inv, sk = (s->ndc && k == end - 1) ? 0 : dt * inv;
+            const double alpha = sample_alpha(h->far[r], k, end, h->sigma[k], dt, len), wk = T * alpha;
+            const double m = (h->t[k] - t0) * inv, sk = (h->far[r] && k == end - 1) ? 0 : dt * inv;
             L += 2 * wk * (m * W - MW) + wk * wk * sk / 3;
             W += wk;
             MW += wk * m;
@@ -285,7 +371,7 @@ void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWo
         real Wt = 0, MWt = 0;
         for (int k = k0; k < ku; k++) {
             h->dsigma[k] = T;
-            real alpha = sample_alpha(s, k, end, h->sigma[k], dt, len);
+            real alpha = sample_alpha(h->far[r], k, end, h->sigma[k], dt, len);
             if (ds > 0) {
                 Wt += T * alpha;
                 MWt += T * alpha * (h->t[k] - t0) * inv;
@@ -295,8 +381,8 @@ void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWo
         real SW = 0, SMW = 0, Gd = 0, Ld = 0;
         for (int k = ku - 1; k >= k0; k--) {
             real Tk = h->dsigma[k];
-            int last = s->ndc && k == end - 1;
-            real alpha = sample_alpha(s, k, end, h->sigma[k], dt, len);
+            int last = h->far[r] && k == end - 1;
+            real alpha = sample_alpha(h->far[r], k, end, h->sigma[k], dt, len);
             const real *ck = h->rgb + 3 * (size_t)k;
             real da = 0;
             for (int c = 0; c < 3; c++) {

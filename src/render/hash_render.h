@@ -1,7 +1,8 @@
 /* Rendering rays with the hash backbone: march the ray at a fixed step in t,
  * skip samples in empty cells of the occupancy grid, evaluate all kept
  * samples as one structure-of-arrays batch, composite front to back with
- * early termination (transmittance < 1e-4), and in NDC a final sample at the
+ * early termination (transmittance < 1e-4; in training, with train_early_stop,
+ * a density-only probe cuts the batch there first), and in NDC a final sample at the
  * far end with alpha 1 (as the published renderer's last sample; a box has
  * none, so the background shows behind the scene). Backward reaches
  * each ray's origin and direction through sample positions, interval lengths
@@ -15,6 +16,8 @@
 typedef struct HashRenderWork {
     int R, per_ray, N;             /* ray capacity, max samples per ray, sample capacity */
     int *count, *used, *off;       /* per ray: kept samples, samples composited, first sample */
+    unsigned char *far;            /* per ray: its last kept sample is NDC's far end (alpha 1) */
+    unsigned char *probe;          /* per ray (training): probed by train_early_stop */
     real *t, *pts, *sh_s, *sigma, *rgb; /* per sample */
     real *dsigma, *drgb, *dpts, *dsh_s;
     real *sh, *dsh;                /* per ray: SH of the view direction */
@@ -22,6 +25,7 @@ typedef struct HashRenderWork {
     real *noise;                   /* per sample (training): raw density noise */
     real *dist;                    /* per ray (training): distortion loss of the last backward with dist_scale > 0 */
     int total;                     /* samples in the last forward */
+    int probe_total;               /* training: density-only samples of the last forward's probe */
     HashFieldWork fw;
 } HashRenderWork;
 

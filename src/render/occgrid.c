@@ -257,6 +257,22 @@ int occgrid_march(const OccGrid *g, const real *o, const real *d, const real *lo
     return n;
 }
 
+double occgrid_thickness(const OccGrid *g, const real *o, const real *d, const real *lo, const real *hi, const real *t,
+                         int n) {
+    real oa[3], db[3];
+    for (int c = 0; c < 3; c++) {
+        real ext = hi[c] - lo[c];
+        oa[c] = (o[c] - lo[c]) / ext;
+        db[c] = d[c] / ext;
+    }
+    double sum = 0;
+    for (int i = 0; i < n; i++) {
+        long c = cell_of(g->res, oa[0] + t[i] * db[0], oa[1] + t[i] * db[1], oa[2] + t[i] * db[2]);
+        if (c >= 0 && g->density[c] > 0) sum += g->density[c];
+    }
+    return sum;
+}
+
 size_t occgrid_state_size(const OccGrid *g) { return 2 + n_cells(g); }
 
 void occgrid_save(const OccGrid *g, float *buf) {

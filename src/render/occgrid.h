@@ -67,6 +67,13 @@ double occgrid_occupancy(const OccGrid *g);
 int occgrid_march(const OccGrid *g, const real *o, const real *d, const real *lo, const real *hi, real t0, real t1,
                   real dt, real jitter, real *t_out, int max);
 
+/* Sum of the EMA (the optical thickness of one march step, as the trainer
+ * feeds it) over the cells of the n depths t along o + t d (box lo..hi):
+ * the grid's estimate of a ray's optical depth (cells outside, excluded or
+ * never seen add 0). */
+double occgrid_thickness(const OccGrid *g, const real *o, const real *d, const real *lo, const real *hi, const real *t,
+                         int n);
+
 /* Checkpoint state as floats: [res, updates, EMA (res^3)]. The bits are rebuilt
  * on load (all occupied when no update was made yet). */
 size_t occgrid_state_size(const OccGrid *g);

@@ -21,6 +21,7 @@ typedef struct {
     const struct HashField *hash;
     const struct OccGrid *occ;    /* empty-space skipping; NULL: none */
     double march_step;            /* step in t (NDC t in [0,1], or scene units) */
+    int train_early_stop;         /* training: probe densities first, evaluate no sample behind T < 1e-4 */
     int N_samples, N_importance;
     int multires, multires_views, use_viewdirs;
     int ndc;                      /* map rays to NDC (near plane 1) */

@@ -114,6 +114,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
     r->hash = m->has_hash ? &m->field : NULL;
     r->occ = m->has_hash ? &m->occ : NULL;
     r->march_step = c->march_step;
+    r->train_early_stop = c->train_early_stop;
     r->N_samples = c->N_samples;
     r->N_importance = m->has_fine ? c->N_importance : 0;
     r->multires = c->multires;

@@ -197,8 +197,10 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
         st->rays += nr;
         st->samples += m->rs.hash ? (long long)w->rw.hw->total
                                   : (long long)nr * (m->rs.N_samples + m->rs.N_importance);
-        if (m->rs.hash)
+        if (m->rs.hash) {
             for (int r = 0; r < nr; r++) st->samples_used += w->rw.hw->used[r];
+            st->samples_probe += w->rw.hw->probe_total;
+        }
         const real *rgb_f = render_final_rgb(&m->rs, &w->rw);
         real *drgb_f = w->drgb_f, *drgb_c = w->drgb_c;
         if (na) {

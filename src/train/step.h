@@ -30,6 +30,7 @@ typedef struct {
     int used_kernel, used_align;
     long long rays, samples; /* rendered in the step (samples: field evaluations) */
     long long samples_used; /* hash backbone: samples before early termination */
+    long long samples_probe; /* hash backbone: density-only samples of train_early_stop's probe */
 } StepStats;
 
 typedef struct {
