@@ -9,6 +9,7 @@
 #include <unistd.h>
 #include "../src/data/colmap_to_llff.h"
 #include "../src/io/colmap_model.h"
+#include "../src/core/cmp.h"
 #include "testutil.h"
 
 #define PI 3.14159265358979323846
@@ -139,11 +140,11 @@ static void test_convert(const char *dir) {
 static void test_percentile(void) {
     /* numpy: np.percentile([5,1,4,2,3], [0.1, 50, 99.9]) = 1.004, 3, 4.996 */
     double v[5] = {5, 1, 4, 2, 3};
-    CHECK(fabs(colmap_percentile(v, 5, 0.1) - 1.004) < 1e-15);
-    CHECK(colmap_percentile(v, 5, 50) == 3.0);
-    CHECK(fabs(colmap_percentile(v, 5, 99.9) - 4.996) < 1e-15);
+    CHECK(fabs(dn_percentile(v, 5, 0.1) - 1.004) < 1e-15);
+    CHECK(dn_percentile(v, 5, 50) == 3.0);
+    CHECK(fabs(dn_percentile(v, 5, 99.9) - 4.996) < 1e-15);
     double one = 7;
-    CHECK(colmap_percentile(&one, 1, 0.1) == 7 && colmap_percentile(&one, 1, 99.9) == 7);
+    CHECK(dn_percentile(&one, 1, 0.1) == 7 && dn_percentile(&one, 1, 99.9) == 7);
 }
 
 static ColmapCamera cam(int model, const double *p) {

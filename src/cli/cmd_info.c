@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include "../core/cmp.h"
 #include "../data/blender.h"
+#include "../data/scene_folder.h"
 #include "../data/llff.h"
 #include "../eval/blur.h"
 #include "args.h"
@@ -13,8 +14,7 @@
 static int is_dir(const char *dir, const char *sub) {
     char p[4200];
     snprintf(p, sizeof p, "%s/%s", dir, sub);
-    struct stat st;
-    return stat(p, &st) == 0 && S_ISDIR(st.st_mode);
+    return fs_is_dir(p);
 }
 
 

@@ -85,16 +85,6 @@ void colmap_qvec_to_rotmat(const double *qv, double *R) {
 }
 
 
-double colmap_percentile(double *v, long n, double q) {
-    qsort(v, (size_t)n, sizeof *v, dn_cmp_double);
-    double pos = (double)(n - 1) * (q / 100.0);
-    long lo = (long)floor(pos);
-    if (lo > n - 1) lo = n - 1;
-    long hi = lo + 1 < n ? lo + 1 : n - 1;
-    double g = pos - (double)lo, a = v[lo], b = v[hi], d = b - a;
-    /* numpy's _lerp: from the nearer end, so g = 1 gives b exactly */
-    return g >= 0.5 ? b - d * (1 - g) : a + d * g;
-}
 
 void llff_poses_free(LlffPoses *p) {
     if (!p) return;
@@ -247,8 +237,8 @@ int colmap_to_llff(const ColmapModel *m, const char *model_name, LlffPoses *out,
             row[r * 5 + 3] = q[r * 4 + 3];
             row[r * 5 + 4] = hwf[i * 3 + r];
         }
-        double zn = colmap_percentile(z[i], nz[i], 0.1);
-        double zf = colmap_percentile(z[i], nz[i], 99.9);
+        double zn = dn_percentile(z[i], nz[i], 0.1);
+        double zf = dn_percentile(z[i], nz[i], 99.9);
         if (!(zn > 0) || !(zf > 0)) {
             dn_fail(err, "%s: image %d (%s): near/far depths %g, %g are not positive (points behind the camera)",
                     model_name, m->images[i].id, m->images[i].name, zn, zf);

@@ -34,8 +34,6 @@ void llff_poses_free(LlffPoses *p);
 /* qvec (w, x, y, z; normalised here, as COLMAP does on reading) -> R row-major. */
 void colmap_qvec_to_rotmat(const double *qvec, double *R);
 
-/* np.percentile(v, q) with the default 'linear' method; sorts v in place. */
-double colmap_percentile(double *v, long n, double q);
 
 /* Umeyama similarity aligning camera centres a (n x 3) onto b: b ~ s R a + t.
  * Fails for n < 3 or degenerate (coincident) centres. */

@@ -12,13 +12,10 @@
 #include "../core/cmp.h"
 #include "../io/image.h"
 #include "../io/npy.h"
+#include "scene_folder.h"
 
 #define LLFF_PI 3.14159265358979323846
 
-static int is_dir(const char *p) {
-    struct stat st;
-    return stat(p, &st) == 0 && S_ISDIR(st.st_mode);
-}
 
 /* Published filter: f.endswith('JPG') or 'jpg' or 'png' (case-sensitive, no dot). */
 static int is_image_name(const char *f) {
@@ -186,15 +183,6 @@ static int spherify_poses(double *poses, double *bds, int n, double *render /* 1
     return 0;
 }
 
-/* np.percentile(v, q) with the default linear method (sorts v in place). */
-static double percentile_linear(double *v, int n, double q) {
-    qsort(v, n, sizeof *v, dn_cmp_double);
-    double pos = (n - 1) * q / 100.0;
-    int lo = (int)floor(pos);
-    int hi = lo + 1 < n ? lo + 1 : n - 1;
-    double t = pos - lo;
-    return v[lo] + (v[hi] - v[lo]) * t;
-}
 
 /* Reads poses_bounds.npy into raw (n x 17 doubles). */
 static int read_poses_bounds(const char *path, double **raw, int *n_out, DnErr *err) {
@@ -244,13 +232,13 @@ static int read_poses_bounds(const char *path, double **raw, int *n_out, DnErr *
 static int pick_image_dir(const char *datadir, int factor, char *out, size_t cap, DnErr *err) {
     if (factor <= 1) {
         snprintf(out, cap, "%s/images_1", datadir);
-        if (is_dir(out)) return 0;
+        if (fs_is_dir(out)) return 0;
         snprintf(out, cap, "%s/images", datadir);
-        if (is_dir(out)) return 0;
+        if (fs_is_dir(out)) return 0;
         return dn_fail(err, "%s: neither images_1/ nor images/ exists", datadir);
     }
     snprintf(out, cap, "%s/images_%d", datadir, factor);
-    if (!is_dir(out))
+    if (!fs_is_dir(out))
         return dn_fail(err, "%s: no such directory (downscaled images are not generated; make images_%d/ first)",
                        out, factor);
     return 0;
@@ -272,7 +260,7 @@ int llff_load(const char *datadir, const LlffOptions *opt, Scene *s, DnErr *err)
     memset(s, 0, sizeof *s);
     if (opt->factor < 0) return dn_fail(err, "%s: factor must be >= 0 (got %d)", datadir, opt->factor);
     if (opt->llffhold <= 0) return dn_fail(err, "%s: llffhold must be > 0 (got %d)", datadir, opt->llffhold);
-    if (!is_dir(datadir)) return dn_fail(err, "%s: no such directory", datadir);
+    if (!fs_is_dir(datadir)) return dn_fail(err, "%s: no such directory", datadir);
 
     char path[8192], imgdir[4096];
     snprintf(path, sizeof path, "%s/poses_bounds.npy", datadir);
@@ -403,7 +391,7 @@ int llff_load(const char *datadir, const LlffOptions *opt, Scene *s, DnErr *err)
     if (!tmp) { dn_fail(err, "%s: out of memory", datadir); goto fail; }
     for (int k = 0; k < 3; k++) {
         for (int i = 0; i < n; i++) tmp[i] = fabs(s->poses[i * 12 + k * 4 + 3]);
-        rads[k] = percentile_linear(tmp, n, 90.0);
+        rads[k] = dn_percentile(tmp, n, 90.0);
     }
     free(tmp);
     rads[0] *= opt->render_radius_scale; /* the published code scales x and y only */

@@ -10,6 +10,7 @@
 #include <unistd.h>
 #include <cJSON.h>
 #include "../data/llff.h"
+#include "../data/scene_folder.h"
 
 /* ---- a growable text buffer ------------------------------------------------ */
 typedef struct {
@@ -87,10 +88,6 @@ static void burl(Buf *b, const char *path) {
 }
 
 /* ---- files ------------------------------------------------------------------ */
-static int is_dir(const char *p) {
-    struct stat st;
-    return stat(p, &st) == 0 && S_ISDIR(st.st_mode);
-}
 static int is_file(const char *p) {
     struct stat st;
     return stat(p, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0;
@@ -155,7 +152,7 @@ static long long newest_dir(const char *dir, const char *prefix, char *name, siz
         char path[4200];
         snprintf(path, sizeof path, "%s/%s", dir, s);
         long long v = strtoll(s + pl, NULL, 10);
-        if (is_dir(path) && v > best) {
+        if (fs_is_dir(path) && v > best) {
             best = v;
             snprintf(name, cap, "%s", s);
         }
@@ -637,7 +634,7 @@ static void image_dir(const Config *c, char *out, size_t cap) {
         return;
     }
     snprintf(out, cap, "%s/images_1", c->datadir);
-    if (!is_dir(out)) snprintf(out, cap, "%s/images", c->datadir);
+    if (!fs_is_dir(out)) snprintf(out, cap, "%s/images", c->datadir);
 }
 
 static int views_section(Buf *b, const char *expdir, const Config *c, const Scene *s, const char *tdir,
@@ -1100,7 +1097,7 @@ int report_write(const char *expdir, const Config *c, FILE *notes, ReportSummary
     if (!sum) sum = &local;
     memset(sum, 0, sizeof *sum);
     if (!expdir || !*expdir) return dn_fail(err, "report: no experiment folder given"), 2;
-    if (!is_dir(expdir)) return dn_fail(err, "%s: no such experiment folder", expdir), 2;
+    if (!fs_is_dir(expdir)) return dn_fail(err, "%s: no such experiment folder", expdir), 2;
     Config own;
     char path[4400];
     if (!c) {
