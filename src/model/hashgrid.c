@@ -205,8 +205,10 @@ static void forward_range(const HashGrid *g, const real *P, const real *x, int i
 
 void hashgrid_forward(const HashGrid *g, const real *P, const real *x, int n, real *out, int ldo, real *dfdx) {
     int nb = (n + HG_BLOCK - 1) / HG_BLOCK;
-    /* Each point's outputs depend only on that point: any thread count gives the same bits. */
-#pragma omp parallel for schedule(static) if (nb > 1)
+    /* Each point's outputs depend only on that point: any thread count gives the same bits.
+     * Dynamic: on a busy machine a thread that has the core takes over the blocks
+     * of one that was preempted instead of waiting for it at the barrier. */
+#pragma omp parallel for schedule(dynamic, 8) if (nb > 1)
     for (int b = 0; b < nb; b++) {
         int i0 = b * HG_BLOCK, i1 = i0 + HG_BLOCK < n ? i0 + HG_BLOCK : n;
         forward_range(g, P, x, i0, i1, out, ldo, dfdx);

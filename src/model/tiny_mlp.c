@@ -370,7 +370,8 @@ static void forward_vec(const TinyMlp *m, const real *P, const real *in, int ldi
         o += (size_t)(K + 1) * Np;
     }
     const int nb = nblocks_of(n);
-#pragma omp parallel for schedule(static) if (nb >= 4)
+    /* dynamic: a preempted thread's blocks go to the one running (busy machines) */
+#pragma omp parallel for schedule(dynamic, 4) if (nb >= 4)
     for (int blk = 0; blk < nb; blk++) {
         const int r0 = blk * TINY_RB, R = n - r0 < TINY_RB ? n - r0 : TINY_RB;
         const real *x = in + (size_t)r0 * ldi;
@@ -397,7 +398,8 @@ static void backward_vec(const TinyMlp *m, const real *P, real *G, const real *i
     if (din)
         for (int o = 0; o < W; o++)
             for (int k = 0; k < K0p; k++) w0[(size_t)o * K0p + k] = k < K0 ? P[m->l[0].w + (size_t)o * K0 + k] : 0;
-#pragma omp parallel for schedule(static) if (np > 1 && nb >= 4)
+    /* partitions are independent (own accumulators): any thread may take any */
+#pragma omp parallel for schedule(dynamic, 1) if (np > 1 && nb >= 4)
     for (int p = 0; p < np; p++) {
         real dz[2][TINY_RB * TINY_FAST_W], dl[TINY_RB * TINY_FAST_W];
         real *acc = part + p * pf;

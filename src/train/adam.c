@@ -38,7 +38,8 @@ void adam_step_range(Adam *a, real *params, const real *grads, size_t begin, siz
     const real bc2_sqrt = (real)sqrt(bc2);
     const real e = (real)eps, wd = (real)weight_decay;
     real *m = a->m, *v = a->v;
-#pragma omp parallel for simd schedule(static) if (end - begin > 65536)
+    /* elementwise; dynamic chunks so a preempted thread does not hold the step (busy machines) */
+#pragma omp parallel for simd schedule(dynamic, 16384) if (end - begin > 65536)
     for (size_t i = begin; i < end; i++) {
         const real g = grads[i] + wd * params[i]; /* L2 weight decay, as torch's Adam weight_decay */
         m[i] = m[i] * b1 + g * omb1;
