@@ -4,7 +4,7 @@
 # single-thread CPU-bound processes (default 2), as the program sets itself up and
 # with the OpenMP wait policy forced to active (busy-waiting threads, libgomp's
 # behaviour when nothing sets it) for comparison.
-# Usage: bench/busy_machine.sh [ITERS] [OUT_DIR]
+# Usage: bench/busy_machine.sh [ITERS] [OUT_DIR]   (POLICIES=shipped: skip the forced-active rows)
 #   ITERS    iterations per run (default 200; the DSK from iteration 20, it/s
 #            counted from iteration 50)
 #   OUT_DIR  scratch folder (default bench_out/busy_machine)
@@ -33,7 +33,7 @@ run() { # NAME [env ...]
     "$out/$name/train_log.csv"
 }
 printf "%-34s %8s %8s %8s\n" "wait policy" "idle" "busy" "busy/idle"
-for policy in shipped active; do
+for policy in ${POLICIES:-shipped active}; do
   envs=()
   [ "$policy" = active ] && envs=(OMP_WAIT_POLICY=active)
   idle=$(run "idle_$policy" "${envs[@]}")

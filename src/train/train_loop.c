@@ -486,9 +486,13 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             fflush(stdout);
             bar_shown = 1;
         } else if (c->i_print > 0 && iter % c->i_print == 0) {
-            printf("[TRAIN] Iter: %lld Loss: %.4f PSNR: %.5f align: %.4f %.2f it/s %.2fM samples/s (%.0f/ray)%s\n",
+            /* samples: full field evaluations; probed: train_early_stop's density-only ones */
+            char probed[48] = "";
+            if (st.samples_probe > 0)
+                snprintf(probed, sizeof probed, ", %.0f probed", (double)st.samples_probe / (st.rays ? st.rays : 1));
+            printf("[TRAIN] Iter: %lld Loss: %.4f PSNR: %.5f align: %.4f %.2f it/s %.2fM samples/s (%.0f/ray%s)%s\n",
                    iter, st.loss, st.psnr, st.align, 1.0 / ema_dt, ema_sps * 1e-6,
-                   (double)st.samples / (st.rays ? st.rays : 1), st.used_kernel ? ktag : "");
+                   (double)st.samples / (st.rays ? st.rays : 1), probed, st.used_kernel ? ktag : "");
             fflush(stdout);
         }
         if (train_signals_pending()) {
