@@ -78,6 +78,7 @@ bad "jitter_loss paired needs motion_samples" --kernel_type motion --motion_jitt
 bad "jitter_loss paired needs defocus_samples" --kernel_type defocus --jitter_loss paired --defocus_samples 1
 bad kernel_type --kernel_type shake
 bad distortion_loss --distortion_loss -0.01
+bad train_early_stop --train_early_stop 2
 bad kernel_anchor_weight --kernel_type deformablesparsekernel --kernel_anchor_weight 1
 bad "jitter_loss paired needs kernel_type motion with motion_jitter" --kernel_type motion --jitter_loss paired
 bad "jitter_loss paired needs kernel_type motion with motion_jitter" --kernel_type deformablesparsekernel --jitter_loss paired
