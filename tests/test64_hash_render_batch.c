@@ -20,22 +20,26 @@
 
 #define NR 48
 
-static void run(int ndc) {
+/* The fixture with a dense field (perturbed training, raw_noise_std as given)
+ * and an occupancy grid built from it. */
+static void dense_model(Model *m, int ndc, double raw_noise_std) {
     Config c;
     hash_fixture_config(&c, ndc, 1.0 / 40);
     c.perturb = 1;
-    Model m;
-    hash_fixture_build(&m, &c);
-    const HashField *f = &m.field;
+    c.raw_noise_std = raw_noise_std;
+    hash_fixture_build(m, &c);
+    const HashField *f = &m->field;
     /* large features: densities high enough that some rays terminate early */
-    for (size_t i = 0; i < f->grid.table_floats; i++) m.ps.data[f->grid.table + i] = (real)(3.0 * rng_normal(1, 2, i));
+    for (size_t i = 0; i < f->grid.table_floats; i++) m->ps.data[f->grid.table + i] = (real)(3.0 * rng_normal(1, 2, i));
     /* density output bias +2 (sigma ~ 7 e^noise): many rays end before their last sample */
-    const TinyMlp *dm = &m.field.density;
-    m.ps.data[dm->l[dm->nl - 1].b] += 2;
+    const TinyMlp *dm = &m->field.density;
+    m->ps.data[dm->l[dm->nl - 1].b] += 2;
     /* an occupancy grid from the field: rays keep different numbers of samples */
-    model_rebuild_occupancy(&m, 5, 1000);
-    CHECK(m.rs.occ != NULL);
-    real o[NR * 3], d[NR * 3];
+    model_rebuild_occupancy(m, 5, 1000);
+}
+
+/* NR rays looking down -z from around the origin. */
+static void test_rays(real *o, real *d) {
     for (int r = 0; r < NR; r++) {
         for (int k = 0; k < 3; k++) {
             o[3 * r + k] = (real)(0.4 * rng_normal(4, 0, 3 * r + k));
@@ -43,6 +47,14 @@ static void run(int ndc) {
         }
         d[3 * r + 2] = (real)(-1.0 - 0.1 * rng_uniform(4, 2, r));
     }
+}
+
+static void run(int ndc) {
+    Model m;
+    dense_model(&m, ndc, 0);
+    CHECK(m.rs.occ != NULL);
+    real o[NR * 3], d[NR * 3];
+    test_rays(o, d);
     RenderWork all, one, inf;
     if (render_work_alloc(&all, &m.rs, NR, 1) || render_work_alloc(&one, &m.rs, 1, 1) ||
         render_work_alloc(&inf, &m.rs, NR, 0))
@@ -88,26 +100,11 @@ static void run(int ndc) {
  * disagree in the last bit at the threshold, a ray may keep one sample more
  * or less: such rays (there are none in practice) are only held to 1e-4. */
 static void run_probe(int ndc) {
-    Config c;
-    hash_fixture_config(&c, ndc, 1.0 / 40);
-    c.perturb = 1;
-    c.raw_noise_std = 0.5; /* the probe must draw the forward's noise */
     Model m;
-    hash_fixture_build(&m, &c);
-    const HashField *f = &m.field;
-    for (size_t i = 0; i < f->grid.table_floats; i++) m.ps.data[f->grid.table + i] = (real)(3.0 * rng_normal(1, 2, i));
-    const TinyMlp *dm = &m.field.density;
-    m.ps.data[dm->l[dm->nl - 1].b] += 2;
-    model_rebuild_occupancy(&m, 5, 1000);
+    dense_model(&m, ndc, 0.5); /* noise: the probe must draw the forward's */
     real o[NR * 3], d[NR * 3], g[NR * 3];
-    for (int r = 0; r < NR; r++) {
-        for (int k = 0; k < 3; k++) {
-            o[3 * r + k] = (real)(0.4 * rng_normal(4, 0, 3 * r + k));
-            d[3 * r + k] = (real)(0.6 * rng_normal(4, 1, 3 * r + k));
-            g[3 * r + k] = (real)rng_normal(4, 3, 3 * r + k);
-        }
-        d[3 * r + 2] = (real)(-1.0 - 0.1 * rng_uniform(4, 2, r));
-    }
+    test_rays(o, d);
+    for (int i = 0; i < NR * 3; i++) g[i] = (real)rng_normal(4, 3, i);
     RenderWork pw, fw;
     if (render_work_alloc(&pw, &m.rs, NR, 1) || render_work_alloc(&fw, &m.rs, NR, 1)) exit(1);
     const size_t NP = m.ps.total;

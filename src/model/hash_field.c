@@ -93,16 +93,8 @@ static void density_from_geo(const real *geo, int ld, int n, real *sigma) {
     for (int i = 0; i < n; i++) sigma[i] = (real)exp((double)geo[(size_t)i * ld]);
 }
 
-void hash_field_density01(const HashField *f, const real *P, HashFieldWork *w, const real *p01, int n, real *sigma) {
-    hashgrid_forward(&f->grid, P, p01, n, w->enc, f->grid.out_dim, NULL);
-    scale_levels(f, w->enc, n, f->grid.out_dim);
-    tiny_mlp_forward(&f->density, P, w->enc, f->grid.out_dim, n, w->act_d, w->geo, f->geo_dim);
-    density_from_geo(w->geo, f->geo_dim, n, sigma);
-}
-
-void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n, const real *sh,
-                        int ldsh, const real *noise, real *sigma, real *rgb, int need_dx) {
-    const int E = f->grid.out_dim, G = f->geo_dim, C = f->color.in, S = f->sh_dim;
+/* Box coordinates -> [0,1]^3 (the encoding's domain). */
+static void box_to_unit(const HashField *f, const real *pts, int n, real *x01) {
     real scale[3], lo[3];
     for (int c = 0; c < 3; c++) {
         lo[c] = (real)f->lo[c];
@@ -110,7 +102,25 @@ void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, con
     }
 #pragma omp parallel for schedule(static)
     for (int i = 0; i < n; i++)
-        for (int c = 0; c < 3; c++) w->x01[3 * i + c] = (pts[3 * i + c] - lo[c]) * scale[c];
+        for (int c = 0; c < 3; c++) x01[3 * i + c] = (pts[3 * i + c] - lo[c]) * scale[c];
+}
+
+void hash_field_density01(const HashField *f, const real *P, HashFieldWork *w, const real *p01, int n, real *sigma) {
+    hashgrid_forward(&f->grid, P, p01, n, w->enc, f->grid.out_dim, NULL);
+    scale_levels(f, w->enc, n, f->grid.out_dim);
+    tiny_mlp_forward(&f->density, P, w->enc, f->grid.out_dim, n, w->act_d, w->geo, f->geo_dim);
+    density_from_geo(w->geo, f->geo_dim, n, sigma);
+}
+
+void hash_field_density(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n, real *sigma) {
+    box_to_unit(f, pts, n, w->x01);
+    hash_field_density01(f, P, w, w->x01, n, sigma);
+}
+
+void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n, const real *sh,
+                        int ldsh, const real *noise, real *sigma, real *rgb, int need_dx) {
+    const int E = f->grid.out_dim, G = f->geo_dim, C = f->color.in, S = f->sh_dim;
+    box_to_unit(f, pts, n, w->x01);
     hashgrid_forward(&f->grid, P, w->x01, n, w->enc, E, need_dx ? w->dfdx : NULL);
     scale_levels(f, w->enc, n, E); /* dfdx stays unscaled: the backward scales d enc instead */
     tiny_mlp_forward(&f->density, P, w->enc, E, n, w->act_d, w->geo, G);

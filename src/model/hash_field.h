@@ -59,6 +59,8 @@ void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, con
                         int ldsh, const real *noise, real *sigma, real *rgb, int need_dx);
 /* Only the density (for the occupancy grid): pts in [0,1]^3 already. */
 void hash_field_density01(const HashField *f, const real *P, HashFieldWork *w, const real *p01, int n, real *sigma);
+/* Only the density, pts in box coordinates (mapped as hash_field_forward does). */
+void hash_field_density(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n, real *sigma);
 /* From d sigma (n), d rgb (n x 3): parameter gradients into G; d pts (n x 3, overwritten)
  * if dpts is non-NULL; d sh (n x sh_dim, stride lddsh, overwritten) if dsh is non-NULL. */
 void hash_field_backward(const HashField *f, const real *P, real *G, HashFieldWork *w, const real *pts, int n,

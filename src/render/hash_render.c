@@ -81,6 +81,33 @@ void hash_render_free(RenderWork *w) {
     memset(w, 0, sizeof *w);
 }
 
+/* One round of the inference forward or the training probe: up to seg of each
+ * live ray's next samples (from cur = h->used) get their offsets in h->off and
+ * their positions in h->pts; a ray is live while its transmittance is at least
+ * T_STOP and it has samples left. The probe only takes marked rays (h->probe)
+ * and never their far-end sample (opaque by definition). Returns the count. */
+static int round_begin(RenderWork *w, int nr, int seg, int probing) {
+    HashRenderWork *h = w->hw;
+    const int K = h->per_ray, *cur = h->used;
+    h->off[0] = 0;
+    for (int r = 0; r < nr; r++) {
+        const int live = h->ray_T[r] >= (real)T_STOP && (!probing || h->probe[r]);
+        const int left = live ? h->count[r] - (probing ? h->far[r] : 0) - cur[r] : 0;
+        h->off[r + 1] = h->off[r] + (left < seg ? left : seg);
+    }
+    const int n = h->off[nr];
+    if (n == 0) return 0;
+#pragma omp parallel for schedule(dynamic, 16)
+    for (int r = 0; r < nr; r++) {
+        const real *on = w->on + 3 * r, *dn = w->dn + 3 * r;
+        for (int q = h->off[r]; q < h->off[r + 1]; q++) {
+            real t = h->t[(size_t)r * K + cur[r] + (q - h->off[r])];
+            for (int c = 0; c < 3; c++) h->pts[3 * (size_t)q + c] = on[c] + t * dn[c];
+        }
+    }
+    return n;
+}
+
 /* Inference: the same samples and arithmetic as the one-batch path below, in
  * rounds of INFER_SEGMENT samples per live ray; a ray leaves once its
  * transmittance falls under T_STOP or its samples run out. */
@@ -98,23 +125,13 @@ static void forward_segmented(const RenderSetup *s, const real *P, RenderWork *w
     }
     h->total = 0;
     for (;;) {
-        h->off[0] = 0;
-        for (int r = 0; r < nr; r++) {
-            int left = h->ray_T[r] < (real)T_STOP ? 0 : h->count[r] - cur[r];
-            h->off[r + 1] = h->off[r] + (left < INFER_SEGMENT ? left : INFER_SEGMENT);
-        }
-        const int n = h->off[nr];
+        const int n = round_begin(w, nr, INFER_SEGMENT, 0);
         if (n == 0) break;
         h->total += n;
 #pragma omp parallel for schedule(dynamic, 16)
-        for (int r = 0; r < nr; r++) {
-            const real *on = w->on + 3 * r, *dn = w->dn + 3 * r;
-            for (int q = h->off[r]; q < h->off[r + 1]; q++) {
-                real t = h->t[(size_t)r * K + cur[r] + (q - h->off[r])];
-                for (int c = 0; c < 3; c++) h->pts[3 * (size_t)q + c] = on[c] + t * dn[c];
+        for (int r = 0; r < nr; r++)
+            for (int q = h->off[r]; q < h->off[r + 1]; q++)
                 memcpy(h->sh_s + (size_t)q * SD, h->sh + (size_t)r * SD, sizeof(real) * SD);
-            }
-        }
         hash_field_forward(f, P, &h->fw, h->pts, n, h->sh_s, SD, NULL, h->sigma, h->rgb, 0);
 #pragma omp parallel for schedule(dynamic, 16)
         for (int r = 0; r < nr; r++) {
@@ -159,39 +176,18 @@ static inline real sample_noise(const RenderSetup *s, const RenderRng *rng, int 
  * Runs on the per-ray slots of step 1 (before compaction). */
 static void probe_truncate(const RenderSetup *s, const real *P, RenderWork *w, int nr, const RenderRng *rng) {
     HashRenderWork *h = w->hw;
-    const HashField *f = s->hash;
-    const int K = h->per_ray;
     const real dt = (real)s->march_step;
     const int noisy = rng && s->raw_noise_std > 0;
-    real lo[3], sc[3];
-    for (int c = 0; c < 3; c++) {
-        lo[c] = (real)f->lo[c];
-        sc[c] = (real)(1.0 / (f->hi[c] - f->lo[c]));
-    }
     int *cur = h->used;
     for (int r = 0; r < nr; r++) {
         cur[r] = 0;
         h->ray_T[r] = 1;
     }
     for (;;) {
-        h->off[0] = 0;
-        for (int r = 0; r < nr; r++) {
-            /* the far-end sample is opaque by definition: never probed */
-            int left = !h->probe[r] || h->ray_T[r] < (real)T_STOP ? 0 : h->count[r] - h->far[r] - cur[r];
-            h->off[r + 1] = h->off[r] + (left < PROBE_SEGMENT ? left : PROBE_SEGMENT);
-        }
-        const int n = h->off[nr];
+        const int n = round_begin(w, nr, PROBE_SEGMENT, 1);
         if (n == 0) break;
         h->probe_total += n;
-#pragma omp parallel for schedule(dynamic, 16)
-        for (int r = 0; r < nr; r++) {
-            const real *on = w->on + 3 * r, *dn = w->dn + 3 * r;
-            for (int q = h->off[r]; q < h->off[r + 1]; q++) {
-                real t = h->t[(size_t)r * K + cur[r] + (q - h->off[r])];
-                for (int c = 0; c < 3; c++) h->pts[3 * (size_t)q + c] = (on[c] + t * dn[c] - lo[c]) * sc[c];
-            }
-        }
-        hash_field_density01(f, P, &h->fw, h->pts, n, h->sigma);
+        hash_field_density(s->hash, P, &h->fw, h->pts, n, h->sigma);
 #pragma omp parallel for schedule(dynamic, 16)
         for (int r = 0; r < nr; r++) {
             const real *dn = w->dn + 3 * r;

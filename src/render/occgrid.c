@@ -208,6 +208,15 @@ static long long k_before(double t, double t0, double dt, double jitter, long lo
     return (long long)k;
 }
 
+/* The ray o + t d in unit-cube coordinates: p01 = oa + t db. */
+static void unit_ray(const real *o, const real *d, const real *lo, const real *hi, real *oa, real *db) {
+    for (int c = 0; c < 3; c++) {
+        real ext = hi[c] - lo[c];
+        oa[c] = (o[c] - lo[c]) / ext;
+        db[c] = d[c] / ext;
+    }
+}
+
 /* Sample by sample (a per-cell DDA skip costs more than it saves at the ~2
  * samples per cell of the default march_step); only the parts of the ray
  * outside the box are skipped, with a margin (SKIP_MARGIN in p01, one sample
@@ -221,10 +230,8 @@ int occgrid_march(const OccGrid *g, const real *o, const real *d, const real *lo
     if (g) {
         const double mg = SKIP_MARGIN;
         double te = -INFINITY, tx = INFINITY; /* the ray inside the box grown by mg */
+        unit_ray(o, d, lo, hi, oa, db);
         for (int c = 0; c < 3; c++) {
-            real ext = hi[c] - lo[c];
-            oa[c] = (o[c] - lo[c]) / ext;
-            db[c] = d[c] / ext;
             double a = oa[c], b = db[c];
             if (b == 0) {
                 if (!(a >= -mg && a <= 1 + mg)) return 0;
@@ -260,11 +267,7 @@ int occgrid_march(const OccGrid *g, const real *o, const real *d, const real *lo
 double occgrid_thickness(const OccGrid *g, const real *o, const real *d, const real *lo, const real *hi, const real *t,
                          int n) {
     real oa[3], db[3];
-    for (int c = 0; c < 3; c++) {
-        real ext = hi[c] - lo[c];
-        oa[c] = (o[c] - lo[c]) / ext;
-        db[c] = d[c] / ext;
-    }
+    unit_ray(o, d, lo, hi, oa, db);
     double sum = 0;
     for (int i = 0; i < n; i++) {
         long c = cell_of(g->res, oa[0] + t[i] * db[0], oa[1] + t[i] * db[1], oa[2] + t[i] * db[2]);
