@@ -2,7 +2,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 #include "../core/cmp.h"
 #include "../data/blender.h"
 #include "../data/scene_folder.h"

@@ -22,7 +22,6 @@
 
 #define INSTALL_HINT "sudo apt-get install colmap"
 
-
 /* Runs argv (argv[0] = the colmap path) with stdout and stderr into logfd. */
 static int run_tool(char *const *argv, int logfd, const char *what, const char *logpath, DnErr *err) {
     dprintf(logfd, "\n$");

@@ -84,8 +84,6 @@ void colmap_qvec_to_rotmat(const double *qv, double *R) {
     R[8] = 1 - 2 * x * x - 2 * y * y;
 }
 
-
-
 void llff_poses_free(LlffPoses *p) {
     if (!p) return;
     free(p->rows);

@@ -34,7 +34,6 @@ void llff_poses_free(LlffPoses *p);
 /* qvec (w, x, y, z; normalised here, as COLMAP does on reading) -> R row-major. */
 void colmap_qvec_to_rotmat(const double *qvec, double *R);
 
-
 /* Umeyama similarity aligning camera centres a (n x 3) onto b: b ~ s R a + t.
  * Fails for n < 3 or degenerate (coincident) centres. */
 int similarity_umeyama(const double *a, const double *b, int n, double *s, double *R, double *t, DnErr *err);

@@ -8,7 +8,6 @@
 #include "../io/video_frames.h"
 #include "scene_folder.h"
 
-
 /* Exit status for a video_frames return code. */
 static int status_of(int rc) { return rc == VF_BAD_INPUT ? 2 : rc == VF_STOPPED ? 130 : 1; }
 

@@ -8,14 +8,12 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 #include "../core/cmp.h"
 #include "../io/image.h"
 #include "../io/npy.h"
 #include "scene_folder.h"
 
 #define LLFF_PI 3.14159265358979323846
-
 
 /* Published filter: f.endswith('JPG') or 'jpg' or 'png' (case-sensitive, no dot). */
 static int is_image_name(const char *f) {
@@ -182,7 +180,6 @@ static int spherify_poses(double *poses, double *bds, int n, double *render /* 1
     }
     return 0;
 }
-
 
 /* Reads poses_bounds.npy into raw (n x 17 doubles). */
 static int read_poses_bounds(const char *path, double **raw, int *n_out, DnErr *err) {
