@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The physical blur models (kernel_type motion, defocus) end to end on both
+# The physical blur models (kernel_type motion, defocus; motion with motion_refine_pose) end to end on both
 # backbones with tiny networks: train, resume bit-identically (4 + 4 iterations
 # give the checkpoint of 8; on hash with the coarse-to-fine levels part-way, so the
 # resume and render restore them), render the test view, report; bad values of their
@@ -28,7 +28,7 @@ run() { # run BASEDIR LOG ARGS...
 }
 for bb in hash mlp; do
     [ $bb = hash ] && B=$HASH E=demo_room1_motion || B=$MLP E=demo_room1_motion_mlp
-    for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4" "defocus" \
+    for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4 --motion_refine_pose 1" "defocus" \
         "motion --motion_ctrl 4 --motion_jitter --jitter_loss paired" "defocus --jitter_loss paired"; do
         tag=$bb-$(echo "$k" | tr -d ' -')
         run "$TMP/$tag-full" "$tag-full" $B --kernel_type $k --N_iters 8 || continue
@@ -73,6 +73,9 @@ bad defocus_aperture_init --kernel_type defocus --defocus_aperture_init -0.1
 bad blur_lrate --kernel_type motion --blur_lrate 0
 bad motion_anchor --kernel_type motion --motion_anchor end
 bad motion_anchor_lrate --kernel_type motion --motion_anchor_lrate -1
+bad motion_refine_pose --kernel_type motion --motion_refine_pose 2
+bad motion_pose_prior --kernel_type motion --motion_refine_pose 1 --motion_pose_prior -1
+bad "motion_refine_pose needs kernel_type motion" --kernel_type defocus --motion_refine_pose 1
 bad jitter_loss --kernel_type motion --jitter_loss double
 bad "jitter_loss paired needs motion_samples" --kernel_type motion --motion_jitter --jitter_loss paired --motion_samples 1
 bad "jitter_loss paired needs defocus_samples" --kernel_type defocus --jitter_loss paired --defocus_samples 1

@@ -78,7 +78,7 @@ int main(void) {
         int img0 = 0;
         real px0 = x, py0 = y;
         BlurBatch mbatch = {1, &img0, &px0, &py0, 40, 60, {50, 0, 30, 0, 50, 20, 0, 0, 1}, c2w};
-        real Pm[13], act0[3], rays0[3 * 6], wt0[3], aux0;
+        real Pm[19], act0[3], rays0[3 * 6], wt0[3], aux0;
         for (int k = 0; k < 12; k++) Pm[k] = (real)(0.02 * (k + 1) * (k % 2 ? -1 : 1)); /* 2 control poses */
         Pm[12] = 0;                                                                      /* anchor logit */
         const MotionAnchor an[4] = {MOTION_ANCHOR_START, MOTION_ANCHOR_MIDDLE, MOTION_ANCHOR_LEARN, MOTION_ANCHOR_FREE};
@@ -86,7 +86,7 @@ int main(void) {
         for (int t = 0; t < 4; t++) {
             BlurModel mm = blur_none;
             mm.kind = BLUR_MOTION;
-            mm.motion = (MotionBlur){1, 2, 3, 0, 0, an[t], 0, 12};
+            mm.motion = (MotionBlur){1, 2, 3, 0, 0, an[t], 0, 12, 0, 0};
             blur_forward(&mm, Pm, &mbatch, NULL, act0, rays0, wt0, &aux0);
             for (int j = 0; j < 3; j++) {
                 real oj[3], dj[3];
@@ -105,6 +105,21 @@ int main(void) {
                 CHECK(fabs(rays0[2 * k] - o0[k] - want) < 1e-14);
             }
         }
+        /* motion_refine_pose: the path passes through the corrected pose (the
+         * given one moved by the view's correction) at the anchor time */
+        for (int k = 0; k < 6; k++) Pm[13 + k] = (real)(0.01 * (k + 1) * (k % 3 ? 1 : -1));
+        BlurModel mm = blur_none;
+        mm.kind = BLUR_MOTION;
+        mm.motion = (MotionBlur){1, 2, 3, 0, 0, MOTION_ANCHOR_START, 0, 12, 1, 13};
+        blur_forward(&mm, Pm, &mbatch, NULL, act0, rays0, wt0, &aux0);
+        real oc[3], dc[3], o2[3], d2[3];
+        motion_ray(c2w, mbatch.K, x, y, Pm + 13, oc, dc);
+        for (int k = 0; k < 3; k++) {
+            o2[k] = rays0[2 * k];
+            d2[k] = rays0[2 * k + 1];
+        }
+        CHECK(dist3(o2, oc) + dist3(d2, dc) < 1e-15);
+        CHECK(dist3(oc, o0) > 1e-3); /* the correction moved it */
     }
 
     /* defocus: through blur_forward with 5 lens points of a view whose lens is (rho, kappa) */

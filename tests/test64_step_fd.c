@@ -57,9 +57,12 @@ static double loss_at(Model *m, const Cameras *cam, const PixelBatch *pb, StepWo
     return st.loss;
 }
 
+static int g_refine; /* motion_refine_pose for the next case */
+
 static void run_case(int NI, const char *tm, int check_all, const char *kernel, int ctrl, const char *jloss) {
     Config c;
     small_config(&c, NI, tm);
+    c.motion_refine_pose = g_refine;
     snprintf(c.kernel_type, sizeof c.kernel_type, "%s", kernel);
     c.motion_ctrl = ctrl;
     c.motion_jitter = ctrl == 4; /* random exposure times (fixed by seed and step) */
@@ -149,6 +152,9 @@ int main(void) {
     run_case(8, "learn", 0, "deformablesparsekernel", 2, "single");
     run_case(0, "gamma", 1, "motion", 2, "single");
     run_case(0, "gamma", 1, "motion", 4, "single");
+    g_refine = 1; /* motion_refine_pose: the pose corrections too (blur.motion.pose) */
+    run_case(0, "gamma", 1, "motion", 4, "single");
+    g_refine = 0;
     run_case(0, "learn", 1, "defocus", 2, "single");
     /* paired estimates (jitter_loss paired): the error-product loss, with the
      * coarse network too (fine tensors only, as above: importance samples move

@@ -171,6 +171,8 @@ static const Key KEYS[] = {
     {"motion_jitter", K_FLAG, F(motion_jitter), "False", NULL, NULL},
     {"motion_anchor", K_STR, F(motion_anchor), "learn", E_ANCHOR, NULL},
     {"motion_anchor_lrate", K_DBL, F(motion_anchor_lrate), "3e-2", NULL, NULL},
+    {"motion_refine_pose", K_INT, F(motion_refine_pose), "0", NULL, NULL},
+    {"motion_pose_prior", K_DBL, F(motion_pose_prior), "1", NULL, NULL},
     {"jitter_loss", K_STR, F(jitter_loss), "single", E_JLOSS, NULL},
     {"defocus_samples", K_INT, F(defocus_samples), "7", NULL, NULL},
     {"defocus_aperture_init", K_DBL, F(defocus_aperture_init), "0.01", NULL, NULL},
@@ -568,6 +570,10 @@ int config_validate(const Config *c, DnErr *err) {
              c->blur_lrate);
         NEED(c->motion_anchor_lrate > 0 && isfinite(c->motion_anchor_lrate),
              "%s: motion_anchor_lrate must be positive (got %g)", src, c->motion_anchor_lrate);
+        NEED(c->motion_refine_pose == 0 || c->motion_refine_pose == 1, "%s: motion_refine_pose must be 0 or 1 (got %d)",
+             src, c->motion_refine_pose);
+        NEED(c->motion_pose_prior >= 0 && isfinite(c->motion_pose_prior),
+             "%s: motion_pose_prior must be >= 0 (got %g)", src, c->motion_pose_prior);
     }
     if (strcmp(c->kernel_type, "deformablesparsekernel") == 0) {
         NEED(c->kernel_ptnum >= 1, "%s: kernel_ptnum must be >= 1 (got %d)", src, c->kernel_ptnum);
@@ -596,6 +602,8 @@ int config_validate(const Config *c, DnErr *err) {
      * kernel_* keys, kernel_anchor_weight included, are ignored by the other kernels, as
      * published, so that a config can switch kernel_type on the command line) */
     const int is_motion = strcmp(c->kernel_type, "motion") == 0, is_defocus = strcmp(c->kernel_type, "defocus") == 0;
+    NEED(!c->motion_refine_pose || is_motion, "%s: motion_refine_pose needs kernel_type motion (got kernel_type %s)", src,
+         c->kernel_type);
     NEED(strcmp(c->jitter_loss, "paired") || (is_motion && c->motion_jitter) || is_defocus,
          "%s: jitter_loss paired needs kernel_type motion with motion_jitter, or defocus (got kernel_type %s%s)", src,
          c->kernel_type, is_motion ? " without motion_jitter" : "");

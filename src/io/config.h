@@ -57,6 +57,8 @@ typedef struct {
     double lr_tables, eps_tables, lr_mlp, eps_mlp, weight_decay_mlp;
     int motion_ctrl, motion_samples, motion_jitter, defocus_samples; /* kernel_type motion / defocus */
     double defocus_aperture_init, blur_lrate, motion_anchor_lrate;
+    int motion_refine_pose;   /* motion: learn a correction of each view's given pose (1) */
+    double motion_pose_prior; /* its weight decay toward the given pose */
     int hash_anneal_iters; /* hash: coarse-to-fine over this many iterations (0: off) */
     double distortion_loss; /* hash: weight of mip-NeRF 360's distortion loss per ray (0: off) */
     double box_min, box_max;              /* scene box for no_ndc scenes (a cube) */

@@ -6,7 +6,7 @@
 #include "../core/rng.h"
 #include "../render/rays.h"
 
-const BlurModel blur_none = {BLUR_NONE, NULL, {0, 0, 0, 0, 0, 0, 0, 0}, {0, 0, 0, 0, 0, 0}, 0, 0, 0};
+const BlurModel blur_none = {BLUR_NONE, NULL, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0}, {0, 0, 0, 0, 0, 0}, 0, 0, 0};
 
 /* in blur_motion.c / blur_defocus.c */
 void motion_register(MotionBlur *mb, ParamSet *ps);
@@ -32,6 +32,7 @@ void blur_init(const BlurModel *b, real *P) {
         memset(P + mb->off, 0, sizeof(real) * (size_t)mb->num_img * mb->ctrl * 6); /* no motion */
         if (mb->anchor == MOTION_ANCHOR_LEARN) /* logit 0: the given pose in the middle of the exposure */
             memset(P + mb->off_anchor, 0, sizeof(real) * (size_t)mb->num_img);
+        if (mb->refine) memset(P + mb->off_pose, 0, sizeof(real) * (size_t)mb->num_img * 6); /* the given pose */
     }
     if (b->kind == BLUR_DEFOCUS) defocus_init(&b->defocus, P);
 }

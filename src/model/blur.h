@@ -39,6 +39,8 @@ typedef struct {
     MotionAnchor anchor;
     size_t off;        /* "blur.motion.ctrl": num_img x ctrl x 6 */
     size_t off_anchor; /* "blur.motion.anchor": num_img logits of s (anchor learn) */
+    int refine;        /* motion_refine_pose: the whole path moves by a learned correction of the given pose */
+    size_t off_pose;   /* "blur.motion.pose": num_img x 6 (w, v as the control poses), added to every delta */
 } MotionBlur;
 
 /* A thin lens per view: aperture radius rho and inverse focus distance kappa

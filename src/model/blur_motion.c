@@ -17,6 +17,10 @@ void motion_register(MotionBlur *mb, ParamSet *ps) {
         int n = mb->num_img;
         mb->off_anchor = params_add(ps, "blur.motion.anchor", 1, &n);
     }
+    if (mb->refine) {
+        int sp[2] = {mb->num_img, 6};
+        mb->off_pose = params_add(ps, "blur.motion.pose", 2, sp);
+    }
 }
 
 /* the exposure time at which view v's path passes through its given pose:
@@ -137,12 +141,13 @@ static double delta_weights(const MotionBlur *mb, const real *P, int v, double t
 }
 
 /* the delta of view v at virtual camera j, and the weights and anchor time
- * it came from (kept for the backward) */
+ * it came from (kept for the backward); with refine, plus the view's pose
+ * correction (so the path passes through the corrected pose at the anchor) */
 static double delta_at(const MotionBlur *mb, const real *P, int v, double tau, real *xi, double *w, double *ds) {
     const double s = delta_weights(mb, P, v, tau, w, ds);
     const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
     for (int k = 0; k < 6; k++) {
-        double acc = 0;
+        double acc = mb->refine ? (double)P[mb->off_pose + (size_t)v * 6 + k] : 0;
         for (int q = 0; q < mb->ctrl; q++) acc += w[q] * cp[q * 6 + k];
         xi[k] = (real)acc;
     }
@@ -198,6 +203,8 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
             motion_ray_backward(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, go, gd, dxi);
             for (int q = 0; q < mb->ctrl; q++)
                 for (int k = 0; k < 6; k++) gc[q * 6 + k] += (real)(w[q] * dxi[k]);
+            if (mb->refine)
+                for (int k = 0; k < 6; k++) G[mb->off_pose + (size_t)v * 6 + k] += dxi[k];
             if (ds > 0) { /* xi = sum_q (w_q(tau) - w_q(s)) c_q: d xi / d s = -sum_q w_q'(s) c_q */
                 double wd[4], g = 0;
                 motion_basis_d(mb->ctrl, s, wd);

@@ -547,10 +547,10 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
     if (!strcmp(c->kernel_type, "none"))
         snprintf(v, sizeof v, "none (plain NeRF)");
     else if (!strcmp(c->kernel_type, "motion"))
-        snprintf(v, sizeof v, "motion: %d control poses, %d samples%s, given pose: %s, starts at iteration %d, rate %g",
+        snprintf(v, sizeof v, "motion: %d control poses, %d samples%s, given pose: %s%s, starts at iteration %d, rate %g",
                  c->motion_ctrl, c->motion_samples,
                  !c->motion_jitter ? "" : strcmp(c->jitter_loss, "paired") ? " (jittered)" : " (jittered, paired)",
-                 c->motion_anchor, c->kernel_start_iter, c->blur_lrate);
+                 c->motion_anchor, c->motion_refine_pose ? " (refined)" : "", c->kernel_start_iter, c->blur_lrate);
     else if (!strcmp(c->kernel_type, "defocus"))
         snprintf(v, sizeof v, "defocus: %d lens points%s, aperture from %g, starts at iteration %d, rate %g",
                  c->defocus_samples, strcmp(c->jitter_loss, "paired") ? "" : " (paired)", c->defocus_aperture_init,

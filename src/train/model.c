@@ -62,7 +62,8 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
                               : !strcmp(c->motion_anchor, "start")  ? MOTION_ANCHOR_START
                               : !strcmp(c->motion_anchor, "middle") ? MOTION_ANCHOR_MIDDLE
                                                                     : MOTION_ANCHOR_FREE;
-            b->motion = (MotionBlur){sc->num_img, c->motion_ctrl, c->motion_samples, c->motion_jitter, paired, an, 0, 0};
+            b->motion = (MotionBlur){sc->num_img, c->motion_ctrl, c->motion_samples, c->motion_jitter, paired, an, 0, 0,
+                                     c->motion_refine_pose, 0};
         } else {
             b->kind = BLUR_DEFOCUS;
             double fd = sc->focus_depth > 0 ? sc->focus_depth : 1.0;
@@ -179,6 +180,13 @@ int model_param_groups(const Model *m, const Config *c, ParamGroup *g, int max) 
              * a hundred steps, where blur_lrate would take thousands */
             lr = c->motion_anchor_lrate;
             name = "blur_anchor";
+        } else if (!strcmp(t->name, "blur.motion.pose")) {
+            /* the prior toward the given pose: directions the images do not
+             * pin (a drift of every view together, or of one along its blur)
+             * decay back instead of moving the view off its pose */
+            lr = c->blur_lrate;
+            wd = c->motion_pose_prior;
+            name = "blur_pose";
         } else if (!strncmp(t->name, "blur.", 5)) {
             lr = c->blur_lrate;
             name = "blur";
