@@ -117,20 +117,28 @@ void hash_field_density(const HashField *f, const real *P, HashFieldWork *w, con
     hash_field_density01(f, P, w, w->x01, n, sigma);
 }
 
-void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n, const real *sh,
-                        int ldsh, const real *noise, real *sigma, real *rgb, int need_dx) {
-    const int E = f->grid.out_dim, G = f->geo_dim, C = f->color.in, S = f->sh_dim;
+void hash_field_forward_density(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n,
+                                const real *noise, real *sigma, int need_dx) {
+    const int E = f->grid.out_dim, G = f->geo_dim;
     box_to_unit(f, pts, n, w->x01);
     hashgrid_forward(&f->grid, P, w->x01, n, w->enc, E, need_dx ? w->dfdx : NULL);
     scale_levels(f, w->enc, n, E); /* dfdx stays unscaled: the backward scales d enc instead */
     tiny_mlp_forward(&f->density, P, w->enc, E, n, w->act_d, w->geo, G);
 #pragma omp parallel for schedule(static)
     for (int i = 0; i < n; i++) {
-        real *ci = w->cin + (size_t)i * C;
-        memcpy(ci, sh + (size_t)i * ldsh, sizeof(real) * S);
-        memcpy(ci + S, w->geo + (size_t)i * G + 1, sizeof(real) * (G - 1));
         if (noise) w->geo[(size_t)i * G] += noise[i]; /* kept: the backward's trunc_exp sees it */
         sigma[i] = (real)exp((double)w->geo[(size_t)i * G]);
+    }
+}
+
+void hash_field_forward_color(const HashField *f, const real *P, HashFieldWork *w, const int *rows, int n,
+                              const real *sh, int ldsh, real *rgb) {
+    const int G = f->geo_dim, C = f->color.in, S = f->sh_dim;
+#pragma omp parallel for schedule(static)
+    for (int i = 0; i < n; i++) {
+        real *ci = w->cin + (size_t)i * C;
+        memcpy(ci, sh + (size_t)i * ldsh, sizeof(real) * S);
+        memcpy(ci + S, w->geo + (size_t)(rows ? rows[i] : i) * G + 1, sizeof(real) * (G - 1));
     }
     tiny_mlp_forward(&f->color, P, w->cin, C, n, w->act_c, w->craw, 3);
     const HashRgbAct act = f->rgb_act;
@@ -139,6 +147,12 @@ void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, con
         const double x = w->craw[i];
         rgb[i] = (real)(act == HASH_RGB_SIGMOID ? 1.0 / (1.0 + exp(-x)) : act == HASH_RGB_EXP ? exp(x) : x);
     }
+}
+
+void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n, const real *sh,
+                        int ldsh, const real *noise, real *sigma, real *rgb, int need_dx) {
+    hash_field_forward_density(f, P, w, pts, n, noise, sigma, need_dx);
+    hash_field_forward_color(f, P, w, NULL, n, sh, ldsh, rgb);
 }
 
 void hash_field_backward(const HashField *f, const real *P, real *Gr, HashFieldWork *w, const real *pts, int n,

@@ -57,6 +57,15 @@ void hash_field_work_free(HashFieldWork *w);
  * backward then differentiates the noisy density. */
 void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n, const real *sh,
                         int ldsh, const real *noise, real *sigma, real *rgb, int need_dx);
+/* hash_field_forward in two halves: the density (encoding, density MLP, noise)
+ * of n samples, then the colour of n rows whose density-MLP outputs are rows
+ * rows[i] of the first half (NULL: row i), with SH row i of sh. Between the
+ * two the caller may drop samples it does not need the colour of (inference:
+ * those behind the point where the ray turned opaque). */
+void hash_field_forward_density(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n,
+                                const real *noise, real *sigma, int need_dx);
+void hash_field_forward_color(const HashField *f, const real *P, HashFieldWork *w, const int *rows, int n,
+                              const real *sh, int ldsh, real *rgb);
 /* Only the density (for the occupancy grid): pts in [0,1]^3 already. */
 void hash_field_density01(const HashField *f, const real *P, HashFieldWork *w, const real *p01, int n, real *sigma);
 /* Only the density, pts in box coordinates (mapped as hash_field_forward does). */

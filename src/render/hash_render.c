@@ -12,11 +12,11 @@
 /* Inference marches in rounds of this many samples per live ray, so the field
  * is not evaluated behind surfaces (training needs every kept sample's
  * activations for the backward pass and evaluates them in one batch). */
-#define INFER_SEGMENT 24
+#define INFER_SEGMENT 16
 
 /* Training probe: rounds of this many density-only samples per live ray find
  * where each ray's transmittance falls under T_STOP (see probe_truncate). */
-#define PROBE_SEGMENT 24
+#define PROBE_SEGMENT 16
 /* ... on the rays whose optical depth the occupancy grid puts above ln(1 / T_STOP) */
 #define PROBE_DEPTH 9.2103
 
@@ -44,12 +44,15 @@ int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_traini
     h->off = calloc(R + 1, sizeof(int));
     h->far = calloc(R, sizeof(unsigned char));
     h->probe = calloc(R, sizeof(unsigned char));
-    if (!h->count || !h->used || !h->off || !h->far || !h->probe) goto fail;
+    h->ccnt = calloc(R, sizeof(int));
+    h->coff = calloc(R + 1, sizeof(int));
+    h->rows = calloc(N, sizeof(int));
+    if (!h->count || !h->used || !h->off || !h->far || !h->probe || !h->ccnt || !h->coff || !h->rows) goto fail;
 #define A(fl, k) if (!(fl = dn_alloc_real(k))) goto fail
     A(w->v, (size_t)R * 3); A(w->on, (size_t)R * 3); A(w->dn, (size_t)R * 3);
     A(w->rgb_c, (size_t)R * 3); A(w->depth_c, R); A(w->acc_c, R);
     A(h->t, N); A(h->pts, N * 3); A(h->sh_s, N * SD); A(h->sigma, N); A(h->rgb, N * 3);
-    A(h->sh, (size_t)R * SD); A(h->ray_T, R);
+    A(h->sh, (size_t)R * SD); A(h->ray_T, R); A(h->wk, N);
     if (for_training) {
         A(h->noise, N); A(h->dist, R); A(h->dsigma, N); A(h->drgb, N * 3); A(h->dpts, N * 3); A(h->dsh_s, N * SD); A(h->dsh, (size_t)R * SD);
         A(w->don, (size_t)R * 3); A(w->ddn, (size_t)R * 3);
@@ -70,8 +73,11 @@ void hash_render_free(RenderWork *w) {
         free(h->off);
         free(h->far);
         free(h->probe);
+        free(h->ccnt);
+        free(h->coff);
+        free(h->rows);
         real *p[] = {h->t, h->pts, h->sh_s, h->sigma, h->rgb, h->dsigma, h->drgb, h->dpts, h->dsh_s, h->sh, h->dsh,
-                     h->ray_T, h->noise, h->dist};
+                     h->ray_T, h->noise, h->dist, h->wk};
         for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) free(p[i]);
         hash_field_work_free(&h->fw);
         free(h);
@@ -110,7 +116,9 @@ static int round_begin(RenderWork *w, int nr, int seg, int probing) {
 
 /* Inference: the same samples and arithmetic as the one-batch path below, in
  * rounds of INFER_SEGMENT samples per live ray; a ray leaves once its
- * transmittance falls under T_STOP or its samples run out. */
+ * transmittance falls under T_STOP or its samples run out. Each round takes
+ * the densities first, and the colour only of the samples composited (not of
+ * those behind the point where the ray turned opaque). */
 static void forward_segmented(const RenderSetup *s, const real *P, RenderWork *w, int nr) {
     HashRenderWork *h = w->hw;
     const HashField *f = s->hash;
@@ -128,29 +136,50 @@ static void forward_segmented(const RenderSetup *s, const real *P, RenderWork *w
         const int n = round_begin(w, nr, INFER_SEGMENT, 0);
         if (n == 0) break;
         h->total += n;
-#pragma omp parallel for schedule(dynamic, 16)
-        for (int r = 0; r < nr; r++)
-            for (int q = h->off[r]; q < h->off[r + 1]; q++)
-                memcpy(h->sh_s + (size_t)q * SD, h->sh + (size_t)r * SD, sizeof(real) * SD);
-        hash_field_forward(f, P, &h->fw, h->pts, n, h->sh_s, SD, NULL, h->sigma, h->rgb, 0);
+        hash_field_forward_density(f, P, &h->fw, h->pts, n, NULL, h->sigma, 0);
+        /* weights, depth and opacity in compositing order; ccnt[r]: this round's
+         * samples of ray r up to and including the one that made it opaque */
 #pragma omp parallel for schedule(dynamic, 16)
         for (int r = 0; r < nr; r++) {
             const real *dn = w->dn + 3 * r;
             const real len = (real)sqrt((double)dn[0] * dn[0] + (double)dn[1] * dn[1] + (double)dn[2] * dn[2]);
-            real T = h->ray_T[r], *rgb = w->rgb_c + 3 * r;
+            real T = h->ray_T[r];
             const int end = h->count[r];
-            for (int q = h->off[r]; q < h->off[r + 1]; q++) {
+            int q = h->off[r];
+            for (; q < h->off[r + 1]; q++) {
                 const int k = cur[r]++;
-                const real t = h->t[(size_t)r * K + k];
                 real alpha = sample_alpha(h->far[r], k, end, h->sigma[q], dt, len);
                 real wk = alpha * T;
-                for (int c = 0; c < 3; c++) rgb[c] += wk * h->rgb[3 * (size_t)q + c];
-                w->depth_c[r] += wk * t;
+                h->wk[q] = wk;
+                w->depth_c[r] += wk * h->t[(size_t)r * K + k];
                 w->acc_c[r] += wk;
                 T *= 1 - alpha;
-                if (T < (real)T_STOP) break;
+                if (T < (real)T_STOP) {
+                    q++;
+                    break;
+                }
             }
+            h->ccnt[r] = q - h->off[r];
             h->ray_T[r] = T;
+        }
+        h->coff[0] = 0;
+        for (int r = 0; r < nr; r++) h->coff[r + 1] = h->coff[r] + h->ccnt[r];
+        const int m = h->coff[nr];
+#pragma omp parallel for schedule(dynamic, 16)
+        for (int r = 0; r < nr; r++)
+            for (int i = 0; i < h->ccnt[r]; i++) {
+                const int j = h->coff[r] + i;
+                h->rows[j] = h->off[r] + i;
+                memcpy(h->sh_s + (size_t)j * SD, h->sh + (size_t)r * SD, sizeof(real) * SD);
+            }
+        hash_field_forward_color(f, P, &h->fw, h->rows, m, h->sh_s, SD, h->rgb);
+#pragma omp parallel for schedule(dynamic, 16)
+        for (int r = 0; r < nr; r++) {
+            real *rgb = w->rgb_c + 3 * r;
+            for (int i = 0; i < h->ccnt[r]; i++) {
+                const real wk = h->wk[h->off[r] + i];
+                for (int c = 0; c < 3; c++) rgb[c] += wk * h->rgb[3 * (size_t)(h->coff[r] + i) + c];
+            }
         }
     }
     if (s->vol.white_bkgd)
