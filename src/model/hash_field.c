@@ -89,10 +89,6 @@ void hash_field_work_free(HashFieldWork *w) {
     }
 }
 
-static void density_from_geo(const real *geo, int ld, int n, real *sigma) {
-    for (int i = 0; i < n; i++) sigma[i] = (real)exp((double)geo[(size_t)i * ld]);
-}
-
 /* Box coordinates -> [0,1]^3 (the encoding's domain). */
 static void box_to_unit(const HashField *f, const real *pts, int n, real *x01) {
     real scale[3], lo[3];
@@ -105,11 +101,23 @@ static void box_to_unit(const HashField *f, const real *pts, int n, real *x01) {
         for (int c = 0; c < 3; c++) x01[3 * i + c] = (pts[3 * i + c] - lo[c]) * scale[c];
 }
 
+/* The density half on points already in [0,1]^3: encoding (and d features / d x
+ * into dfdx unless NULL), density MLP, raw noise (NULL: none), sigma. */
+static void density_half(const HashField *f, const real *P, HashFieldWork *w, const real *p01, int n,
+                         const real *noise, real *sigma, real *dfdx) {
+    const int E = f->grid.out_dim, G = f->geo_dim;
+    hashgrid_forward(&f->grid, P, p01, n, w->enc, E, dfdx);
+    scale_levels(f, w->enc, n, E); /* dfdx stays unscaled: the backward scales d enc instead */
+    tiny_mlp_forward(&f->density, P, w->enc, E, n, w->act_d, w->geo, G);
+#pragma omp parallel for schedule(static)
+    for (int i = 0; i < n; i++) {
+        if (noise) w->geo[(size_t)i * G] += noise[i]; /* kept: the backward's trunc_exp sees it */
+        sigma[i] = (real)exp((double)w->geo[(size_t)i * G]);
+    }
+}
+
 void hash_field_density01(const HashField *f, const real *P, HashFieldWork *w, const real *p01, int n, real *sigma) {
-    hashgrid_forward(&f->grid, P, p01, n, w->enc, f->grid.out_dim, NULL);
-    scale_levels(f, w->enc, n, f->grid.out_dim);
-    tiny_mlp_forward(&f->density, P, w->enc, f->grid.out_dim, n, w->act_d, w->geo, f->geo_dim);
-    density_from_geo(w->geo, f->geo_dim, n, sigma);
+    density_half(f, P, w, p01, n, NULL, sigma, NULL);
 }
 
 void hash_field_density(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n, real *sigma) {
@@ -119,16 +127,8 @@ void hash_field_density(const HashField *f, const real *P, HashFieldWork *w, con
 
 void hash_field_forward_density(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n,
                                 const real *noise, real *sigma, int need_dx) {
-    const int E = f->grid.out_dim, G = f->geo_dim;
     box_to_unit(f, pts, n, w->x01);
-    hashgrid_forward(&f->grid, P, w->x01, n, w->enc, E, need_dx ? w->dfdx : NULL);
-    scale_levels(f, w->enc, n, E); /* dfdx stays unscaled: the backward scales d enc instead */
-    tiny_mlp_forward(&f->density, P, w->enc, E, n, w->act_d, w->geo, G);
-#pragma omp parallel for schedule(static)
-    for (int i = 0; i < n; i++) {
-        if (noise) w->geo[(size_t)i * G] += noise[i]; /* kept: the backward's trunc_exp sees it */
-        sigma[i] = (real)exp((double)w->geo[(size_t)i * G]);
-    }
+    density_half(f, P, w, w->x01, n, noise, sigma, need_dx ? w->dfdx : NULL);
 }
 
 void hash_field_forward_color(const HashField *f, const real *P, HashFieldWork *w, const int *rows, int n,

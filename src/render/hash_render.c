@@ -44,18 +44,18 @@ int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_traini
     h->off = calloc(R + 1, sizeof(int));
     h->far = calloc(R, sizeof(unsigned char));
     h->probe = calloc(R, sizeof(unsigned char));
-    h->ccnt = calloc(R, sizeof(int));
-    h->coff = calloc(R + 1, sizeof(int));
-    h->rows = calloc(N, sizeof(int));
-    if (!h->count || !h->used || !h->off || !h->far || !h->probe || !h->ccnt || !h->coff || !h->rows) goto fail;
+    if (!h->count || !h->used || !h->off || !h->far || !h->probe) goto fail;
 #define A(fl, k) if (!(fl = dn_alloc_real(k))) goto fail
     A(w->v, (size_t)R * 3); A(w->on, (size_t)R * 3); A(w->dn, (size_t)R * 3);
     A(w->rgb_c, (size_t)R * 3); A(w->depth_c, R); A(w->acc_c, R);
     A(h->t, N); A(h->pts, N * 3); A(h->sh_s, N * SD); A(h->sigma, N); A(h->rgb, N * 3);
-    A(h->sh, (size_t)R * SD); A(h->ray_T, R); A(h->wk, N);
+    A(h->sh, (size_t)R * SD); A(h->ray_T, R);
     if (for_training) {
         A(h->noise, N); A(h->dist, R); A(h->dsigma, N); A(h->drgb, N * 3); A(h->dpts, N * 3); A(h->dsh_s, N * SD); A(h->dsh, (size_t)R * SD);
         A(w->don, (size_t)R * 3); A(w->ddn, (size_t)R * 3);
+    } else { /* the inference rounds' (forward_segmented) */
+        A(h->wk, N);
+        if (!(h->coff = calloc(R + 1, sizeof(int))) || !(h->rows = calloc(N, sizeof(int)))) goto fail;
     }
 #undef A
     if (hash_field_work_alloc(&h->fw, f, h->N, for_training) != 0) goto fail;
@@ -73,7 +73,6 @@ void hash_render_free(RenderWork *w) {
         free(h->off);
         free(h->far);
         free(h->probe);
-        free(h->ccnt);
         free(h->coff);
         free(h->rows);
         real *p[] = {h->t, h->pts, h->sh_s, h->sigma, h->rgb, h->dsigma, h->drgb, h->dpts, h->dsh_s, h->sh, h->dsh,
@@ -137,7 +136,7 @@ static void forward_segmented(const RenderSetup *s, const real *P, RenderWork *w
         if (n == 0) break;
         h->total += n;
         hash_field_forward_density(f, P, &h->fw, h->pts, n, NULL, h->sigma, 0);
-        /* weights, depth and opacity in compositing order; ccnt[r]: this round's
+        /* weights, depth and opacity in compositing order; coff[r + 1]: this round's
          * samples of ray r up to and including the one that made it opaque */
 #pragma omp parallel for schedule(dynamic, 16)
         for (int r = 0; r < nr; r++) {
@@ -159,15 +158,16 @@ static void forward_segmented(const RenderSetup *s, const real *P, RenderWork *w
                     break;
                 }
             }
-            h->ccnt[r] = q - h->off[r];
+            h->coff[r + 1] = q - h->off[r];
             h->ray_T[r] = T;
         }
+        /* counts -> each ray's first colour row */
         h->coff[0] = 0;
-        for (int r = 0; r < nr; r++) h->coff[r + 1] = h->coff[r] + h->ccnt[r];
+        for (int r = 0; r < nr; r++) h->coff[r + 1] += h->coff[r];
         const int m = h->coff[nr];
 #pragma omp parallel for schedule(dynamic, 16)
         for (int r = 0; r < nr; r++)
-            for (int i = 0; i < h->ccnt[r]; i++) {
+            for (int i = 0; i < h->coff[r + 1] - h->coff[r]; i++) {
                 const int j = h->coff[r] + i;
                 h->rows[j] = h->off[r] + i;
                 memcpy(h->sh_s + (size_t)j * SD, h->sh + (size_t)r * SD, sizeof(real) * SD);
@@ -176,7 +176,7 @@ static void forward_segmented(const RenderSetup *s, const real *P, RenderWork *w
 #pragma omp parallel for schedule(dynamic, 16)
         for (int r = 0; r < nr; r++) {
             real *rgb = w->rgb_c + 3 * r;
-            for (int i = 0; i < h->ccnt[r]; i++) {
+            for (int i = 0; i < h->coff[r + 1] - h->coff[r]; i++) {
                 const real wk = h->wk[h->off[r] + i];
                 for (int c = 0; c < 3; c++) rgb[c] += wk * h->rgb[3 * (size_t)(h->coff[r] + i) + c];
             }

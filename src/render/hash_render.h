@@ -24,10 +24,10 @@ typedef struct HashRenderWork {
     real *ray_T;                   /* per ray: transmittance left */
     real *noise;                   /* per sample (training): raw density noise */
     real *dist;                    /* per ray (training): distortion loss of the last backward with dist_scale > 0 */
-    /* inference rounds: per sample its weight, per ray the samples composited in
-     * the round and their first colour row, per colour row its density row */
+    /* inference rounds only: per sample its weight, per ray its first colour row
+     * (coff[nr]: the round's colour rows), per colour row its density row */
     real *wk;
-    int *ccnt, *coff, *rows;
+    int *coff, *rows;
     int total;                     /* samples in the last forward */
     int probe_total;               /* training: density-only samples of the last forward's probe */
     HashFieldWork fw;

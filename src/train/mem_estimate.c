@@ -28,7 +28,7 @@ static double hash_render_floats(const RenderSetup *s, double R) {
     const double per_ray = ceil((s->far - s->near) / s->march_step) + 2, N = R * per_ray;
     const double SD = f->sh_dim, E = f->grid.out_dim, G = f->geo_dim, cin = f->color.in;
     double fl = R * (3 * 3 + 3 + 2 + SD * 2 + 1 + 6);
-    fl += N * (1 + 3 + SD + 1 + 3 + 2) + N * (1 + 3 + 3 + SD);                       /* samples (+ weight, row), + backward */
+    fl += N * (1 + 3 + SD + 1 + 3) + N * (1 + 3 + 3 + SD);                           /* samples, + backward */
     fl += N * (3 + E + G + cin + 3) + (double)tiny_mlp_act_floats(&f->density, 1) * N +
           (double)tiny_mlp_act_floats(&f->color, 1) * N;                               /* field forward */
     fl += N * (3 * E + E + G + cin + 3);                                               /* field backward */
