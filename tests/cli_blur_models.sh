@@ -29,12 +29,22 @@ run() { # run BASEDIR LOG ARGS...
 for bb in hash mlp; do
     [ $bb = hash ] && B=$HASH E=demo_room1_motion || B=$MLP E=demo_room1_motion_mlp
     for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4 --motion_refine_pose 1" "defocus" \
-        "motion --motion_ctrl 4 --motion_jitter --jitter_loss paired" "defocus --jitter_loss paired"; do
+        "motion --motion_ctrl 4 --motion_jitter --jitter_loss paired" "defocus --jitter_loss paired" \
+        "motion --motion_ctrl 2 --motion_jitter --blur_samples_late 5" "defocus --blur_samples_late 4"; do
         tag=$bb-$(echo "$k" | tr -d ' -')
         run "$TMP/$tag-full" "$tag-full" $B --kernel_type $k --N_iters 8 || continue
-        run "$TMP/$tag-split" "$tag-a" $B --kernel_type $k --N_iters 4 || continue
+        # progress is iteration / N_iters: the first half of a late-samples split stops before its switch
+        A_ARGS=
+        case $k in *blur_samples_late*) A_ARGS="--blur_samples_late_at 1" ;; esac
+        run "$TMP/$tag-split" "$tag-a" $B --kernel_type $k --N_iters 4 $A_ARGS || continue
         run "$TMP/$tag-split" "$tag-b" $B --kernel_type $k --N_iters 8 || continue
         grep -q "Resuming from" "$TMP/$tag-b.out" || fail "$tag: the second run did not resume"
+        case $k in *blur_samples_late*) # half-way through 8 iterations: in the uninterrupted run and at the resume
+            grep -q "^Iteration 5: [45] rays per pixel (was 3" "$TMP/$tag-full.out" &&
+                grep -q "^Iteration 5: [45] rays per pixel (was 3" "$TMP/$tag-b.out" &&
+                ! grep -q "rays per pixel (was" "$TMP/$tag-a.out" ||
+                fail "$tag: blur_samples_late did not switch at iteration 5" ;;
+        esac
         grep -q "; ${k%% *}, " "$TMP/$tag-full.out" || fail "$tag: the header does not name the blur model"
         if cmp -s "$TMP/$tag-full/$E/ckpt_000008.bin" "$TMP/$tag-split/$E/ckpt_000008.bin"; then
             ok "$tag: 4 + 4 resumed iterations give the checkpoint of 8, byte for byte"
@@ -79,6 +89,8 @@ bad "motion_refine_pose needs kernel_type motion" --kernel_type defocus --motion
 bad jitter_loss --kernel_type motion --jitter_loss double
 bad "jitter_loss paired needs motion_samples" --kernel_type motion --motion_jitter --jitter_loss paired --motion_samples 1
 bad "jitter_loss paired needs defocus_samples" --kernel_type defocus --jitter_loss paired --defocus_samples 1
+bad blur_samples_late --kernel_type motion --blur_samples_late -1
+bad blur_samples_late_at --kernel_type defocus --blur_samples_late 9 --blur_samples_late_at 1.5
 bad kernel_type --kernel_type shake
 bad distortion_loss --distortion_loss -0.01
 bad train_early_stop --train_early_stop 2

@@ -155,6 +155,25 @@ int main(void) {
             CHECK(r < 1 && fabs(r * r - (k + 0.5) / n) < 1e-12); /* equal-area rings */
         }
 
+    /* blur_samples_late: the count follows the run's progress; buffers take the most */
+    bm.samples_base = 5;
+    bm.samples_late = 9;
+    bm.late_at = 0.5;
+    CHECK(blur_rays_per_pixel_max(&bm) == 9 && blur_rays_per_pixel(&bm) == 5);
+    CHECK(blur_set_progress(&bm, 0.49) == 0 && blur_rays_per_pixel(&bm) == 5);
+    CHECK(blur_set_progress(&bm, 0.5) == 1 && blur_rays_per_pixel(&bm) == 9 && bm.defocus.samples == 9);
+    CHECK(blur_set_progress(&bm, 0.7) == 0 && blur_rays_per_pixel(&bm) == 9);
+    CHECK(blur_set_progress(&bm, 0.2) == 1 && blur_rays_per_pixel(&bm) == 5); /* a resumed budget starts again */
+    bm.kind = BLUR_MOTION;
+    bm.motion.samples = 5;
+    CHECK(blur_set_progress(&bm, 1) == 1 && bm.motion.samples == 9 && blur_rays_per_pixel_max(&bm) == 9);
+    bm.samples_late = 0; /* off: unchanged */
+    bm.motion.samples = 5;
+    CHECK(blur_set_progress(&bm, 1) == 0 && bm.motion.samples == 5 && blur_rays_per_pixel_max(&bm) == 5);
+    BlurModel none2 = blur_none;
+    none2.samples_late = 9; /* ignored by the plain model (and the DSK) */
+    CHECK(blur_set_progress(&none2, 1) == 0 && blur_rays_per_pixel_max(&none2) == 1);
+
     /* the plain model */
     blur_forward(&blur_none, P, &b, NULL, act, rays, wt, &aux);
     CHECK(wt[0] == 1 && blur_rays_per_pixel(&blur_none) == 1 && !blur_needs_ray_grad(&blur_none));

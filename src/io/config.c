@@ -177,6 +177,8 @@ static const Key KEYS[] = {
     {"defocus_samples", K_INT, F(defocus_samples), "7", NULL, NULL},
     {"defocus_aperture_init", K_DBL, F(defocus_aperture_init), "0.01", NULL, NULL},
     {"blur_lrate", K_DBL, F(blur_lrate), "1e-3", NULL, NULL},
+    {"blur_samples_late", K_INT, F(blur_samples_late), "0", NULL, NULL},
+    {"blur_samples_late_at", K_DBL, F(blur_samples_late_at), "0.5", NULL, NULL},
     {"hash_anneal_iters", K_INT, F(hash_anneal_iters), "0", NULL, NULL},
     {"distortion_loss", K_DBL, F(distortion_loss), "0", NULL, NULL},
     {"box_min", K_DBL, F(box_min), "-1.5", NULL, NULL},
@@ -574,6 +576,11 @@ int config_validate(const Config *c, DnErr *err) {
              src, c->motion_refine_pose);
         NEED(c->motion_pose_prior >= 0 && isfinite(c->motion_pose_prior),
              "%s: motion_pose_prior must be >= 0 (got %g)", src, c->motion_pose_prior);
+        NEED(c->blur_samples_late >= 0, "%s: blur_samples_late must be >= 0 (got %d)", src, c->blur_samples_late);
+        NEED(c->blur_samples_late != 1 || strcmp(c->jitter_loss, "paired"),
+             "%s: jitter_loss paired needs blur_samples_late >= 2 (got 1)", src);
+        NEED(c->blur_samples_late_at >= 0 && c->blur_samples_late_at <= 1,
+             "%s: blur_samples_late_at must be in [0, 1] (got %g)", src, c->blur_samples_late_at);
     }
     if (strcmp(c->kernel_type, "deformablesparsekernel") == 0) {
         NEED(c->kernel_ptnum >= 1, "%s: kernel_ptnum must be >= 1 (got %d)", src, c->kernel_ptnum);

@@ -59,6 +59,8 @@ typedef struct {
     double defocus_aperture_init, blur_lrate, motion_anchor_lrate;
     int motion_refine_pose;   /* motion: learn a correction of each view's given pose (1) */
     double motion_pose_prior; /* its weight decay toward the given pose */
+    int blur_samples_late;       /* motion / defocus: rays per pixel from blur_samples_late_at on (0: unchanged) */
+    double blur_samples_late_at; /* the share of the run (as lrate_final's progress) */
     int hash_anneal_iters; /* hash: coarse-to-fine over this many iterations (0: off) */
     double distortion_loss; /* hash: weight of mip-NeRF 360's distortion loss per ray (0: off) */
     double box_min, box_max;              /* scene box for no_ndc scenes (a cube) */

@@ -6,7 +6,7 @@
 #include "../core/rng.h"
 #include "../render/rays.h"
 
-const BlurModel blur_none = {BLUR_NONE, NULL, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0}, {0, 0, 0, 0, 0, 0}, 0, 0, 0};
+const BlurModel blur_none = {BLUR_NONE, NULL, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0}, {0, 0, 0, 0, 0, 0}, 0, 0, 0, 0, 0, 0};
 
 /* in blur_motion.c / blur_defocus.c */
 void motion_register(MotionBlur *mb, ParamSet *ps);
@@ -44,6 +44,22 @@ int blur_rays_per_pixel(const BlurModel *b) {
     case BLUR_DEFOCUS: return b->defocus.samples;
     default: return 1;
     }
+}
+
+int blur_rays_per_pixel_max(const BlurModel *b) {
+    const int n = blur_rays_per_pixel(b);
+    if (b->kind != BLUR_MOTION && b->kind != BLUR_DEFOCUS) return n;
+    const int lo = b->samples_base > 0 ? b->samples_base : n, hi = b->samples_late > lo ? b->samples_late : lo;
+    return n > hi ? n : hi;
+}
+
+int blur_set_progress(BlurModel *b, double p) {
+    if ((b->kind != BLUR_MOTION && b->kind != BLUR_DEFOCUS) || b->samples_late <= 0 || b->samples_base <= 0) return 0;
+    const int want = p >= b->late_at ? b->samples_late : b->samples_base;
+    int *n = b->kind == BLUR_MOTION ? &b->motion.samples : &b->defocus.samples;
+    if (*n == want) return 0;
+    *n = want;
+    return 1;
 }
 
 size_t blur_act_floats(const BlurModel *b, int B) {

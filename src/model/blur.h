@@ -65,6 +65,10 @@ typedef struct BlurModel {
     /* DSK: the align loss weight and its window (published iterations, 1-based) */
     double align_weight;
     long long align_start_iter, align_end_iter;
+    /* motion / defocus: the rays per pixel they start with, and from the share
+     * late_at of the run on, samples_late (0: unchanged); blur_set_progress */
+    int samples_base, samples_late;
+    double late_at;
 } BlurModel;
 
 /* The plain model: each pixel's own ray, weight 1, no parameters. */
@@ -77,6 +81,15 @@ void blur_register(BlurModel *b, ParamSet *ps);
 void blur_init(const BlurModel *b, real *P);
 
 int blur_rays_per_pixel(const BlurModel *b);
+/* The most rays per pixel over a run (buffers are sized for it). */
+int blur_rays_per_pixel_max(const BlurModel *b);
+/* Sets the rays per pixel of the motion / defocus model for training progress
+ * p in [0, 1] (the share of the run, as lrate_final's): samples_base before
+ * late_at, samples_late from it on. More random samples per exposure late in
+ * a run: the squared error of one random estimate adds its variance, which
+ * favours a field smooth along the path; fewer samples early buy iterations
+ * while the path is still far off. Returns 1 when the count changed. */
+int blur_set_progress(BlurModel *b, double p);
 /* Floats of activations kept between forward and backward for B pixels. */
 size_t blur_act_floats(const BlurModel *b, int B);
 /* Whether the backward needs the gradients of the rays (none: no). */

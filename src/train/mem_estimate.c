@@ -44,7 +44,7 @@ void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk
     e->params = 4 * (double)m->ps.total * rs;
 
     /* step_work_alloc: the batch is rendered in chunks of px_chunk pixels x P rays */
-    const int P = blur_rays_per_pixel(&m->blur);
+    const int P = blur_rays_per_pixel_max(&m->blur);
     const int spr = m->rs.N_samples + m->rs.N_importance;
     long long rays = (netchunk > 0 ? netchunk : 65536) / (spr > 0 ? spr : 1);
     if (rays < P) rays = P;

@@ -69,6 +69,9 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
             double fd = sc->focus_depth > 0 ? sc->focus_depth : 1.0;
             b->defocus = (DefocusBlur){sc->num_img, c->defocus_samples, c->defocus_aperture_init, fd, paired, 0};
         }
+        b->samples_base = blur_rays_per_pixel(b);
+        b->samples_late = c->blur_samples_late;
+        b->late_at = c->blur_samples_late_at;
         m->blur_t0 = m->ps.ntensors;
         blur_register(b, &m->ps);
         m->blur_t1 = m->ps.ntensors;

@@ -6,6 +6,11 @@ double lr_run_factor(double lrate_final, double progress) {
     return pow(lrate_final, progress < 0 ? 0 : progress > 1 ? 1 : progress);
 }
 
+double train_progress(const Config *c, long long it, double budget_share) {
+    double progress = c->N_iters > 0 ? (double)it / (double)c->N_iters : 0;
+    return budget_share > progress ? budget_share : progress;
+}
+
 void model_optimizer_step(Model *m, const Config *c, Adam *opt, long long it, int blur_used) {
     model_optimizer_step_at(m, c, opt, it, blur_used, 0);
 }
@@ -13,8 +18,7 @@ void model_optimizer_step(Model *m, const Config *c, Adam *opt, long long it, in
 void model_optimizer_step_at(Model *m, const Config *c, Adam *opt, long long it, int blur_used, double budget_share) {
     ParamGroup g[8];
     int n = model_param_groups(m, c, g, 8);
-    double progress = c->N_iters > 0 ? (double)it / (double)c->N_iters : 0;
-    if (budget_share > progress) progress = budget_share;
+    const double progress = train_progress(c, it, budget_share);
     double decay = it == 0 ? 1.0 : lr_schedule(1.0, c->lrate_decay, it - 1);
     decay *= lr_run_factor(c->lrate_final, progress);
     adam_tick(opt);

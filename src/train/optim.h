@@ -16,6 +16,9 @@ void model_optimizer_step(Model *m, const Config *c, Adam *opt, long long it, in
  * larger of it / N_iters and budget_share, so a run of any length ends at
  * lrate_final x its rates. model_optimizer_step has no budget. */
 void model_optimizer_step_at(Model *m, const Config *c, Adam *opt, long long it, int blur_used, double budget_share);
+/* The progress of a run at step it: the larger of it / N_iters and the share
+ * of a time budget spent (0: none). */
+double train_progress(const Config *c, long long it, double budget_share);
 /* lrate_final^progress, progress clamped to [0, 1]; exactly 1 for lrate_final 1. */
 double lr_run_factor(double lrate_final, double progress);
 /* Hash backbone: before occ_warmup steps every cell is occupied; afterwards the

@@ -8,7 +8,7 @@
 
 int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
     memset(w, 0, sizeof *w);
-    int P = blur_rays_per_pixel(&m->blur);
+    int P = blur_rays_per_pixel_max(&m->blur);
     int spr = m->rs.N_samples + m->rs.N_importance;
     int rays = netchunk / spr;
     if (rays < P) rays = P;

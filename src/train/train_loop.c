@@ -408,6 +408,19 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             ibatch = 0;
         }
         PixelBatch pb = {nb, img, px, py, tg};
+        {
+            /* blur_samples_late: the physical models' rays per pixel follow the run's progress (as lrate_final) */
+            const double share = o->time_budget_min > 0 ? train_time / (60.0 * o->time_budget_min) : 0;
+            const int was = blur_rays_per_pixel(&m->blur);
+            if (blur_set_progress(&m->blur, train_progress(c, it, share))) {
+                if (bar_shown) {
+                    printf("\n");
+                    bar_shown = 0;
+                }
+                printf("Iteration %lld: %d rays per pixel (was %d; blur_samples_late)\n", it + 1,
+                       blur_rays_per_pixel(&m->blur), was);
+            }
+        }
         double (*clk)(void) = o->cpu_clock ? dn_cpu_s : dn_wall_s;
         const double t_step = clk();
         train_step_grad(m, &cam, &pb, it, seed, 1, &w, &st);
