@@ -43,7 +43,9 @@ for bb in hash mlp; do
             grep -q "^Iteration 5: [45] rays per pixel (was 3" "$TMP/$tag-full.out" &&
                 grep -q "^Iteration 5: [45] rays per pixel (was 3" "$TMP/$tag-b.out" &&
                 ! grep -q "rays per pixel (was" "$TMP/$tag-a.out" ||
-                fail "$tag: blur_samples_late did not switch at iteration 5" ;;
+                fail "$tag: blur_samples_late did not switch at iteration 5"
+            grep -q "3 [a-z ]*(. from 0.5 of the run)" "$TMP/$tag-full/$E/report.html" ||
+                fail "$tag: the report does not give the late samples" ;;
         esac
         grep -q "; ${k%% *}, " "$TMP/$tag-full.out" || fail "$tag: the header does not name the blur model"
         if cmp -s "$TMP/$tag-full/$E/ckpt_000008.bin" "$TMP/$tag-split/$E/ckpt_000008.bin"; then

@@ -544,16 +544,19 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
         snprintf(v, sizeof v, "%s (depth %d, width %d; fine %d x %d; %d + %d samples)", c->backbone, c->netdepth,
                  c->netwidth, c->netdepth_fine, c->netwidth_fine, c->N_samples, c->N_importance);
     kv(b, "backbone", v);
+    char late[64] = ""; /* blur_samples_late */
+    if (c->blur_samples_late > 0)
+        snprintf(late, sizeof late, " (%d from %g of the run)", c->blur_samples_late, c->blur_samples_late_at);
     if (!strcmp(c->kernel_type, "none"))
         snprintf(v, sizeof v, "none (plain NeRF)");
     else if (!strcmp(c->kernel_type, "motion"))
-        snprintf(v, sizeof v, "motion: %d control poses, %d samples%s, given pose: %s%s, starts at iteration %d, rate %g",
-                 c->motion_ctrl, c->motion_samples,
+        snprintf(v, sizeof v, "motion: %d control poses, %d samples%s%s, given pose: %s%s, starts at iteration %d, rate %g",
+                 c->motion_ctrl, c->motion_samples, late,
                  !c->motion_jitter ? "" : strcmp(c->jitter_loss, "paired") ? " (jittered)" : " (jittered, paired)",
                  c->motion_anchor, c->motion_refine_pose ? " (refined)" : "", c->kernel_start_iter, c->blur_lrate);
     else if (!strcmp(c->kernel_type, "defocus"))
-        snprintf(v, sizeof v, "defocus: %d lens points%s, aperture from %g, starts at iteration %d, rate %g",
-                 c->defocus_samples, strcmp(c->jitter_loss, "paired") ? "" : " (paired)", c->defocus_aperture_init,
+        snprintf(v, sizeof v, "defocus: %d lens points%s%s, aperture from %g, starts at iteration %d, rate %g",
+                 c->defocus_samples, late, strcmp(c->jitter_loss, "paired") ? "" : " (paired)", c->defocus_aperture_init,
                  c->kernel_start_iter, c->blur_lrate);
     else
         snprintf(v, sizeof v, "%s: %d points, starts at iteration %d, align weight %g", c->kernel_type,
