@@ -8,15 +8,18 @@
 
 int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
     memset(w, 0, sizeof *w);
-    int P = blur_rays_per_pixel_max(&m->blur);
+    /* the chunk holds R rays: px_chunk pixels of the model's first count P0,
+     * fewer pixels once blur_samples_late raises it (step_chunk_pixels) */
+    int P = blur_rays_per_pixel_max(&m->blur), P0 = blur_rays_per_pixel(&m->blur);
     int spr = m->rs.N_samples + m->rs.N_importance;
     int rays = netchunk / spr;
     if (rays < P) rays = P;
     w->Bmax = Bmax;
     w->P = P;
-    w->px_chunk = rays / P;
+    int R = (rays / P < Bmax ? rays / P : Bmax) * P;
+    w->R = R;
+    w->px_chunk = R / P0;
     if (w->px_chunk > Bmax) w->px_chunk = Bmax;
-    int R = w->px_chunk * P;
     if (render_work_alloc(&w->rw, &m->rs, R, 1) != 0) return -1;
     size_t BP = (size_t)Bmax * P, C3 = (size_t)w->px_chunk * 3;
 #define A(f, n) if (!(w->f = dn_alloc_real(n))) goto fail
@@ -177,8 +180,9 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
     const double gscale = 2.0 / (3.0 * B);
     double sse = 0, sse0 = 0, lpair = 0, lpair0 = 0, dist = 0;
     const int na = blur_pair_split(bm, w->blur_act);
-    for (int p0 = 0; p0 < B; p0 += w->px_chunk) {
-        const int np = B - p0 < w->px_chunk ? B - p0 : w->px_chunk;
+    const int chunk = w->R / Pk < w->px_chunk ? w->R / Pk : w->px_chunk; /* pixels per chunk */
+    for (int p0 = 0; p0 < B; p0 += chunk) {
+        const int np = B - p0 < chunk ? B - p0 : chunk;
         const int nr = np * Pk;
         for (int q = 0; q < np; q++) {
             int bi = p0 + q;

@@ -34,7 +34,8 @@ typedef struct {
 } StepStats;
 
 typedef struct {
-    int Bmax, P, px_chunk;
+    int Bmax, P, px_chunk; /* P: the most rays per pixel; px_chunk: the most pixels per chunk */
+    int R;                 /* rays per chunk */
     RenderWork rw;
     real *blur_act, *rays, *kw, *drays, *dkw;          /* B x P x ...: the blur model's */
     real *o, *d, *d_o, *d_d, *drgb_f, *drgb_c;        /* px_chunk x P x 3 */
