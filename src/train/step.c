@@ -8,8 +8,8 @@
 
 int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
     memset(w, 0, sizeof *w);
-    /* the chunk holds R rays: px_chunk pixels of the model's first count P0,
-     * fewer pixels once blur_samples_late raises it (step_chunk_pixels) */
+    /* a chunk holds at most R rays: px_chunk pixels of the model's first count
+     * P0, fewer pixels once blur_samples_late raises it (train_step_grad) */
     int P = blur_rays_per_pixel_max(&m->blur), P0 = blur_rays_per_pixel(&m->blur);
     int spr = m->rs.N_samples + m->rs.N_importance;
     int rays = netchunk / spr;
