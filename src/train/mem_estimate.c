@@ -5,6 +5,7 @@
 #include <string.h>
 #include "../model/embed.h"
 #include "../render/volume.h"
+#include "step.h"
 
 #define MIB (1024.0 * 1024.0)
 
@@ -44,16 +45,10 @@ void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk
     e->params = 4 * (double)m->ps.total * rs;
 
     /* step_work_alloc: the batch is rendered in chunks of px_chunk pixels x P rays */
-    const int P = blur_rays_per_pixel_max(&m->blur), P0 = blur_rays_per_pixel(&m->blur);
-    const int spr = m->rs.N_samples + m->rs.N_importance;
-    long long rays = (netchunk > 0 ? netchunk : 65536) / (spr > 0 ? spr : 1);
-    if (rays < P) rays = P;
-    double px = (double)(rays / P);
-    if (px > B) px = B;
-    const double R = px * P, BP = B * P;
-    px = floor(R / P0); /* the most pixels per chunk: of the first count (blur_samples_late) */
-    if (px > B) px = B;
-    const double C3 = px * 3;
+    const int P = blur_rays_per_pixel_max(&m->blur);
+    int Ri, pxi;
+    step_chunk_size(m, N_rand, netchunk > 0 ? netchunk : 65536, &Ri, &pxi);
+    const double R = Ri, px = pxi, BP = B * P, C3 = px * 3;
     double f = 0;
     f += (double)blur_act_floats(&m->blur, (int)B) + BP * 14; /* activations; rays, weights and their gradients */
     f += R * 18 + C3 * 8 + 2.0 * tonemap_act_floats(&m->tm, 3) * px + B * 6;

@@ -6,20 +6,24 @@
 #include "../core/rng.h"
 #include "../render/hash_render.h"
 
-int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
-    memset(w, 0, sizeof *w);
+void step_chunk_size(const Model *m, int Bmax, int netchunk, int *R, int *px_chunk) {
     /* a chunk holds at most R rays: px_chunk pixels of the model's first count
      * P0, fewer pixels once blur_samples_late raises it (train_step_grad) */
-    int P = blur_rays_per_pixel_max(&m->blur), P0 = blur_rays_per_pixel(&m->blur);
-    int spr = m->rs.N_samples + m->rs.N_importance;
-    int rays = netchunk / spr;
+    const int P = blur_rays_per_pixel_max(&m->blur), P0 = blur_rays_per_pixel(&m->blur);
+    const int spr = m->rs.N_samples + m->rs.N_importance;
+    int rays = netchunk / (spr > 0 ? spr : 1);
     if (rays < P) rays = P;
+    *R = (rays / P < Bmax ? rays / P : Bmax) * P;
+    *px_chunk = *R / P0 < Bmax ? *R / P0 : Bmax;
+}
+
+int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
+    memset(w, 0, sizeof *w);
+    const int P = blur_rays_per_pixel_max(&m->blur);
     w->Bmax = Bmax;
     w->P = P;
-    int R = (rays / P < Bmax ? rays / P : Bmax) * P;
-    w->R = R;
-    w->px_chunk = R / P0;
-    if (w->px_chunk > Bmax) w->px_chunk = Bmax;
+    step_chunk_size(m, Bmax, netchunk, &w->R, &w->px_chunk);
+    const int R = w->R;
     if (render_work_alloc(&w->rw, &m->rs, R, 1) != 0) return -1;
     size_t BP = (size_t)Bmax * P, C3 = (size_t)w->px_chunk * 3;
 #define A(f, n) if (!(w->f = dn_alloc_real(n))) goto fail

@@ -47,6 +47,8 @@ typedef struct {
 } StepWork;
 
 /* netchunk: samples per chunk (sets how many pixels are rendered at once). */
+/* The rays per chunk R and the most pixels per chunk (step_work_alloc's sizes). */
+void step_chunk_size(const Model *m, int Bmax, int netchunk, int *R, int *px_chunk);
 int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk);
 void step_work_free(StepWork *w);
 

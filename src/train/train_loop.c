@@ -190,6 +190,14 @@ static void stop_numerical(Experiment *e, Adam *opt, const char *last_ckpt, long
             e->dir, iter, n_bad, what, restored);
 }
 
+/* The progress bar is the current line: end it before other output. */
+static void end_bar(int *bar_shown) {
+    if (*bar_shown) {
+        printf("\n");
+        *bar_shown = 0;
+    }
+}
+
 int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     if (c->threads > 0) omp_set_num_threads(c->threads); /* config key threads; 0 = OpenMP's default */
     Experiment e;
@@ -408,18 +416,13 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             ibatch = 0;
         }
         PixelBatch pb = {nb, img, px, py, tg};
-        {
-            /* blur_samples_late: the physical models' rays per pixel follow the run's progress (as lrate_final) */
-            const double share = o->time_budget_min > 0 ? train_time / (60.0 * o->time_budget_min) : 0;
-            const int was = blur_rays_per_pixel(&m->blur);
-            if (blur_set_progress(&m->blur, train_progress(c, it, share))) {
-                if (bar_shown) {
-                    printf("\n");
-                    bar_shown = 0;
-                }
-                printf("Iteration %lld: %d rays per pixel (was %d; blur_samples_late)\n", it + 1,
-                       blur_rays_per_pixel(&m->blur), was);
-            }
+        /* the share of the time budget spent: lrate_final's and blur_samples_late's progress */
+        const double share = o->time_budget_min > 0 ? train_time / (60.0 * o->time_budget_min) : 0;
+        const int was = blur_rays_per_pixel(&m->blur);
+        if (blur_set_progress(&m->blur, train_progress(c, it, share))) {
+            end_bar(&bar_shown);
+            printf("Iteration %lld: %d rays per pixel (was %d; blur_samples_late)\n", it + 1,
+                   blur_rays_per_pixel(&m->blur), was);
         }
         double (*clk)(void) = o->cpu_clock ? dn_cpu_s : dn_wall_s;
         const double t_step = clk();
@@ -430,10 +433,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
          * tick); HEALTH_MAX_BAD_STEPS of them in a row stop the run */
         int bad_t = isfinite(st.loss) ? health_bad_grad_tensor(&m->ps) : -1;
         if (!isfinite(st.loss) || bad_t >= 0) {
-            if (bar_shown) {
-                printf("\n");
-                bar_shown = 0;
-            }
+            end_bar(&bar_shown);
             if (!isfinite(st.loss)) {
                 snprintf(bad_what, sizeof bad_what, "the loss");
                 fprintf(stderr, "%s: iteration %lld: loss is not finite; step skipped\n", e.dir, iter);
@@ -449,7 +449,6 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             }
         } else {
             n_bad = 0;
-            const double share = o->time_budget_min > 0 ? train_time / (60.0 * o->time_budget_min) : 0;
             model_optimizer_step_at(m, c, &opt, it, st.used_kernel, share);
         }
         model_update_occupancy(m, it, seed);
@@ -510,20 +509,14 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         }
         if (train_signals_pending()) {
             /* the step is complete: save it, skip evaluation and renders */
-            if (bar_shown) {
-                printf("\n");
-                bar_shown = 0;
-            }
+            end_bar(&bar_shown);
             rc = save_interrupted(&e, &opt, iter, epoch, ibatch, last_ckpt, sizeof last_ckpt, err);
             interrupted = rc == 0;
             break;
         }
         int out_of_time = o->time_budget_min > 0 && train_time > 60.0 * o->time_budget_min;
         if (train_time >= next_eval && !out_of_time && iter != c->N_iters) {
-            if (bar_shown) {
-                printf("\n");
-                bar_shown = 0;
-            }
+            end_bar(&bar_shown);
             double ps, ss;
             printf("Test views after %.1f minutes of training (iteration %lld)\n", train_time / 60.0, iter);
             if ((rc = experiment_eval_test(&e, iter, NULL, &ps, &ss, err)) != 0) {
@@ -543,10 +536,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             }
         }
         if ((c->i_testset > 0 && iter % c->i_testset == 0) || last) {
-            if (bar_shown) {
-                printf("\n");
-                bar_shown = 0;
-            }
+            end_bar(&bar_shown);
             char dir[2600];
             snprintf(dir, sizeof dir, "%s/testset_%06lld", e.dir, iter);
             printf("Test views at iteration %lld -> %s\n", iter, dir);
@@ -559,10 +549,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             fflush(stdout);
         }
         if (c->i_video > 0 && iter % c->i_video == 0) {
-            if (bar_shown) {
-                printf("\n");
-                bar_shown = 0;
-            }
+            end_bar(&bar_shown);
             char dir[2600];
             snprintf(dir, sizeof dir, "%s/spiral_%06lld", e.dir, iter);
             printf("Spiral path (%d frames) -> %s\n", s->n_render, dir);
@@ -576,10 +563,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             break;
         }
     }
-    if (bar_shown) {
-        printf("\n");
-        bar_shown = 0;
-    }
+    end_bar(&bar_shown);
     /* Already at N_iters: a run interrupted on its last step saved it and left
      * without the final test views; render them now. */
     if (rc == 0 && !interrupted && start > 0 && start >= c->N_iters && s->n_test > 0) {
