@@ -29,7 +29,7 @@ run() { # run BASEDIR LOG ARGS...
 for bb in hash mlp; do
     [ $bb = hash ] && B=$HASH E=demo_room1_motion || B=$MLP E=demo_room1_motion_mlp
     for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4 --motion_refine_pose 1" "defocus" \
-        "motion --motion_ctrl 4 --motion_jitter --jitter_loss paired" "defocus --jitter_loss paired" \
+        "motion --motion_ctrl 6 --motion_jitter --jitter_loss paired" "defocus --jitter_loss paired" \
         "motion --motion_ctrl 2 --motion_jitter --blur_samples_late 5" "defocus --blur_samples_late 4"; do
         tag=$bb-$(echo "$k" | tr -d ' -')
         run "$TMP/$tag-full" "$tag-full" $B --kernel_type $k --N_iters 8 || continue
@@ -80,6 +80,7 @@ bad() { # bad WANT ARGS...: exit 2, one line naming the key
 }
 bad motion_samples --kernel_type motion --motion_samples 0
 bad motion_ctrl --kernel_type motion --motion_ctrl 3
+bad motion_ctrl --kernel_type motion --motion_ctrl 17
 bad defocus_samples --kernel_type defocus --defocus_samples 0
 bad defocus_aperture_init --kernel_type defocus --defocus_aperture_init -0.1
 bad blur_lrate --kernel_type motion --blur_lrate 0

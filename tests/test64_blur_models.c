@@ -54,9 +54,9 @@ int main(void) {
     double ang = acos(cosang / sqrt(p0n * p1n)), want = 2 * atan(wn / 2);
     printf("motion: rotation by %.12f rad, expected %.12f\n", ang, want);
     CHECK(fabs(ang - want) < 1e-9);
-    for (int ctrl = 2; ctrl <= 4; ctrl += 2)
+    for (int ctrl = 2; ctrl <= MOTION_CTRL_MAX; ctrl += ctrl == 2 ? 2 : 1)
         for (int j = 0; j <= 10; j++) {
-            double w[4], s = 0;
+            double w[MOTION_CTRL_MAX], s = 0;
             motion_basis(ctrl, j / 10.0, w);
             for (int q = 0; q < ctrl; q++) {
                 s += w[q];

@@ -65,7 +65,7 @@ static void run_case(int NI, const char *tm, int check_all, const char *kernel, 
     c.motion_refine_pose = g_refine;
     snprintf(c.kernel_type, sizeof c.kernel_type, "%s", kernel);
     c.motion_ctrl = ctrl;
-    c.motion_jitter = ctrl == 4; /* random exposure times (fixed by seed and step) */
+    c.motion_jitter = ctrl >= 4; /* random exposure times (fixed by seed and step) */
     c.motion_samples = 3;
     snprintf(c.jitter_loss, sizeof c.jitter_loss, "%s", jloss);
     c.defocus_samples = 3;
@@ -152,6 +152,7 @@ int main(void) {
     run_case(8, "learn", 0, "deformablesparsekernel", 2, "single");
     run_case(0, "gamma", 1, "motion", 2, "single");
     run_case(0, "gamma", 1, "motion", 4, "single");
+    run_case(0, "gamma", 1, "motion", 6, "single"); /* three spline segments */
     g_refine = 1; /* motion_refine_pose: the pose corrections too (blur.motion.pose) */
     run_case(0, "gamma", 1, "motion", 4, "single");
     g_refine = 0;

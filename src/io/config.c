@@ -555,8 +555,9 @@ int config_validate(const Config *c, DnErr *err) {
     }
     if (strcmp(c->kernel_type, "motion") == 0) {
         NEED(c->motion_samples >= 1, "%s: motion_samples must be >= 1 (got %d)", src, c->motion_samples);
-        NEED(c->motion_ctrl == 2 || c->motion_ctrl == 4,
-             "%s: motion_ctrl must be 2 (linear) or 4 (cubic B-spline) (got %d)", src, c->motion_ctrl);
+        NEED(c->motion_ctrl == 2 || (c->motion_ctrl >= 4 && c->motion_ctrl <= CONFIG_MOTION_CTRL_MAX),
+             "%s: motion_ctrl must be 2 (linear) or 4 to %d (cubic B-spline of motion_ctrl - 3 segments) (got %d)", src,
+             CONFIG_MOTION_CTRL_MAX, c->motion_ctrl);
         NEED(!c->motion_jitter || strcmp(c->jitter_loss, "paired") || c->motion_samples >= 2,
              "%s: jitter_loss paired needs motion_samples >= 2 (got %d)", src, c->motion_samples);
     }

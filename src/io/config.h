@@ -2,10 +2,14 @@
  * published code. Field names are the config keys. */
 #ifndef DN_CONFIG_H
 #define DN_CONFIG_H
+
 #include <stdio.h>
 #include "../core/err.h"
 
 #define CFG_STR 512
+
+/* the most control poses per view of kernel_type motion (model/blur.h: MOTION_CTRL_MAX) */
+#define CONFIG_MOTION_CTRL_MAX 16
 
 typedef struct {
     char config[CFG_STR];      /* path of the config file read, "" if none */

@@ -29,9 +29,12 @@ typedef enum { MOTION_ANCHOR_FREE = 0, MOTION_ANCHOR_LEARN, MOTION_ANCHOR_START,
 /* Camera motion during the exposure: per view, ctrl control poses (6-vectors:
  * rotation w, translation v, applied to the given camera-to-world as
  * R' = Rq(w) R, t' = t + v with Rq the rotation of the quaternion (1, w/2)),
- * interpolated linearly (ctrl 2) or by a uniform cubic B-spline (ctrl 4) at
+ * interpolated linearly (ctrl 2) or by a uniform cubic B-spline (ctrl 4 to
+ * MOTION_CTRL_MAX: ctrl - 3 segments, for paths that turn more than once) at
  * `samples` times spread evenly over the exposure (with `jitter`, stratified
  * at random in training); equal weights. */
+#define MOTION_CTRL_MAX 16
+
 typedef struct {
     int num_img, ctrl, samples;
     int jitter;        /* training: stratified random exposure times instead of fixed ones */
@@ -122,7 +125,8 @@ void blur_backward(const BlurModel *b, const real *P, real *G, const BlurBatch *
 void motion_ray(const real *c2w, const double *K, real x, real y, const real *xi, real *o, real *d);
 void motion_ray_backward(const real *c2w, const double *K, real x, real y, const real *xi, const real *go,
                          const real *gd, real *dxi);
-/* The interpolation weights of the ctrl control poses at exposure time tau in [0, 1]. */
+/* The interpolation weights of the ctrl control poses at exposure time tau in [0, 1]
+ * (ctrl entries, at most four non-zero). */
 void motion_basis(int ctrl, double tau, double *wts);
 /* Lens point k of n (unit disc), rotated by angle phi. */
 void defocus_lens_point(int k, int n, double phi, double *u, double *v);

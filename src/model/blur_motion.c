@@ -39,14 +39,30 @@ static double anchor_time(const MotionBlur *mb, const real *P, int v, double *ds
     }
 }
 
+/* ctrl >= 4: a uniform cubic B-spline of ctrl - 3 segments over the exposure;
+ * the segment of time tau in [0, 1] and the time within it (ctrl 4: one
+ * segment, t = tau exactly, so 4 gives the same bits as before segments) */
+static int spline_segment(int ctrl, double tau, double *t) {
+    const int nseg = ctrl - 3;
+    const double u = tau * nseg;
+    int i = (int)u;
+    if (i > nseg - 1) i = nseg - 1;
+    if (i < 0) i = 0;
+    *t = u - i;
+    return i;
+}
+
 /* d motion_basis / d tau */
-static void motion_basis_d(int ctrl, double t, double *w) {
-    if (ctrl == 4) {
-        double s = 1 - t;
-        w[0] = -s * s / 2;
-        w[1] = (9 * t * t - 12 * t) / 6;
-        w[2] = (-9 * t * t + 6 * t + 3) / 6;
-        w[3] = t * t / 2;
+static void motion_basis_d(int ctrl, double tau, double *w) {
+    if (ctrl >= 4) {
+        double t;
+        const int i = spline_segment(ctrl, tau, &t), nseg = ctrl - 3;
+        const double s = 1 - t;
+        for (int q = 0; q < ctrl; q++) w[q] = 0;
+        w[i] = -s * s / 2 * nseg;
+        w[i + 1] = (9 * t * t - 12 * t) / 6 * nseg;
+        w[i + 2] = (-9 * t * t + 6 * t + 3) / 6 * nseg;
+        w[i + 3] = t * t / 2 * nseg;
     } else {
         w[0] = -1;
         w[1] = 1;
@@ -54,12 +70,15 @@ static void motion_basis_d(int ctrl, double t, double *w) {
 }
 
 void motion_basis(int ctrl, double tau, double *w) {
-    if (ctrl == 4) { /* uniform cubic B-spline over one segment */
-        double t = tau, t2 = t * t, t3 = t2 * t, s = 1 - t;
-        w[0] = s * s * s / 6;
-        w[1] = (3 * t3 - 6 * t2 + 4) / 6;
-        w[2] = (-3 * t3 + 3 * t2 + 3 * t + 1) / 6;
-        w[3] = t3 / 6;
+    if (ctrl >= 4) { /* uniform cubic B-spline: four control poses per segment */
+        double t;
+        const int i = spline_segment(ctrl, tau, &t);
+        const double t2 = t * t, t3 = t2 * t, s = 1 - t;
+        for (int q = 0; q < ctrl; q++) w[q] = 0;
+        w[i] = s * s * s / 6;
+        w[i + 1] = (3 * t3 - 6 * t2 + 4) / 6;
+        w[i + 2] = (-3 * t3 + 3 * t2 + 3 * t + 1) / 6;
+        w[i + 3] = t3 / 6;
     } else {
         w[0] = 1 - tau;
         w[1] = tau;
@@ -133,7 +152,7 @@ static double delta_weights(const MotionBlur *mb, const real *P, int v, double t
     motion_basis(mb->ctrl, tau, w);
     double s = anchor_time(mb, P, v, ds);
     if (s >= 0) {
-        double ws[4];
+        double ws[MOTION_CTRL_MAX];
         motion_basis(mb->ctrl, s, ws);
         for (int q = 0; q < mb->ctrl; q++) w[q] -= ws[q];
     }
@@ -170,7 +189,7 @@ void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, con
         const int v = b->img_idx[i];
         for (int j = 0; j < n; j++) {
             real xi[6], o[3], d[3];
-            double w[4], ds;
+            double w[MOTION_CTRL_MAX], ds;
             delta_at(mb, P, v, exposure_time(mb, act, i, j), xi, w, &ds);
             motion_ray(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, o, d);
             real *ry = rays + ((size_t)i * n + j) * 6;
@@ -198,7 +217,7 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
                 go[c] = dr[2 * c];
                 gd[c] = dr[2 * c + 1];
             }
-            double w[4], ds;
+            double w[MOTION_CTRL_MAX], ds;
             const double s = delta_at(mb, P, v, exposure_time(mb, act, i, j), xi, w, &ds);
             motion_ray_backward(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, go, gd, dxi);
             for (int q = 0; q < mb->ctrl; q++)
@@ -206,7 +225,7 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
             if (mb->refine)
                 for (int k = 0; k < 6; k++) G[mb->off_pose + (size_t)v * 6 + k] += dxi[k];
             if (ds > 0) { /* xi = sum_q (w_q(tau) - w_q(s)) c_q: d xi / d s = -sum_q w_q'(s) c_q */
-                double wd[4], g = 0;
+                double wd[MOTION_CTRL_MAX], g = 0;
                 motion_basis_d(mb->ctrl, s, wd);
                 for (int q = 0; q < mb->ctrl; q++)
                     for (int k = 0; k < 6; k++) g -= wd[q] * cp[q * 6 + k] * dxi[k];

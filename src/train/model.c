@@ -4,6 +4,8 @@
 #include "../core/rng.h"
 #include "../model/embed.h"
 
+_Static_assert(CONFIG_MOTION_CTRL_MAX == MOTION_CTRL_MAX, "config and blur model agree on motion_ctrl's range");
+
 static int parse_rgb_act(const char *s, RgbAct *a) {
     if (!strcmp(s, "sigmoid")) *a = RGB_ACT_SIGMOID;
     else if (!strcmp(s, "exp")) *a = RGB_ACT_EXP;

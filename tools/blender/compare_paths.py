@@ -60,9 +60,12 @@ def qrot(w, u):  # the motion model's rotation: quaternion (1, w / 2)
 
 
 def basis(ctrl, t):
-    if ctrl == 4:
-        s = 1 - t
-        return np.array([s ** 3 / 6, (3 * t ** 3 - 6 * t * t + 4) / 6, (-3 * t ** 3 + 3 * t * t + 3 * t + 1) / 6, t ** 3 / 6])
+    """the motion model's weights (blur_motion.c): linear, or a uniform cubic B-spline of ctrl - 3 segments"""
+    if ctrl >= 4:
+        u = t * (ctrl - 3); i = min(int(u), ctrl - 4); t = u - i; s = 1 - t
+        w = np.zeros(ctrl)
+        w[i:i + 4] = [s ** 3 / 6, (3 * t ** 3 - 6 * t * t + 4) / 6, (-3 * t ** 3 + 3 * t * t + 3 * t + 1) / 6, t ** 3 / 6]
+        return w
     return np.array([1 - t, t])
 
 
