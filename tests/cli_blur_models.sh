@@ -29,7 +29,7 @@ run() { # run BASEDIR LOG ARGS...
 for bb in hash mlp; do
     [ $bb = hash ] && B=$HASH E=demo_room1_motion || B=$MLP E=demo_room1_motion_mlp
     for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4 --motion_refine_pose 1" "defocus" \
-        "motion --motion_ctrl 6 --motion_jitter --jitter_loss paired" "defocus --jitter_loss paired" \
+        "motion --motion_ctrl 6 --motion_jitter --jitter_loss paired" "defocus --defocus_param lens --jitter_loss paired" \
         "motion --motion_ctrl 2 --motion_jitter --blur_samples_late 5" "defocus --blur_samples_late 4"; do
         tag=$bb-$(echo "$k" | tr -d ' -')
         run "$TMP/$tag-full" "$tag-full" $B --kernel_type $k --N_iters 8 || continue
@@ -83,6 +83,7 @@ bad motion_ctrl --kernel_type motion --motion_ctrl 3
 bad motion_ctrl --kernel_type motion --motion_ctrl 17
 bad defocus_samples --kernel_type defocus --defocus_samples 0
 bad defocus_aperture_init --kernel_type defocus --defocus_aperture_init -0.1
+bad defocus_param --kernel_type defocus --defocus_param thin
 bad blur_lrate --kernel_type motion --blur_lrate 0
 bad motion_anchor --kernel_type motion --motion_anchor end
 bad motion_anchor_lrate --kernel_type motion --motion_anchor_lrate -1
@@ -101,4 +102,17 @@ bad kernel_anchor_weight --kernel_type deformablesparsekernel --kernel_anchor_we
 bad "jitter_loss paired needs kernel_type motion with motion_jitter" --kernel_type motion --jitter_loss paired
 bad "jitter_loss paired needs kernel_type motion with motion_jitter" --kernel_type deformablesparsekernel --jitter_loss paired
 BAD_BACKBONE=$MLP bad "distortion_loss needs backbone = hash" --distortion_loss 0.01
+# resuming a defocus run with the other defocus_param: one line that says which to add
+for p in lens:linear linear:lens; do
+    if run "$TMP/dparam-$p" "dparam-$p" $HASH --kernel_type defocus --defocus_param ${p%:*} --N_iters 4; then
+        "$BIN" train --basedir "$TMP/dparam-$p" $HASH --kernel_type defocus --defocus_param ${p#*:} --N_iters 8 \
+            $COMMON >"$TMP/dparam.out" 2>"$TMP/dparam.err"
+        rc=$?
+        if [ $rc -eq 2 ] && [ "$(wc -l <"$TMP/dparam.err")" -eq 1 ] && grep -q -- "add --defocus_param ${p%:*}" "$TMP/dparam.err"; then
+            ok "defocus_param ${p%:*} resumed as ${p#*:} -> $(cat "$TMP/dparam.err")"
+        else
+            fail "defocus_param ${p%:*} resumed as ${p#*:}: status $rc, stderr: $(cat "$TMP/dparam.err")"
+        fi
+    fi
+done
 cli_finish

@@ -123,7 +123,7 @@ int main(void) {
     }
 
     /* defocus: through blur_forward with 5 lens points of a view whose lens is (rho, kappa) */
-    DefocusBlur df = {1, 5, 0.01, 2.0, 0, 0};
+    DefocusBlur df = {1, 5, 0.01, 2.0, 0, 0, 0};
     BlurModel bm = blur_none;
     bm.kind = BLUR_DEFOCUS;
     bm.defocus = df;

@@ -58,11 +58,13 @@ static double loss_at(Model *m, const Cameras *cam, const PixelBatch *pb, StepWo
 }
 
 static int g_refine; /* motion_refine_pose for the next case */
+static const char *g_dparam = "lens"; /* defocus_param for the next case */
 
 static void run_case(int NI, const char *tm, int check_all, const char *kernel, int ctrl, const char *jloss) {
     Config c;
     small_config(&c, NI, tm);
     c.motion_refine_pose = g_refine;
+    snprintf(c.defocus_param, sizeof c.defocus_param, "%s", g_dparam);
     snprintf(c.kernel_type, sizeof c.kernel_type, "%s", kernel);
     c.motion_ctrl = ctrl;
     c.motion_jitter = ctrl >= 4; /* random exposure times (fixed by seed and step) */
@@ -157,6 +159,9 @@ int main(void) {
     run_case(0, "gamma", 1, "motion", 4, "single");
     g_refine = 0;
     run_case(0, "learn", 1, "defocus", 2, "single");
+    g_dparam = "linear"; /* the lens as (a, b), blur.defocus.coc */
+    run_case(0, "gamma", 1, "defocus", 2, "single");
+    g_dparam = "lens";
     /* paired estimates (jitter_loss paired): the error-product loss, with the
      * coarse network too (fine tensors only, as above: importance samples move
      * with the coarse weights) and the learned tone curve */

@@ -33,6 +33,7 @@ static const char *const E_DATASET[] = {"llff", "blender", NULL};
 static const char *const E_RANDMODE[] = {"input", "output", NULL};
 static const char *const E_ANCHOR[] = {"learn", "start", "middle", "free", NULL};
 static const char *const E_JLOSS[] = {"single", "paired", NULL};
+static const char *const E_DPARAM[] = {"lens", "linear", NULL};
 static const char *const E_BACKBONE[] = {"mlp", "hash", NULL};
 static const char *const E_SPARSITY[] = {"tv", "normalize", "robust", NULL}; /* argparse choices */
 
@@ -175,7 +176,8 @@ static const Key KEYS[] = {
     {"motion_pose_prior", K_DBL, F(motion_pose_prior), "1", NULL, NULL},
     {"jitter_loss", K_STR, F(jitter_loss), "single", E_JLOSS, NULL},
     {"defocus_samples", K_INT, F(defocus_samples), "7", NULL, NULL},
-    {"defocus_aperture_init", K_DBL, F(defocus_aperture_init), "0.01", NULL, NULL},
+    {"defocus_param", K_STR, F(defocus_param), "linear", E_DPARAM, NULL},
+    {"defocus_aperture_init", K_DBL, F(defocus_aperture_init), "0.1", NULL, NULL},
     {"blur_lrate", K_DBL, F(blur_lrate), "1e-3", NULL, NULL},
     {"blur_samples_late", K_INT, F(blur_samples_late), "0", NULL, NULL},
     {"blur_samples_late_at", K_DBL, F(blur_samples_late_at), "0.5", NULL, NULL},

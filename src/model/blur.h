@@ -56,6 +56,12 @@ typedef struct {
     double aperture_init, focus_init; /* focus_init: distance (world units) */
     int paired;                       /* training: two independent patterns (blur_pair_split) */
     size_t off;
+    /* linear (defocus_param): learned as (a, b) = (rho, rho kappa)
+     * ("blur.defocus.coc"), the rays' offsets o + a e, d - b e, linear in both;
+     * else (rho, kappa) ("blur.defocus.lens"), a product whose kappa gradient
+     * vanishes with rho: a view whose aperture shrank early cannot move its
+     * focus any more (garden: far-focused views stuck near the start) */
+    int linear;
 } DefocusBlur;
 
 typedef enum { BLUR_NONE = 0, BLUR_DSK, BLUR_MOTION, BLUR_DEFOCUS } BlurKind;

@@ -9,14 +9,22 @@
 
 void defocus_register(DefocusBlur *db, ParamSet *ps) {
     int shp[2] = {db->num_img, 2};
-    db->off = params_add(ps, "blur.defocus.lens", 2, shp);
+    db->off = params_add(ps, db->linear ? "blur.defocus.coc" : "blur.defocus.lens", 2, shp);
 }
 
 void defocus_init(const DefocusBlur *db, real *P) {
     for (int v = 0; v < db->num_img; v++) {
         P[db->off + 2 * (size_t)v] = (real)db->aperture_init;
-        P[db->off + 2 * (size_t)v + 1] = (real)(1.0 / db->focus_init);
+        P[db->off + 2 * (size_t)v + 1] = (real)((db->linear ? db->aperture_init : 1.0) / db->focus_init);
     }
+}
+
+/* view v's ray offsets: o = o0 + a e, d = d0 - b e (a: aperture radius, b: a
+ * over the focus distance); lens: (rho, kappa) with a = rho, b = kappa rho */
+static void coc_of(const DefocusBlur *db, const real *P, int v, real *a, real *b) {
+    const real p0 = P[db->off + 2 * (size_t)v], p1 = P[db->off + 2 * (size_t)v + 1];
+    *a = p0;
+    *b = db->linear ? p1 : p1 * p0;
 }
 
 /* point k of a sunflower pattern of n, turned by phi, with squared radius
@@ -70,7 +78,8 @@ void defocus_forward(const DefocusBlur *db, const real *P, const BlurBatch *b, c
     for (int i = 0; i < b->B; i++) {
         const int v = b->img_idx[i];
         const real *c2w = b->poses + (size_t)v * 12;
-        const real rho = P[db->off + 2 * (size_t)v], kappa = P[db->off + 2 * (size_t)v + 1];
+        real rho, krho;
+        coc_of(db, P, v, &rho, &krho);
         real o0[3], d0[3];
         ray_for_pixel(c2w, b->K, b->rays_x[i], b->rays_y[i], o0, d0);
         for (int j = 0; j < n; j++) {
@@ -81,21 +90,23 @@ void defocus_forward(const DefocusBlur *db, const real *P, const BlurBatch *b, c
             real *ry = rays + ((size_t)i * n + j) * 6;
             for (int c = 0; c < 3; c++) {
                 ry[2 * c] = o0[c] + rho * e[c];
-                ry[2 * c + 1] = d0[c] - kappa * rho * e[c];
+                ry[2 * c + 1] = d0[c] - krho * e[c];
             }
             weight[(size_t)i * n + j] = (real)1 / (real)n;
         }
     }
 }
 
-/* o = o0 + rho e, d = d0 - kappa rho e: dL/drho = e.(go - kappa gd), dL/dkappa = -rho e.gd */
+/* o = o0 + rho e, d = d0 - kappa rho e: dL/drho = e.(go - kappa gd), dL/dkappa = -rho e.gd;
+ * linear, o = o0 + a e, d = d0 - b e: dL/da = e.go, dL/db = -e.gd */
 void defocus_backward(const DefocusBlur *db, const real *P, real *G, const BlurBatch *b, const real *act,
                       const real *drays) {
     const int n = db->samples;
     for (int i = 0; i < b->B; i++) {
         const int v = b->img_idx[i];
         const real *c2w = b->poses + (size_t)v * 12;
-        const real rho = P[db->off + 2 * (size_t)v], kappa = P[db->off + 2 * (size_t)v + 1];
+        const real rho = P[db->off + 2 * (size_t)v], kappa = db->linear ? 0 : P[db->off + 2 * (size_t)v + 1];
+        const real kscale = db->linear ? 1 : rho;
         double grho = 0, gkappa = 0;
         for (int j = 0; j < n; j++) {
             double u, w;
@@ -105,7 +116,7 @@ void defocus_backward(const DefocusBlur *db, const real *P, real *G, const BlurB
             const real *dr = drays + ((size_t)i * n + j) * 6;
             for (int c = 0; c < 3; c++) {
                 grho += (double)e[c] * (dr[2 * c] - kappa * dr[2 * c + 1]);
-                gkappa -= (double)rho * e[c] * dr[2 * c + 1];
+                gkappa -= (double)kscale * e[c] * dr[2 * c + 1];
             }
         }
         G[db->off + 2 * (size_t)v] += (real)grho;

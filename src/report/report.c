@@ -555,9 +555,10 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
                  !c->motion_jitter ? "" : strcmp(c->jitter_loss, "paired") ? " (jittered)" : " (jittered, paired)",
                  c->motion_anchor, c->motion_refine_pose ? " (refined)" : "", c->kernel_start_iter, c->blur_lrate);
     else if (!strcmp(c->kernel_type, "defocus"))
-        snprintf(v, sizeof v, "defocus: %d lens points%s%s, aperture from %g, starts at iteration %d, rate %g",
-                 c->defocus_samples, late, strcmp(c->jitter_loss, "paired") ? "" : " (paired)", c->defocus_aperture_init,
-                 c->kernel_start_iter, c->blur_lrate);
+        snprintf(v, sizeof v, "defocus: %d lens points%s%s, learned as %s, aperture from %g, starts at iteration %d, rate %g",
+                 c->defocus_samples, late, strcmp(c->jitter_loss, "paired") ? "" : " (paired)",
+                 strcmp(c->defocus_param, "linear") ? "(aperture, 1 / focus)" : "(aperture, aperture / focus)",
+                 c->defocus_aperture_init, c->kernel_start_iter, c->blur_lrate);
     else
         snprintf(v, sizeof v, "%s: %d points, starts at iteration %d, align weight %g", c->kernel_type,
                  c->kernel_ptnum, c->kernel_start_iter, c->kernel_align_weight);

@@ -206,6 +206,22 @@ static int read_file(const char *path, unsigned char **buf, size_t *size, DnErr 
     return 0;
 }
 
+/* what a tensor-name mismatch between file and model most likely means */
+static const char *mismatch_hint(const char *in_file, const char *in_model) {
+    static const struct {
+        const char *file, *model, *hint;
+    } known[] = {
+        /* motion checkpoints from before the anchor have none */
+        {NULL, "blur.motion.anchor", "a motion run from before motion_anchor? add --motion_anchor free"},
+        {"blur.defocus.lens", "blur.defocus.coc", "a defocus run with defocus_param lens? add --defocus_param lens"},
+        {"blur.defocus.coc", "blur.defocus.lens", "a defocus run with defocus_param linear? add --defocus_param linear"},
+    };
+    for (size_t k = 0; k < sizeof known / sizeof known[0]; k++)
+        if ((!known[k].file || !strcmp(known[k].file, in_file)) && !strcmp(known[k].model, in_model))
+            return known[k].hint;
+    return "other model settings?";
+}
+
 int checkpoint_load(const char *path, ParamSet *ps, Adam *adam, CkptState *st, DnErr *err) {
     unsigned char *buf = NULL;
     size_t size = 0;
@@ -275,10 +291,7 @@ int checkpoint_load(const char *path, ParamSet *ps, Adam *adam, CkptState *st, D
             char fs[96], msd[96];
             fmt_shape(fs, sizeof fs, ndim, shape);
             fmt_shape(msd, sizeof msd, t->ndim, mshape);
-            /* motion checkpoints from before the anchor have none */
-            const char *hint = !strcmp(t->name, "blur.motion.anchor") ? "a motion run from before motion_anchor? "
-                                                                        "add --motion_anchor free"
-                                                                      : "other model settings?";
+            const char *hint = mismatch_hint(name, t->name);
             dn_fail(err, "ckpt %s: tensor %u is %s %s in the file but %s %s in the model (%s)", path, i, name, fs,
                     t->name, msd, hint);
             goto done;
