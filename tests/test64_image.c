@@ -94,6 +94,20 @@ static void errors(void) {
     CHECK(image_load("imgtest_corrupt.png", 0, &px, &w, &h, &err) != 0);
     CHECK(strstr(err.msg, "imgtest_corrupt.png") != NULL);
     printf("corrupt: %s\n", err.msg);
+    /* A chunk that declares 2 GB in a 60-byte file is refused before stb
+     * allocates for it (stb 2.27 reallocs to the declared length first). */
+    static const unsigned char big[] = {
+        0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n',
+        0, 0, 0, 13, 'I', 'H', 'D', 'R', 0, 0, 0, 4, 0, 0, 0, 4, 8, 2, 0, 0, 0, 0, 0, 0, 0,
+        0, 0, 0, 1, 'I', 'D', 'A', 'T', 0x78, 0, 0, 0, 0,
+        0x7f, 0xff, 0, 0, 'I', 'D', 'A', 'T', 0x9c, 0, 0, 0, 0, 0, 0, 0};
+    f = fopen("imgtest_idat_2gb.png", "wb");
+    fwrite(big, 1, sizeof big, f);
+    fclose(f);
+    CHECK(image_load("imgtest_idat_2gb.png", 0, &px, &w, &h, &err) != 0);
+    CHECK(px == NULL);
+    CHECK(strstr(err.msg, "imgtest_idat_2gb.png") && strstr(err.msg, "longer than the file"));
+    printf("chunk past the end: %s\n", err.msg);
     float one[3] = {1, 1, 1};
     CHECK(image_save_png("no_such_dir/x.png", one, 1, 1, &err) != 0);
     CHECK(strstr(err.msg, "no_such_dir/x.png") != NULL);

@@ -54,6 +54,20 @@ static int jpeg_dht_ok(const unsigned char *b, size_t n) {
     return 1;
 }
 
+/* stb v2.27 grows its IDAT buffer to a chunk's declared length (doubling, up
+ * to 4 GB) before it reads the chunk (found by fuzz/fuzz_image.c: a 60-byte
+ * file asked for 2 GB). Every chunk up to IEND must fit in the file. */
+static int png_chunks_fit(const unsigned char *b, size_t n) {
+    size_t i = 8; /* after the signature */
+    while (i + 8 <= n) {
+        size_t L = (size_t)b[i] << 24 | (size_t)b[i + 1] << 16 | (size_t)b[i + 2] << 8 | b[i + 3];
+        if (L > n - i - 8) return 0; /* data past the end (the CRC may be cut: stb skips it) */
+        if (memcmp(b + i + 4, "IEND", 4) == 0) return 1;
+        i += 12 + L;
+    }
+    return 1; /* no IEND: stb fails on its own */
+}
+
 /* stb's reason, or a plain one where stb has none that reads as text (v2.27
  * gives "\n" for some corrupt PNGs). */
 static const char *stb_reason(void) {
@@ -80,6 +94,7 @@ static int guarded_open(const char *path, int req_comp, unsigned char **px, int 
     const char *why = NULL;
     if (!png && !jpeg) why = "not a PNG or JPEG file";
     else if (jpeg && !jpeg_dht_ok(file, fsize)) why = "corrupt JPEG (Huffman table of more than 256 codes)";
+    else if (png && !png_chunks_fit(file, fsize)) why = "truncated PNG (a chunk is longer than the file)";
     else if (!stbi_info_from_memory(file, (int)fsize, &w, &h, &n)) why = stb_reason();
     else if (w <= 0 || h <= 0 || (double)w * h > (double)DN_IMAGE_MAX_PIXELS) {
         free(file);
