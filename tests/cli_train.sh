@@ -21,6 +21,9 @@ has_cr() { LC_ALL=C grep -q $'\r' "$1"; }
 "$BIN" info "$SCENE" >"$TMP/info.out" 2>&1 || fail "info $SCENE: exit status $?"
 grep -q '34, 210x140' "$TMP/info.out" && grep -q 'test views 0 8 16 24 32' "$TMP/info.out" ||
     { fail "info: expected 34 views of 210x140, test views 0 8 16 24 32:"; cat "$TMP/info.out"; }
+# the demo's views are camera shake with every 8th sharp (the sharp views: the 6 within 2x of the sharpest)
+grep -q 'suggest    kernel_type = motion: the blurrier views.*in the 6 sharp views' "$TMP/info.out" ||
+    { fail "info: expected kernel_type = motion from the 6 sharp views:"; grep suggest "$TMP/info.out"; }
 
 # --- train ------------------------------------------------------------------
 t0=$(date +%s.%N)

@@ -29,36 +29,37 @@ static double median_of(double *x, int n) {
 }
 
 /* Which kernel_type to try, from the blur estimates v (n) and their median:
- * the blurrier half of the views against the sharpest quarter. Camera shake
- * leaves the blurry views' gradients more directional (dir) than the sharp
- * ones'; defocus does not. On room1 (images_2) the motion views' blurrier half
- * has a median dir of 0.42 against 0.21 for its sharpest quarter, the defocus
- * views 0.18 against 0.21; fern (sharp photos) 0.14 and 0.14. */
+ * the blurrier half of the views against the sharp ones, the views within 2x
+ * of the sharpest (a "sharpest quarter" held blurry views where only every
+ * 8th view is sharp: room1 at full size, fern_shake). Camera shake leaves the
+ * blurry views' gradients more directional (dir) than the sharp views', defocus
+ * less. Median dir, blurrier half against the sharp views: room1 images_1 motion
+ * 0.37 / 0.30, defocus 0.13 / 0.30; images_2 motion 0.42 / 0.21, defocus
+ * 0.18 / 0.21; fern with rotational shake (tools/shake_photos.py) 0.27 / 0.13;
+ * fern (sharp photos) 0.14 / 0.14. */
 static void suggest_kernel(const Scene *s, const double *v, double med) {
-    const size_t npix = (size_t)s->W * (size_t)s->H;
     double *dir_blur = malloc(sizeof(double) * s->n), *dir_sharp = malloc(sizeof(double) * s->n);
     double *lap_sharp = malloc(sizeof(double) * s->n);
     if (!dir_blur || !dir_sharp || !lap_sharp) {
         free(dir_blur), free(dir_sharp), free(lap_sharp);
         return;
     }
-    double *sorted = lap_sharp;
-    for (int i = 0; i < s->n; i++) sorted[i] = v[i];
-    qsort(sorted, (size_t)s->n, sizeof(double), dn_cmp_double);
-    const double q3 = sorted[(3 * s->n) / 4]; /* the sharpest quarter: at or above */
+    const size_t npix = (size_t)s->W * (size_t)s->H;
+    double vmax = 0;
+    for (int i = 0; i < s->n; i++) vmax = v[i] > vmax ? v[i] : vmax;
     int nb = 0, ns = 0;
     for (int i = 0; i < s->n; i++) {
         double d = blur_directionality(s->images + (size_t)i * npix * 3, s->W, s->H);
         if (v[i] < med) dir_blur[nb++] = d;
-        else if (v[i] >= q3) dir_sharp[ns++] = d;
+        if (v[i] >= 0.5 * vmax) lap_sharp[ns] = v[i], dir_sharp[ns++] = d;
     }
-    const double contrast = med > 0 ? q3 / med : 1;
     if (nb == 0 || ns == 0) {
         printf("suggest    too few views to tell\n");
     } else {
+        const double contrast = med > 0 ? median_of(lap_sharp, ns) / med : 1;
         double db = median_of(dir_blur, nb), ds = median_of(dir_sharp, ns);
         const char *k, *why;
-        if (db > 1.5 * ds && db > 0.3) {
+        if (contrast >= 1.5 && db > 1.1 * ds) {
             k = "motion";
             why = "the blurrier views' gradients are more directional than the sharp views' (camera shake)";
         } else if (contrast >= 1.5) {
@@ -71,9 +72,9 @@ static void suggest_kernel(const Scene *s, const double *v, double med) {
             k = "none";
             why = "the views are about equally sharp; if they are all blurry, try deformablesparsekernel";
         }
-        printf("suggest    kernel_type = %s: %s (dir %.2f in the blurrier half, %.2f in the sharpest quarter; "
-               "sharpest quarter %.1fx the median lap_var)\n",
-               k, why, db, ds, contrast);
+        printf("suggest    kernel_type = %s: %s (dir %.2f in the blurrier half, %.2f in the %d sharp views; "
+               "those %.1fx the median lap_var)\n",
+               k, why, db, ds, ns, contrast);
     }
     free(dir_blur), free(dir_sharp), free(lap_sharp);
 }
