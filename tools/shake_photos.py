@@ -208,6 +208,7 @@ def main():
                                'rot_rad': rots.tolist()})
         print('view %2d: streak %.1f px, largest shift %.1f px' % (i, target, worst))
     Hc, Wc = H - 2 * c, W - 2 * c
+    meta['focal_px'] = float(pb[-1, 14] * W / pb[-1, 9])
     pb2 = pb.copy()
     for i in range(pb2.shape[0]):
         f = pb[i, 14] * W / pb[i, 9]

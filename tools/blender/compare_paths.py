@@ -2,7 +2,8 @@
 """Learned camera paths (kernel_type motion) against a make_blur_scene.py scene's true ones.
 
 Usage: compare_paths.py SCENE CKPT [--anchor learn|start|middle|free] [--focal F]
-  SCENE  a scene folder made by make_blur_scene.py (render_meta.json, motion/poses_bounds.npy)
+  SCENE  a scene folder made by make_blur_scene.py or tools/shake_photos.py (render_meta.json,
+         motion/poses_bounds.npy)
   CKPT   a checkpoint (ckpt_N.bin) of a motion run on SCENE/motion (LLFF loader defaults:
          bd_factor 0.75, recentred, not spherified)
 
@@ -90,7 +91,12 @@ def main():
     for i, m in enumerate(meta['motion']):
         if m is None:
             continue
-        if 'keys' in m:
+        if 'subframes' in meta:  # tools/shake_photos.py: rotations (image axes: x right, y down, z forward)
+            rr, M = np.array(m['rot_rad']), np.diag([1.0, -1.0, -1.0])  # image axes <-> camera axes
+            ts = (np.arange(len(rr)) + 0.5) / len(rr)
+            off = lambda tau, rr=rr, ts=ts: np.array([np.interp(tau, ts, rr[:, j]) for j in range(3)])
+            rot_of = lambda k: M @ rot_local(k) @ M
+        elif 'keys' in m:
             keys = np.array(m['keys'])
             off = lambda tau: np.array([np.interp(tau, keys[:, 0], keys[:, j]) for j in range(1, 7)])
         else:
@@ -100,9 +106,12 @@ def main():
         u = R @ np.array([0, 0, -1.0])
         s = {'learn': anc[i] if anc is not None else 0.5, 'start': 0.0, 'middle': 0.5}.get(mode)
         pt, pl = [], []
-        for tau in np.linspace(0, 1, 9):
+        for tau in np.linspace(0, 1, 33 if 'subframes' in meta else 9):  # shaky photo paths turn often
             k = off(tau)
-            pt.append(c + sc * (R @ k[3:]) + D * ((R @ rot_local(k[:3]) @ R.T) @ u))
+            if len(k) == 3:
+                pt.append(c + D * (R @ rot_of(k) @ np.array([0, 0, -1.0])))
+            else:
+                pt.append(c + sc * (R @ k[3:]) + D * ((R @ rot_local(k[:3]) @ R.T) @ u))
             w = basis(ctrl, tau) - (basis(ctrl, s) if s is not None else 0)
             dl = w @ v[i]
             pl.append(c + dl[3:] + D * qrot(dl[:3], u))
