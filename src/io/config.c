@@ -473,6 +473,8 @@ int config_load_file(Config *c, const char *path, FILE *notes, DnErr *err) {
 
 /* ---- validation ---- */
 
+int config_jitter_paired(const Config *c) { return strcmp(c->jitter_loss, "paired") == 0; }
+
 int config_validate(const Config *c, DnErr *err) {
     const char *src = c->config[0] ? c->config : "config";
     char buf[256];
@@ -560,14 +562,14 @@ int config_validate(const Config *c, DnErr *err) {
         NEED(c->motion_ctrl == 2 || (c->motion_ctrl >= 4 && c->motion_ctrl <= CONFIG_MOTION_CTRL_MAX),
              "%s: motion_ctrl must be 2 (linear) or 4 to %d (cubic B-spline of motion_ctrl - 3 segments) (got %d)", src,
              CONFIG_MOTION_CTRL_MAX, c->motion_ctrl);
-        NEED(!c->motion_jitter || strcmp(c->jitter_loss, "paired") || c->motion_samples >= 2,
+        NEED(!c->motion_jitter || !config_jitter_paired(c) || c->motion_samples >= 2,
              "%s: jitter_loss paired needs motion_samples >= 2 (got %d)", src, c->motion_samples);
     }
     if (strcmp(c->kernel_type, "defocus") == 0) {
         NEED(c->defocus_samples >= 1, "%s: defocus_samples must be >= 1 (got %d)", src, c->defocus_samples);
         NEED(c->defocus_aperture_init >= 0 && isfinite(c->defocus_aperture_init),
              "%s: defocus_aperture_init must be >= 0 (got %g)", src, c->defocus_aperture_init);
-        NEED(strcmp(c->jitter_loss, "paired") || c->defocus_samples >= 2,
+        NEED(!config_jitter_paired(c) || c->defocus_samples >= 2,
              "%s: jitter_loss paired needs defocus_samples >= 2 (got %d)", src, c->defocus_samples);
     }
     if (strcmp(c->kernel_type, "motion") == 0 || strcmp(c->kernel_type, "defocus") == 0) {
@@ -580,7 +582,7 @@ int config_validate(const Config *c, DnErr *err) {
         NEED(c->motion_pose_prior >= 0 && isfinite(c->motion_pose_prior),
              "%s: motion_pose_prior must be >= 0 (got %g)", src, c->motion_pose_prior);
         NEED(c->blur_samples_late >= 0, "%s: blur_samples_late must be >= 0 (got %d)", src, c->blur_samples_late);
-        NEED(c->blur_samples_late != 1 || strcmp(c->jitter_loss, "paired"),
+        NEED(c->blur_samples_late != 1 || !config_jitter_paired(c),
              "%s: jitter_loss paired needs blur_samples_late >= 2 (got 1)", src);
         NEED(c->blur_samples_late_at >= 0 && c->blur_samples_late_at <= 1,
              "%s: blur_samples_late_at must be in [0, 1] (got %g)", src, c->blur_samples_late_at);
@@ -614,7 +616,7 @@ int config_validate(const Config *c, DnErr *err) {
     const int is_motion = strcmp(c->kernel_type, "motion") == 0, is_defocus = strcmp(c->kernel_type, "defocus") == 0;
     NEED(!c->motion_refine_pose || is_motion, "%s: motion_refine_pose needs kernel_type motion (got kernel_type %s)", src,
          c->kernel_type);
-    NEED(strcmp(c->jitter_loss, "paired") || (is_motion && c->motion_jitter) || is_defocus,
+    NEED(!config_jitter_paired(c) || (is_motion && c->motion_jitter) || is_defocus,
          "%s: jitter_loss paired needs kernel_type motion with motion_jitter, or defocus (got kernel_type %s%s)", src,
          c->kernel_type, is_motion ? " without motion_jitter" : "");
 #undef NEED

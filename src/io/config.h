@@ -89,6 +89,8 @@ int config_key_is_flag(const char *key);
 int config_is_default(const Config *c, const char *key);
 /* Checks values against each other and their ranges (positive sizes, known enum strings, ...). */
 int config_validate(const Config *c, DnErr *err);
+/* jitter_loss = paired (validated: single or paired). */
+int config_jitter_paired(const Config *c);
 /* Writes every key as `key = value`, loadable by config_load_file. */
 void config_write(const Config *c, FILE *f);
 

@@ -552,11 +552,11 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
     else if (!strcmp(c->kernel_type, "motion"))
         snprintf(v, sizeof v, "motion: %d control poses, %d samples%s%s, given pose: %s%s, starts at iteration %d, rate %g",
                  c->motion_ctrl, c->motion_samples, late,
-                 !c->motion_jitter ? "" : strcmp(c->jitter_loss, "paired") ? " (jittered)" : " (jittered, paired)",
+                 !c->motion_jitter ? "" : config_jitter_paired(c) ? " (jittered, paired)" : " (jittered)",
                  c->motion_anchor, c->motion_refine_pose ? " (refined)" : "", c->kernel_start_iter, c->blur_lrate);
     else if (!strcmp(c->kernel_type, "defocus"))
         snprintf(v, sizeof v, "defocus: %d lens points%s%s, learned as %s, aperture from %g, starts at iteration %d, rate %g",
-                 c->defocus_samples, late, strcmp(c->jitter_loss, "paired") ? "" : " (paired)",
+                 c->defocus_samples, late, config_jitter_paired(c) ? " (paired)" : "",
                  strcmp(c->defocus_param, "linear") ? "(aperture, 1 / focus)" : "(aperture, aperture / focus)",
                  c->defocus_aperture_init, c->kernel_start_iter, c->blur_lrate);
     else

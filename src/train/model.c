@@ -57,7 +57,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
         m->blur.align_end_iter = c->align_end_iter;
     } else if (!strcmp(c->kernel_type, "motion") || !strcmp(c->kernel_type, "defocus")) {
         BlurModel *b = &m->blur;
-        const int paired = !strcmp(c->jitter_loss, "paired");
+        const int paired = config_jitter_paired(c);
         if (!strcmp(c->kernel_type, "motion")) {
             b->kind = BLUR_MOTION;
             MotionAnchor an = !strcmp(c->motion_anchor, "learn")    ? MOTION_ANCHOR_LEARN
