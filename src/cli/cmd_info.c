@@ -34,8 +34,8 @@ static double median_of(double *x, int n) {
  * 8th view is sharp: room1 at full size, fern_shake). Camera shake leaves the
  * blurry views' gradients more directional (dir) than the sharp views', defocus
  * less. Median dir, blurrier half against the sharp views: room1 images_1 motion
- * 0.37 / 0.30, defocus 0.13 / 0.30; images_2 motion 0.42 / 0.21, defocus
- * 0.18 / 0.21; fern with rotational shake (tools/shake_photos.py) 0.27 / 0.13;
+ * 0.37 / 0.29, defocus 0.13 / 0.29; images_2 motion 0.42 / 0.21, defocus
+ * 0.18 / 0.21; fern with rotational shake (tools/shake_photos.py) 0.27 / 0.11;
  * fern (sharp photos) 0.14 / 0.14. */
 static void suggest_kernel(const Scene *s, const double *v, double med) {
     double *dir_blur = malloc(sizeof(double) * s->n), *dir_sharp = malloc(sizeof(double) * s->n);
