@@ -2,7 +2,7 @@
 # message says where, exit status 0; resuming from it gives the same final
 # checkpoint as an uninterrupted run. Two quick SIGINTs still save cleanly; a
 # second train in the same folder is refused while the first runs. A signal
-# during a render (train's final test views, render --test / --path) stops it
+# during a render (train's final test views, render --test / --path / --multipoints) stops it
 # within seconds: train as above (status 0, the checkpoint), render with 128 +
 # the signal; the views done are whole PNGs, nothing half-written is left.
 # usage: bash cli_signals.sh PATH/TO/deblur-nerf SOURCE_DIR
@@ -218,6 +218,22 @@ if [ -s "$CK" ]; then
             fail "render --path, SIGINT: status $RC after $DT ms (want 130, <= $LIMIT): $(head -c 300 "$TMP/rp.err")"
     else
         fail "render --path: no first frame: $(head -c 300 "$TMP/rp.err")"
+        kill -9 $PID 2>/dev/null; PID=
+    fi
+
+    # (4) render --multipoints (5 renders of the view, then the files): SIGINT, status 130, nothing written
+    RM=$RB/$E/multipoints_000002
+    "$BIN" render $RA --multipoints 1 >"$TMP/rm.out" 2>"$TMP/rm.err" &
+    PID=$!
+    if wait_for 300 grep -q '^Rendering the 5 kernel points' "$TMP/rm.out"; then
+        sleep 0.3
+        stop INT
+        [ $RC -eq 130 ] && [ $DT -le $LIMIT ] && [ ! -e "$RM" ] && [ "$(wc -l <"$TMP/rm.err")" -eq 1 ] &&
+            grep -q "interrupted by SIGINT: nothing written" "$TMP/rm.err" &&
+            ok "render --multipoints, SIGINT: exit 130 after $DT ms, nothing written: $(cat "$TMP/rm.err")" ||
+            fail "render --multipoints, SIGINT: status $RC after $DT ms (want 130, <= $LIMIT), $(ls "$RM" 2>&1 | head -3): $(head -c 300 "$TMP/rm.err")"
+    else
+        fail "render --multipoints: never started: $(head -c 300 "$TMP/rm.err")"
         kill -9 $PID 2>/dev/null; PID=
     fi
 fi

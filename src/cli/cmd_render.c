@@ -1,8 +1,10 @@
 #include <errno.h>
 #include <omp.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 #include "../train/checkpoint.h"
 #include "../train/resume.h"
 #include "../train/experiment.h"
@@ -39,7 +41,8 @@ static int check_view(const Experiment *e, const char *opt, int v) {
     return 0;
 }
 
-/* --kernels / --multipoints for the loaded checkpoint at step. Returns 0, or 1 on failure. */
+/* --kernels / --multipoints for the loaded checkpoint at step. Returns 0, 1 on
+ * failure, or KV_STOPPED (SIGINT / SIGTERM during --multipoints: nothing written). */
 static int render_kernels(Experiment *e, long long step, int kview, int grid, int scale, int mview, DnErr *err) {
     Cameras cam = experiment_cameras(e);
     const Scene *s = &e->scene;
@@ -65,10 +68,16 @@ static int render_kernels(Experiment *e, long long step, int kview, int grid, in
                dir);
         fflush(stdout);
         double psnr;
-        if (make_dirs(dir, err) != 0 ||
-            kernel_multipoints(&e->model, &cam, s->images + (size_t)mview * 3 * s->H * s->W, mview, dir, &psnr,
-                               err) != 0)
-            return 1;
+        if (make_dirs(dir, err) != 0) return 1;
+        int rc = kernel_multipoints(&e->model, &cam, s->images + (size_t)mview * 3 * s->H * s->W, mview, dir,
+                                    train_signals_pending, &psnr, err);
+        if (rc == KV_STOPPED) {
+            rmdir(dir); /* only if empty: an earlier run's pictures stay */
+            dn_fail(err, "interrupted by %s: nothing written (%s)",
+                    train_signals_pending() == SIGINT ? "SIGINT" : "SIGTERM", dir);
+            return KV_STOPPED;
+        }
+        if (rc != 0) return 1;
         printf("  view_%03d_pt<k>.png, _pt<k>_weight.png, _blend.png, _sharp.png, _blurry.png; "
                "blend vs the blurry view: PSNR %.2f dB\n", mview, psnr);
     }
@@ -165,10 +174,13 @@ int cmd_render(int argc, char **argv) {
             printf("Note: the checkpoint (iteration %lld) is from before kernel_start_iter %d: the DSK is still at "
                    "its initialisation\n", (long long)st.step, e.model.kernel_start_iter);
         if (c.render_factor > 1) printf("Note: render_factor applies to --path only\n");
+        train_signals_install();
         rc = render_kernels(&e, st.step, kview, grid, scale, mview, &err);
+        const int sig = rc == KV_STOPPED ? train_signals_pending() : 0;
+        train_signals_restore();
         if (rc != 0) fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
         experiment_close(&e);
-        return rc;
+        return sig ? 128 + sig : rc;
     }
     /* SIGINT / SIGTERM: the render stops between chunks of rays (the views done
      * stay, the one in progress is not written) and exits with 128 + signal */

@@ -276,7 +276,7 @@ static int save_real(const char *dir, int view, const char *suffix, const real *
     return comp == 3 ? image_save_png(path, tmp, W, H, err) : image_save_png_gray(path, tmp, W, H, err);
 }
 
-int kernel_multipoints(const Model *m, const Cameras *cam, const float *img, int view, const char *outdir,
+int kernel_multipoints(const Model *m, const Cameras *cam, const float *img, int view, const char *outdir, int (*stop)(void),
                        double *psnr_blend, DnErr *err) {
     if (psnr_blend) *psnr_blend = NAN;
     if (!m->has_dsk) return dn_fail(err, "kernel_viz: the model has no DSK (kernel_type none)");
@@ -299,6 +299,10 @@ int kernel_multipoints(const Model *m, const Cameras *cam, const float *img, int
         rc = dn_fail(err, "kernel_viz: out of memory");
     for (int i = 0; rc == 0 && i < Bc; i++) idx[i] = view;
     for (size_t p0 = 0; rc == 0 && p0 < npx; p0 += Bc) {
+        if (stop && stop()) {
+            rc = KV_STOPPED;
+            break;
+        }
         const int B = npx - p0 < (size_t)Bc ? (int)(npx - p0) : Bc;
         for (int i = 0; i < B; i++) {
             px[i] = (real)((p0 + i) % W) + (real)0.5;
@@ -321,6 +325,11 @@ int kernel_multipoints(const Model *m, const Cameras *cam, const float *img, int
                 for (int c = 0; c < 3; c++) lin[(k * npx + q) * 3 + c] = rgb[(i * NP + k) * 3 + c];
             }
     }
+    /* the sharp view too, before anything is written */
+    float *sharp = rc == 0 ? malloc(sizeof(float) * npx * 3) : NULL;
+    if (rc == 0 && !sharp) rc = dn_fail(err, "kernel_viz: out of memory");
+    if (rc == 0 && render_image_until(&rs, &m->tm, P, &rw, cam->poses + (size_t)view * 12, cam->K, H, W, sharp, NULL, stop))
+        rc = KV_STOPPED;
     for (int k = 0; rc == 0 && k < NP; k++) {
         char suf[64];
         if (tonemap_apply(&m->tm, P, lin + k * npx * 3, npx * 3, buf) != 0) rc = dn_fail(err, "kernel_viz: out of memory");
@@ -353,11 +362,11 @@ int kernel_multipoints(const Model *m, const Cameras *cam, const float *img, int
         }
     }
     if (rc == 0) {
-        render_image(&rs, &m->tm, P, &rw, cam->poses + (size_t)view * 12, cam->K, H, W, tmp, NULL);
         char path[4200];
         snprintf(path, sizeof path, "%s/view_%03d_sharp.png", outdir, view);
-        rc = image_save_png(path, tmp, W, H, err);
+        rc = image_save_png(path, sharp, W, H, err);
     }
+    free(sharp);
     render_work_free(&rw);
     free(lin); free(wt); free(buf); free(buf2); free(act); free(rays); free(kw); free(o); free(dd);
     free(px); free(py); free(tmp); free(idx);

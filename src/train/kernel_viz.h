@@ -73,8 +73,12 @@ int kernel_picture(const Model *m, const Cameras *cam, const float *img, int vie
  * view_<V>_pt<k>_weight.png (grey = min(1, 2 w), as the published code saves
  * weights * 2), view_<V>_blend.png, view_<V>_sharp.png (one plain ray per
  * pixel, as test renders) and view_<V>_blurry.png (img, if non-NULL; then
- * *psnr_blend is the blend's PSNR against it, else NAN). Returns 0 or -1. */
-int kernel_multipoints(const Model *m, const Cameras *cam, const float *img, int view, const char *outdir,
+ * *psnr_blend is the blend's PSNR against it, else NAN). stop (NULL: none) is
+ * called before each chunk of rays; everything is rendered before the first
+ * file is written, so a stop writes nothing. Returns 0, -1 (error) or
+ * KV_STOPPED. */
+#define KV_STOPPED 1
+int kernel_multipoints(const Model *m, const Cameras *cam, const float *img, int view, const char *outdir, int (*stop)(void),
                        double *psnr_blend, DnErr *err);
 
 #endif
