@@ -1,6 +1,5 @@
 #include <errno.h>
 #include <omp.h>
-#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -73,8 +72,7 @@ static int render_kernels(Experiment *e, long long step, int kview, int grid, in
                                     train_signals_pending, &psnr, err);
         if (rc == KV_STOPPED) {
             rmdir(dir); /* only if empty: an earlier run's pictures stay */
-            dn_fail(err, "interrupted by %s: nothing written (%s)",
-                    train_signals_pending() == SIGINT ? "SIGINT" : "SIGTERM", dir);
+            dn_fail(err, "interrupted by %s: nothing written (%s)", train_signals_name(train_signals_pending()), dir);
             return KV_STOPPED;
         }
         if (rc != 0) return 1;

@@ -474,6 +474,7 @@ int config_load_file(Config *c, const char *path, FILE *notes, DnErr *err) {
 /* ---- validation ---- */
 
 int config_jitter_paired(const Config *c) { return strcmp(c->jitter_loss, "paired") == 0; }
+int config_defocus_linear(const Config *c) { return strcmp(c->defocus_param, "linear") == 0; }
 
 int config_validate(const Config *c, DnErr *err) {
     const char *src = c->config[0] ? c->config : "config";

@@ -91,6 +91,8 @@ int config_is_default(const Config *c, const char *key);
 int config_validate(const Config *c, DnErr *err);
 /* jitter_loss = paired (validated: single or paired). */
 int config_jitter_paired(const Config *c);
+/* defocus_param = linear (validated: linear or lens). */
+int config_defocus_linear(const Config *c);
 /* Writes every key as `key = value`, loadable by config_load_file. */
 void config_write(const Config *c, FILE *f);
 

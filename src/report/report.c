@@ -557,7 +557,7 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
     else if (!strcmp(c->kernel_type, "defocus"))
         snprintf(v, sizeof v, "defocus: %d lens points%s%s, learned as %s, aperture from %g, starts at iteration %d, rate %g",
                  c->defocus_samples, late, config_jitter_paired(c) ? " (paired)" : "",
-                 strcmp(c->defocus_param, "linear") ? "(aperture, 1 / focus)" : "(aperture, aperture / focus)",
+                 config_defocus_linear(c) ? "(aperture, aperture / focus)" : "(aperture, 1 / focus)",
                  c->defocus_aperture_init, c->kernel_start_iter, c->blur_lrate);
     else
         snprintf(v, sizeof v, "%s: %d points, starts at iteration %d, align weight %g", c->kernel_type,

@@ -1,7 +1,6 @@
 #include "experiment.h"
 #include <errno.h>
 #include <math.h>
-#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -171,7 +170,7 @@ int experiment_render_views(Experiment *e, const double *poses, int n, const cha
         if (render_image_until(&rs, &e->model.tm, e->model.ps.data, &work, c2w, e->K, H, W, rgb, depth,
                                train_signals_pending)) {
             int sig = train_signals_pending();
-            dn_fail(err, "interrupted by %s after %d of %d views%s%s", sig == SIGINT ? "SIGINT" : "SIGTERM", v, n,
+            dn_fail(err, "interrupted by %s after %d of %d views%s%s", train_signals_name(sig), v, n,
                     outdir ? " in " : "", outdir ? outdir : "");
             rc = EXPERIMENT_INTERRUPTED;
             break;

@@ -292,10 +292,10 @@ int kernel_multipoints(const Model *m, const Cameras *cam, const float *img, int
     real *rays = dn_alloc_real((size_t)Bc * NP * 6), *kw = dn_alloc_real((size_t)Bc * NP);
     real *o = dn_alloc_real((size_t)Bc * NP * 3), *dd = dn_alloc_real((size_t)Bc * NP * 3);
     real *px = dn_alloc_real(Bc), *py = dn_alloc_real(Bc);
-    float *tmp = malloc(sizeof(float) * npx * 3);
+    float *tmp = malloc(sizeof(float) * npx * 3), *sharp = malloc(sizeof(float) * npx * 3);
     int *idx = malloc(sizeof(int) * Bc);
     int rc = 0;
-    if (!lin || !wt || !buf || !buf2 || !act || !rays || !kw || !o || !dd || !px || !py || !tmp || !idx)
+    if (!lin || !wt || !buf || !buf2 || !act || !rays || !kw || !o || !dd || !px || !py || !tmp || !sharp || !idx)
         rc = dn_fail(err, "kernel_viz: out of memory");
     for (int i = 0; rc == 0 && i < Bc; i++) idx[i] = view;
     for (size_t p0 = 0; rc == 0 && p0 < npx; p0 += Bc) {
@@ -326,8 +326,6 @@ int kernel_multipoints(const Model *m, const Cameras *cam, const float *img, int
             }
     }
     /* the sharp view too, before anything is written */
-    float *sharp = rc == 0 ? malloc(sizeof(float) * npx * 3) : NULL;
-    if (rc == 0 && !sharp) rc = dn_fail(err, "kernel_viz: out of memory");
     if (rc == 0 && render_image_until(&rs, &m->tm, P, &rw, cam->poses + (size_t)view * 12, cam->K, H, W, sharp, NULL, stop))
         rc = KV_STOPPED;
     for (int k = 0; rc == 0 && k < NP; k++) {
@@ -366,9 +364,8 @@ int kernel_multipoints(const Model *m, const Cameras *cam, const float *img, int
         snprintf(path, sizeof path, "%s/view_%03d_sharp.png", outdir, view);
         rc = image_save_png(path, sharp, W, H, err);
     }
-    free(sharp);
     render_work_free(&rw);
     free(lin); free(wt); free(buf); free(buf2); free(act); free(rays); free(kw); free(o); free(dd);
-    free(px); free(py); free(tmp); free(idx);
+    free(px); free(py); free(tmp); free(sharp); free(idx);
     return rc;
 }

@@ -70,7 +70,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
             b->kind = BLUR_DEFOCUS;
             double fd = sc->focus_depth > 0 ? sc->focus_depth : 1.0;
             b->defocus = (DefocusBlur){sc->num_img, c->defocus_samples, c->defocus_aperture_init, fd, paired, 0,
-                                       !strcmp(c->defocus_param, "linear")};
+                                       config_defocus_linear(c)};
         }
         b->samples_base = blur_rays_per_pixel(b);
         b->samples_late = c->blur_samples_late;

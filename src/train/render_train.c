@@ -1,7 +1,6 @@
 #include "render_train.h"
 #include <errno.h>
 #include <math.h>
-#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -131,7 +130,7 @@ int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, c
         if (r == EXPERIMENT_INTERRUPTED) {
             int sig = train_signals_pending();
             dn_fail(err, "interrupted by %s after %d of %d views: nothing kept (%s not written)",
-                    sig == SIGINT ? "SIGINT" : "SIGTERM", k, nv, dir);
+                    train_signals_name(sig), k, nv, dir);
             rc = EXPERIMENT_INTERRUPTED;
             break;
         }

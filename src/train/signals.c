@@ -44,4 +44,6 @@ void train_signals_restore(void) {
 
 int train_signals_pending(void) { return g_first; }
 
+const char *train_signals_name(int sig) { return sig == SIGINT ? "SIGINT" : "SIGTERM"; }
+
 void train_signals_raise(int sig) { on_signal(sig); }

@@ -16,6 +16,8 @@ void train_signals_install(void);
 void train_signals_restore(void);
 /* The first signal received since install (SIGINT or SIGTERM), 0 if none. */
 int train_signals_pending(void);
+/* "SIGINT" for SIGINT, else "SIGTERM" (the two signals handled), for messages. */
+const char *train_signals_name(int sig);
 /* For tests: as if signal sig had arrived. */
 void train_signals_raise(int sig);
 
