@@ -5,8 +5,10 @@
  * backward, Adam) and prints samples/s, rays/s and seconds per step.
  * Usage (from the repository root):
  *   bench_hash_step [config] [warmup (300)] [steps (20)] [log2_size (19)] [train_early_stop (the config's)] [ckpt]
+ *                   [prop_samples (the config's)]
  * ckpt: start from this checkpoint (and its .occ grid) of the same config, e.g.
- * a finished run's, instead of from scratch.
+ * a finished run's, instead of from scratch ("-": none).
+ * prop_samples: the proposal sampler's bins (0: march; the config's prop_fine).
  * The field is still hazy after a few hundred iterations (rays rarely become
  * opaque); a warm-up of 1500 (the demo's length) times the steps of a trained one. */
 #include <omp.h>
@@ -32,6 +34,11 @@ int main(int argc, char **argv) {
     snprintf(c.backbone, sizeof c.backbone, "hash");
     c.hash_log2_size = log2;
     if (argc > 5) c.train_early_stop = atoi(argv[5]) != 0;
+    if (argc > 7) c.prop_samples = atoi(argv[7]);
+    if (config_validate(&c, &err) != 0) {
+        fprintf(stderr, "%s\n", err.msg);
+        return 2;
+    }
     c.kernel_start_iter = 1; /* every timed step uses the DSK */
     Experiment e;
     if (experiment_open(&e, &c, 1, &err) != 0) {
@@ -42,7 +49,7 @@ int main(int argc, char **argv) {
     model_init_params(m, 1);
     Adam opt;
     adam_init(&opt, m->ps.total);
-    if (argc > 6) {
+    if (argc > 6 && strcmp(argv[6], "-") != 0) {
         CkptState cs;
         int missing = 0;
         if (load_checkpoint_file(argv[6], &m->ps, &opt, &cs, &m->occ, &missing, &err) != 0) {
@@ -92,6 +99,9 @@ int main(int argc, char **argv) {
            warm, t_steps / steps, rays / t_steps, samples / t_steps * 1e-6, (double)samples / rays);
     printf("  composited before early termination: %.0f samples/ray (%.0f%% of those evaluated)\n",
            (double)used / rays, 100.0 * used / (samples ? samples : 1));
+    if (c.prop_samples > 0)
+        printf("  proposal sampler: %d density-only samples/ray of the proposal field -> %d of the field\n",
+               c.prop_samples, c.prop_fine);
     printf("  density-only probe (train_early_stop %d): %.0f samples/ray\n", c.train_early_stop, (double)probe / rays);
     printf("  occupancy grid upkeep: %.1f ms/step on average (%.1f%% occupied)\n", 1e3 * t_occ / steps,
            100 * occgrid_occupancy(&m->occ));

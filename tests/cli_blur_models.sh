@@ -26,11 +26,15 @@ run() { # run BASEDIR LOG ARGS...
     [ $rc -eq 0 ] || fail "train $log: exit $rc: $(head -c 300 "$TMP/$log.err")"
     return $rc
 }
+# the proposal sampler (hash only): a tiny proposal field placing 8 samples
+declare -A PROP_CASE=([hash]="motion:--motion_ctrl:2:--prop_samples:16:--prop_fine:8:--prop_levels:2:--prop_log2_size:10:--prop_finest_res:32" [mlp]="")
 for bb in hash mlp; do
     [ $bb = hash ] && B=$HASH E=demo_room1_motion || B=$MLP E=demo_room1_motion_mlp
     for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4 --motion_refine_pose 1" "defocus" \
         "motion --motion_ctrl 6 --motion_jitter --jitter_loss paired" "defocus --defocus_param lens --jitter_loss paired" \
-        "motion --motion_ctrl 2 --motion_jitter --blur_samples_late 5" "defocus --blur_samples_late 4"; do
+        "motion --motion_ctrl 2 --motion_jitter --blur_samples_late 5" "defocus --blur_samples_late 4" \
+        ${PROP_CASE[$bb]}; do
+        k=${k//:/ }
         tag=$bb-$(echo "$k" | tr -d ' -')
         run "$TMP/$tag-full" "$tag-full" $B --kernel_type $k --N_iters 8 || continue
         # progress is iteration / N_iters: the first half of a late-samples split stops before its switch
@@ -102,6 +106,10 @@ bad kernel_anchor_weight --kernel_type deformablesparsekernel --kernel_anchor_we
 bad "jitter_loss paired needs kernel_type motion with motion_jitter" --kernel_type motion --jitter_loss paired
 bad "jitter_loss paired needs kernel_type motion with motion_jitter" --kernel_type deformablesparsekernel --jitter_loss paired
 BAD_BACKBONE=$MLP bad "distortion_loss needs backbone = hash" --distortion_loss 0.01
+BAD_BACKBONE=$MLP bad "prop_samples needs backbone = hash" --prop_samples 64
+bad prop_samples --prop_samples 2
+bad prop_fine --prop_samples 64 --prop_fine 1
+bad interlevel_loss --prop_samples 64 --interlevel_loss 0
 # resuming a defocus run with the other defocus_param: one line that says which to add
 for p in lens:linear linear:lens; do
     if run "$TMP/dparam-$p" "dparam-$p" $HASH --kernel_type defocus --defocus_param ${p%:*} --N_iters 4; then

@@ -5,6 +5,7 @@
 #define DN_TEST_HASH_FIXTURE_H
 #include <stdio.h>
 #include <stdlib.h>
+#include "../src/render/hash_render.h"
 #include "../src/train/model.h"
 
 static inline void hash_fixture_config(Config *c, int ndc, double march_step) {
@@ -30,5 +31,22 @@ static inline void hash_fixture_build(Model *m, const Config *c) {
         exit(1);
     }
     model_init_params(m, 3);
+}
+
+/* The scalar the renderer FD checks differentiate: sum of rgb x G over nr rays,
+ * plus dist x each ray's distortion loss when dist > 0. */
+static inline double hash_fixture_loss(Model *m, RenderWork *w, int nr, const real *o, const real *d, const real *G,
+                                       const RenderRng *rng, double dist) {
+    render_forward(&m->rs, m->ps.data, w, nr, o, d, rng);
+    const real *rgb = render_final_rgb(&m->rs, w);
+    double L = 0;
+    for (int i = 0; i < nr * 3; i++) L += rgb[i] * G[i];
+    if (dist > 0) {
+        real *v = malloc(sizeof(real) * (size_t)nr);
+        hash_render_distortion(&m->rs, w, nr, v);
+        for (int r = 0; r < nr; r++) L += dist * v[r];
+        free(v);
+    }
+    return L;
 }
 #endif

@@ -28,16 +28,7 @@ static const RenderRng *loss_rng;
 static double dist_w; /* weight of the distortion loss in the checked loss (0: off) */
 
 static double loss_of(Model *m, RenderWork *w, const real *o, const real *d, const real *G) {
-    render_forward(&m->rs, m->ps.data, w, NR, o, d, loss_rng);
-    const real *rgb = render_final_rgb(&m->rs, w);
-    double L = 0;
-    for (int i = 0; i < NR * 3; i++) L += rgb[i] * G[i];
-    if (dist_w > 0) {
-        real v[NR];
-        hash_render_distortion(&m->rs, w, NR, v);
-        for (int r = 0; r < NR; r++) L += dist_w * v[r];
-    }
-    return L;
+    return hash_fixture_loss(m, w, NR, o, d, G, loss_rng, dist_w);
 }
 
 /* The distortion loss of ray r by its definition, a double sum over sample pairs

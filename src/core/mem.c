@@ -8,3 +8,10 @@ real *dn_alloc_real(size_t n) {
     if (p) memset(p, 0, bytes);
     return p;
 }
+
+void dn_free_reals(real **const *p, size_t n) {
+    for (size_t i = 0; i < n; i++) {
+        free(*p[i]);
+        *p[i] = NULL;
+    }
+}

@@ -156,6 +156,15 @@ static const Key KEYS[] = {
     {"sh_degree", K_INT, F(sh_degree), "4", NULL, NULL},
     {"march_step", K_DBL, F(march_step), "0.00390625", NULL, NULL},
     {"train_early_stop", K_INT, F(train_early_stop), "1", NULL, NULL},
+    /* The proposal sampler (nerfacto): 0 bins = march instead. */
+    {"prop_samples", K_INT, F(prop_samples), "0", NULL, NULL},
+    {"prop_fine", K_INT, F(prop_fine), "48", NULL, NULL},
+    {"prop_levels", K_INT, F(prop_levels), "5", NULL, NULL},
+    {"prop_log2_size", K_INT, F(prop_log2_size), "16", NULL, NULL},
+    {"prop_finest_res", K_DBL, F(prop_finest_res), "128", NULL, NULL},
+    {"prop_hidden", K_INT, F(prop_hidden), "16", NULL, NULL},
+    {"prop_padding", K_DBL, F(prop_padding), "0.01", NULL, NULL},
+    {"interlevel_loss", K_DBL, F(interlevel_loss), "1", NULL, NULL},
     {"occ_res", K_INT, F(occ_res), "128", NULL, NULL},
     {"occ_update_every", K_INT, F(occ_update_every), "16", NULL, NULL},
     {"occ_warmup", K_INT, F(occ_warmup), "256", NULL, NULL},
@@ -555,8 +564,28 @@ int config_validate(const Config *c, DnErr *err) {
         NEED(c->box_max > c->box_min, "%s: box_max must exceed box_min", src);
         NEED(c->hash_anneal_iters >= 0, "%s: hash_anneal_iters must be >= 0 (got %d)", src, c->hash_anneal_iters);
         NEED(c->distortion_loss >= 0, "%s: distortion_loss must be >= 0 (got %g)", src, c->distortion_loss);
+        NEED(c->prop_samples == 0 || (c->prop_samples >= 4 && c->prop_samples <= 1024),
+             "%s: prop_samples must be 0 (march) or in [4, 1024] (got %d)", src, c->prop_samples);
+        if (c->prop_samples > 0) {
+            NEED(c->prop_fine >= 2 && c->prop_fine <= 1024, "%s: prop_fine must be in [2, 1024] (got %d)", src,
+                 c->prop_fine);
+            NEED(c->prop_levels >= 1 && c->prop_levels <= 16, "%s: prop_levels must be in [1, 16] (got %d)", src,
+                 c->prop_levels);
+            NEED(c->prop_log2_size >= 8 && c->prop_log2_size <= 24, "%s: prop_log2_size must be in [8, 24] (got %d)",
+                 src, c->prop_log2_size);
+            NEED(c->prop_finest_res >= c->hash_base_res,
+                 "%s: prop_finest_res must be >= hash_base_res (got %g, %g)", src, c->prop_finest_res,
+                 c->hash_base_res);
+            NEED(c->prop_hidden >= 1 && c->prop_hidden <= 64, "%s: prop_hidden must be in [1, 64] (got %d)", src,
+                 c->prop_hidden);
+            NEED(c->prop_padding > 0 && c->prop_padding <= 1, "%s: prop_padding must be in (0, 1] (got %g)", src,
+                 c->prop_padding);
+            NEED(c->interlevel_loss > 0, "%s: interlevel_loss must be > 0 with a proposal sampler (got %g)", src,
+                 c->interlevel_loss);
+        }
     } else {
         NEED(c->distortion_loss == 0, "%s: distortion_loss needs backbone = hash (got %g)", src, c->distortion_loss);
+        NEED(c->prop_samples == 0, "%s: prop_samples needs backbone = hash (got %d)", src, c->prop_samples);
     }
     if (strcmp(c->kernel_type, "motion") == 0) {
         NEED(c->motion_samples >= 1, "%s: motion_samples must be >= 1 (got %d)", src, c->motion_samples);

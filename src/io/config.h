@@ -57,6 +57,10 @@ typedef struct {
     int density_hidden, density_layers, geo_features, color_hidden, color_layers, sh_degree;
     double march_step;
     int train_early_stop; /* hash: a density probe cuts every training ray where T < 1e-4 (1) or not (0) */
+    /* hash: the proposal sampler (prop_samples bins of a small density field
+     * place prop_fine samples; 0: march at march_step) */
+    int prop_samples, prop_fine, prop_levels, prop_log2_size, prop_hidden;
+    double prop_finest_res, prop_padding, interlevel_loss;
     int occ_res, occ_update_every, occ_warmup;
     double occ_threshold, occ_decay;
     double lr_tables, eps_tables, lr_mlp, eps_mlp, weight_decay_mlp;

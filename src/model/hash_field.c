@@ -83,10 +83,7 @@ fail:
 void hash_field_work_free(HashFieldWork *w) {
     real **p[] = {&w->x01, &w->enc, &w->dfdx, &w->act_d, &w->geo, &w->cin, &w->act_c, &w->craw,
                   &w->denc, &w->dgeo, &w->dcin, &w->scratch, &w->dx01};
-    for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) {
-        free(*p[i]);
-        *p[i] = NULL;
-    }
+    dn_free_reals(p, sizeof p / sizeof p[0]);
 }
 
 /* Box coordinates -> [0,1]^3 (the encoding's domain). */

@@ -6,6 +6,7 @@
 #include "../core/rng.h"
 #include "../model/sh.h"
 #include "occgrid.h"
+#include "proposal.h"
 #include "rays.h"
 
 #define T_STOP 1e-4
@@ -27,6 +28,11 @@ static inline real sample_alpha(int far, int k, int end, real sigma, real dt, re
     return (far && k == end - 1) ? (real)1 : (real)(1.0 - exp(-(double)sigma * dt * len));
 }
 
+/* |d| of a ray's (NDC) direction, in double */
+static inline double dir_len(const real *dn) {
+    return sqrt((double)dn[0] * dn[0] + (double)dn[1] * dn[1] + (double)dn[2] * dn[2]);
+}
+
 int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_training) {
     memset(w, 0, sizeof *w);
     HashRenderWork *h = calloc(1, sizeof *h);
@@ -36,7 +42,9 @@ int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_traini
     const HashField *f = s->hash;
     double span = s->far - s->near;
     h->R = R;
-    h->per_ray = (int)ceil(span / s->march_step) + 2;
+    /* the proposal's fine samples and NDC's far-end one, or every marched step */
+    h->per_ray = s->prop ? s->prop_fine + 2 : (int)ceil(span / s->march_step) + 2;
+    h->P0 = s->prop ? s->prop_samples : 0;
     h->N = R * h->per_ray;
     size_t N = (size_t)h->N, SD = (size_t)f->sh_dim;
     h->count = calloc(R, sizeof(int));
@@ -48,7 +56,7 @@ int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_traini
 #define A(fl, k) if (!(fl = dn_alloc_real(k))) goto fail
     A(w->v, (size_t)R * 3); A(w->on, (size_t)R * 3); A(w->dn, (size_t)R * 3);
     A(w->rgb_c, (size_t)R * 3); A(w->depth_c, R); A(w->acc_c, R);
-    A(h->t, N); A(h->pts, N * 3); A(h->sh_s, N * SD); A(h->sigma, N); A(h->rgb, N * 3);
+    A(h->t, N); A(h->dts, N); A(h->pts, N * 3); A(h->sh_s, N * SD); A(h->sigma, N); A(h->rgb, N * 3);
     A(h->sh, (size_t)R * SD); A(h->ray_T, R);
     if (for_training) {
         A(h->noise, N); A(h->dist, R); A(h->dsigma, N); A(h->drgb, N * 3); A(h->dpts, N * 3); A(h->dsh_s, N * SD); A(h->dsh, (size_t)R * SD);
@@ -56,6 +64,14 @@ int hash_render_alloc(RenderWork *w, const RenderSetup *s, int R, int for_traini
     } else { /* the inference rounds' (forward_segmented) */
         A(h->wk, N);
         if (!(h->coff = calloc(R + 1, sizeof(int))) || !(h->rows = calloc(N, sizeof(int)))) goto fail;
+    }
+    if (s->prop) {
+        const size_t NP = (size_t)R * h->P0;
+        A(h->p_pts, NP * 3); A(h->p_sigma, NP); A(h->p_w, NP);
+        if (for_training) {
+            A(h->p_dw, NP); A(h->p_ds, NP); A(h->wf, N); A(h->il, R);
+        }
+        if (prop_field_work_alloc(&h->pw, s->prop, (int)NP, for_training) != 0) goto fail;
     }
 #undef A
     if (hash_field_work_alloc(&h->fw, f, h->N, for_training) != 0) goto fail;
@@ -75,10 +91,12 @@ void hash_render_free(RenderWork *w) {
         free(h->probe);
         free(h->coff);
         free(h->rows);
-        real *p[] = {h->t, h->pts, h->sh_s, h->sigma, h->rgb, h->dsigma, h->drgb, h->dpts, h->dsh_s, h->sh, h->dsh,
-                     h->ray_T, h->noise, h->dist, h->wk};
+        real *p[] = {h->t,    h->dts,  h->pts,   h->sh_s, h->sigma, h->rgb,  h->dsigma, h->drgb, h->dpts,
+                     h->dsh_s, h->sh,  h->dsh,  h->ray_T, h->noise, h->dist, h->wk,     h->p_pts, h->p_sigma,
+                     h->p_w,   h->p_dw, h->p_ds, h->wf,    h->il};
         for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) free(p[i]);
         hash_field_work_free(&h->fw);
+        prop_field_work_free(&h->pw);
         free(h);
     }
     real *q[] = {w->v, w->on, w->dn, w->rgb_c, w->depth_c, w->acc_c, w->don, w->ddn};
@@ -122,7 +140,6 @@ static void forward_segmented(const RenderSetup *s, const real *P, RenderWork *w
     HashRenderWork *h = w->hw;
     const HashField *f = s->hash;
     const int SD = f->sh_dim, K = h->per_ray;
-    const real dt = (real)s->march_step;
     int *cur = h->used; /* samples composited so far */
     for (int r = 0; r < nr; r++) {
         cur[r] = 0;
@@ -141,13 +158,13 @@ static void forward_segmented(const RenderSetup *s, const real *P, RenderWork *w
 #pragma omp parallel for schedule(dynamic, 16)
         for (int r = 0; r < nr; r++) {
             const real *dn = w->dn + 3 * r;
-            const real len = (real)sqrt((double)dn[0] * dn[0] + (double)dn[1] * dn[1] + (double)dn[2] * dn[2]);
+            const real len = (real)dir_len(dn);
             real T = h->ray_T[r];
             const int end = h->count[r];
             int q = h->off[r];
             for (; q < h->off[r + 1]; q++) {
                 const int k = cur[r]++;
-                real alpha = sample_alpha(h->far[r], k, end, h->sigma[q], dt, len);
+                real alpha = sample_alpha(h->far[r], k, end, h->sigma[q], h->dts[(size_t)r * K + k], len);
                 real wk = alpha * T;
                 h->wk[q] = wk;
                 w->depth_c[r] += wk * h->t[(size_t)r * K + k];
@@ -205,7 +222,7 @@ static inline real sample_noise(const RenderSetup *s, const RenderRng *rng, int 
  * Runs on the per-ray slots of step 1 (before compaction). */
 static void probe_truncate(const RenderSetup *s, const real *P, RenderWork *w, int nr, const RenderRng *rng) {
     HashRenderWork *h = w->hw;
-    const real dt = (real)s->march_step;
+    const int K = h->per_ray;
     const int noisy = rng && s->raw_noise_std > 0;
     int *cur = h->used;
     for (int r = 0; r < nr; r++) {
@@ -220,13 +237,13 @@ static void probe_truncate(const RenderSetup *s, const real *P, RenderWork *w, i
 #pragma omp parallel for schedule(dynamic, 16)
         for (int r = 0; r < nr; r++) {
             const real *dn = w->dn + 3 * r;
-            const real len = (real)sqrt((double)dn[0] * dn[0] + (double)dn[1] * dn[1] + (double)dn[2] * dn[2]);
+            const real len = (real)dir_len(dn);
             real T = h->ray_T[r];
             for (int q = h->off[r]; q < h->off[r + 1]; q++) {
                 const int k = cur[r]++;
                 real sg = h->sigma[q];
                 if (noisy) sg = (real)((double)sg * exp((double)sample_noise(s, rng, r, k)));
-                T *= (real)exp(-(double)sg * dt * len);
+                T *= (real)exp(-(double)sg * h->dts[(size_t)r * K + k] * len);
                 if (T < (real)T_STOP) {
                     h->count[r] = k + 1;
                     h->far[r] = 0;
@@ -249,7 +266,10 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
         lo[c] = (real)f->lo[c];
         hi[c] = (real)f->hi[c];
     }
-    /* 1: per ray: view direction, NDC, marching (kept depths into a per-ray slot) */
+    /* 1: per ray: view direction, NDC, then its samples (depths and intervals
+     * into a per-ray slot): marched, or placed by the proposal field (1b) */
+    const int P0 = h->P0;
+    const double D = P0 ? ((double)t1 - t0) / P0 : 0;
 #pragma omp parallel for schedule(dynamic, 16)
     for (int r = 0; r < nr; r++) {
         const real *or_ = o + 3 * r, *dr = d + 3 * r;
@@ -264,27 +284,76 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
         real jit = (rng && s->perturb) ? (real)rng_uniform(rng->seed, RNG_STREAM_PERTURB + rng->step,
                                                            (uint64_t)(rng->ray_base + r))
                                        : (real)0.5;
-        real *tr = h->t + (size_t)r * K;
+        real *tr = h->t + (size_t)r * K, *dtr = h->dts + (size_t)r * K;
+        if (s->prop) { /* one point per proposal bin, at the ray's jitter */
+            const real *on = w->on + 3 * r, *dn = w->dn + 3 * r;
+            real *pp = h->p_pts + (size_t)r * P0 * 3;
+            for (int i = 0; i < P0; i++) {
+                const real ti = (real)(t0 + (i + jit) * D);
+                for (int c = 0; c < 3; c++) pp[3 * i + c] = on[c] + ti * dn[c];
+            }
+            continue;
+        }
         int c = occgrid_march(s->occ, w->on + 3 * r, w->dn + 3 * r, lo, hi, t0, t1 - dt, dt, jit, tr, K - 1);
+        for (int k = 0; k < c; k++) dtr[k] = dt;
+        h->count[r] = c;
+    }
+    /* 1b: the proposal's densities and weights over its bins, then prop_fine
+     * intervals from their histogram (stratified in training) */
+    if (s->prop) {
+        prop_field_forward(s->prop, P, &h->pw, h->p_pts, nr * P0, h->p_sigma);
+#pragma omp parallel for schedule(dynamic, 16)
+        for (int r = 0; r < nr; r++) {
+            const real *dn = w->dn + 3 * r;
+            const real len = (real)dir_len(dn);
+            real *pw = h->p_w + (size_t)r * P0;
+            prop_weights(h->p_sigma + (size_t)r * P0, P0, (real)(D * len), pw);
+            const double ju = (rng && s->perturb) ? rng_uniform(rng->seed, RNG_STREAM_PDF + rng->step,
+                                                                (uint64_t)(rng->ray_base + r))
+                                                  : 0.5;
+            prop_resample(pw, P0, s->prop_padding, t0, t1, s->prop_fine, ju, h->t + (size_t)r * K, h->dts + (size_t)r * K);
+            h->count[r] = s->prop_fine;
+        }
+    }
+    /* 1c: per ray: NDC's far-end sample, the near-plane mask, the probe's choice */
+#pragma omp parallel for schedule(dynamic, 16)
+    for (int r = 0; r < nr; r++) {
+        real *tr = h->t + (size_t)r * K, *dtr = h->dts + (size_t)r * K;
+        int c = h->count[r];
         /* Forward-facing (NDC): a last sample at the far end with alpha 1, as the
          * published renderer's infinite last interval. In a box there is nothing
          * behind the far end: no such sample, so the background (white_bkgd) shows. */
-        if (s->ndc) tr[c++] = t1;
+        if (s->ndc) {
+            tr[c] = t1;
+            dtr[c++] = 0;
+        }
         h->far[r] = (unsigned char)(s->ndc != 0);
         /* render_rmnearplane (test views): the published mask z[i+1] > rmnear zeroes
          * the density of the samples next to the near plane; here those samples
          * are dropped (the far-end sample stays) */
         if (s->vol.rmnear > 0) {
             int drop = 0;
-            while (drop < c - (s->ndc ? 1 : 0) && tr[drop] + dt <= s->vol.rmnear) drop++;
-            if (drop) memmove(tr, tr + drop, sizeof(real) * (size_t)(c - drop));
+            while (drop < c - (s->ndc ? 1 : 0) && tr[drop] + dtr[drop] <= s->vol.rmnear) drop++;
+            if (drop) {
+                memmove(tr, tr + drop, sizeof(real) * (size_t)(c - drop));
+                memmove(dtr, dtr + drop, sizeof(real) * (size_t)(c - drop));
+            }
             c -= drop;
         }
         h->count[r] = c;
         /* train_early_stop: probe only the rays the grid expects to turn opaque
          * (its EMA is a running max, so it rather overestimates) */
-        h->probe[r] = h->dsigma && s->train_early_stop && s->occ &&
-                      occgrid_thickness(s->occ, w->on + 3 * r, w->dn + 3 * r, lo, hi, tr, c - h->far[r]) > PROBE_DEPTH;
+        if (s->prop) { /* ... or, with a proposal field, its optical depth (it bounds the field's weights) */
+            const real *dn = w->dn + 3 * r, *ps = h->p_sigma + (size_t)r * P0;
+            double depth = 0;
+            for (int i = 0; i < P0; i++) depth += ps[i];
+            depth *= D * dir_len(dn);
+            h->probe[r] = h->dsigma && s->train_early_stop && depth > PROBE_DEPTH;
+        } else {
+            h->probe[r] = h->dsigma && s->train_early_stop && s->occ &&
+                          occgrid_thickness(s->occ, w->on + 3 * r, w->dn + 3 * r, lo, hi, tr, c - h->far[r]) >
+                              PROBE_DEPTH;
+        }
     }
     if (!h->dsigma) {
         forward_segmented(s, P, w, nr);
@@ -301,7 +370,10 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
      * first slot of the rays not yet moved, so no unread sample is overwritten
      * (memmove handles a ray's overlap with its own slot). */
     for (int r = 0; r < nr; r++)
-        if (h->off[r] != r * K) memmove(h->t + h->off[r], h->t + (size_t)r * K, sizeof(real) * h->count[r]);
+        if (h->off[r] != r * K) {
+            memmove(h->t + h->off[r], h->t + (size_t)r * K, sizeof(real) * h->count[r]);
+            memmove(h->dts + h->off[r], h->dts + (size_t)r * K, sizeof(real) * h->count[r]);
+        }
 #pragma omp parallel for schedule(dynamic, 16)
     for (int r = 0; r < nr; r++) {
         const real *on = w->on + 3 * r, *dn = w->dn + 3 * r;
@@ -324,11 +396,11 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
 #pragma omp parallel for schedule(dynamic, 16)
     for (int r = 0; r < nr; r++) {
         const real *dn = w->dn + 3 * r;
-        const real len = (real)sqrt((double)dn[0] * dn[0] + (double)dn[1] * dn[1] + (double)dn[2] * dn[2]);
+        const real len = (real)dir_len(dn);
         real T = 1, acc = 0, rgb[3] = {0, 0, 0}, depth = 0;
         int k = h->off[r], end = h->off[r + 1];
         for (; k < end; k++) {
-            real alpha = sample_alpha(h->far[r], k, end, h->sigma[k], dt, len);
+            real alpha = sample_alpha(h->far[r], k, end, h->sigma[k], h->dts[k], len);
             real wk = alpha * T;
             for (int c = 0; c < 3; c++) rgb[c] += wk * h->rgb[3 * (size_t)k + c];
             depth += wk * h->t[k];
@@ -349,15 +421,15 @@ void hash_render_forward(const RenderSetup *s, const real *P, RenderWork *w, int
 
 void hash_render_distortion(const RenderSetup *s, const RenderWork *w, int nr, real *out) {
     const HashRenderWork *h = w->hw;
-    const real dt = (real)s->march_step, inv = (real)(1.0 / (s->far - s->near)), t0 = (real)s->near;
+    const real inv = (real)(1.0 / (s->far - s->near)), t0 = (real)s->near;
     for (int r = 0; r < nr; r++) {
         const real *dn = w->dn + 3 * r;
-        const real len = (real)sqrt((double)dn[0] * dn[0] + (double)dn[1] * dn[1] + (double)dn[2] * dn[2]);
+        const real len = (real)dir_len(dn);
         const int k0 = h->off[r], end = h->off[r + 1], ku = k0 + h->used[r];
         double T = 1, W = 0, MW = 0, L = 0;
         for (int k = k0; k < ku; k++) {
-            const double alpha = sample_alpha(h->far[r], k, end, h->sigma[k], dt, len), wk = T * alpha;
-            const double m = (h->t[k] - t0) * inv, sk = (h->far[r] && k == end - 1) ? 0 : dt * inv;
+            const double alpha = sample_alpha(h->far[r], k, end, h->sigma[k], h->dts[k], len), wk = T * alpha;
+            const double m = (h->t[k] - t0) * inv, sk = (h->far[r] && k == end - 1) ? 0 : h->dts[k] * inv;
             L += 2 * wk * (m * W - MW) + wk * wk * sk / 3;
             W += wk;
             MW += wk * m;
@@ -367,19 +439,51 @@ void hash_render_distortion(const RenderSetup *s, const RenderWork *w, int nr, r
     }
 }
 
+/* The interlevel loss of each ray of the last forward into the proposal
+ * field: the field's weights of the composited samples (held constant; NDC's
+ * far-end sample has no interval and is left out) against the proposal's. */
+static void prop_backward(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr) {
+    HashRenderWork *h = w->hw;
+    const int P0 = h->P0;
+    const double t0 = s->near, t1 = s->far;
+    const real scale = w->prop_scale;
+    const double D = (t1 - t0) / P0;
+#pragma omp parallel for schedule(dynamic, 16)
+    for (int r = 0; r < nr; r++) {
+        const real *dn = w->dn + 3 * r;
+        const real len = (real)dir_len(dn);
+        const int k0 = h->off[r], end = h->off[r + 1], ku = k0 + h->used[r];
+        int n = 0;
+        real T = 1;
+        for (int k = k0; k < ku; k++) {
+            const real a = sample_alpha(h->far[r], k, end, h->sigma[k], h->dts[k], len);
+            if (!(h->far[r] && k == end - 1)) n++;
+            h->wf[k] = T * a;
+            T *= 1 - a;
+        }
+        real *dw = h->p_dw + (size_t)r * P0;
+        memset(dw, 0, sizeof(real) * (size_t)P0);
+        h->il[r] = (real)prop_interlevel(h->t + k0, h->dts + k0, h->wf + k0, n, h->p_w + (size_t)r * P0, P0, t0, t1,
+                                         scale, dw);
+        /* the bin length x |d| exactly as the forward's prop_weights had it */
+        prop_weights_backward(h->p_sigma + (size_t)r * P0, P0, (real)(D * len), dw, h->p_ds + (size_t)r * P0);
+    }
+    prop_field_backward(s->prop, P, G, &h->pw, nr * P0, h->p_ds);
+}
+
 void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
                           const real *d, const real *drgb, real *d_o, real *d_d) {
     HashRenderWork *h = w->hw;
     const HashField *f = s->hash;
     const int SD = f->sh_dim, n = h->total;
-    const real dt = (real)s->march_step;
+    if (s->prop && w->prop_scale > 0) prop_backward(s, P, G, w, nr);
     /* 1: compositing backward per ray, without divisions:
      * rgb = sum_k T_k a_k c_k; d rgb / d a_k = T_k (c_k - A_k), A_k = colour of the
      * samples after k as seen with unit transmittance (A_k = a_{k+1} c_{k+1} + (1 - a_{k+1}) A_{k+1}). */
 #pragma omp parallel for schedule(dynamic, 16)
     for (int r = 0; r < nr; r++) {
         const real *dn = w->dn + 3 * r;
-        const real len = (real)sqrt((double)dn[0] * dn[0] + (double)dn[1] * dn[1] + (double)dn[2] * dn[2]);
+        const real len = (real)dir_len(dn);
         const int k0 = h->off[r], end = h->off[r + 1], ku = k0 + h->used[r];
         const real *g = drgb + 3 * r;
         real dlen = 0;
@@ -396,7 +500,7 @@ void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWo
         real Wt = 0, MWt = 0;
         for (int k = k0; k < ku; k++) {
             h->dsigma[k] = T;
-            real alpha = sample_alpha(h->far[r], k, end, h->sigma[k], dt, len);
+            real alpha = sample_alpha(h->far[r], k, end, h->sigma[k], h->dts[k], len);
             if (ds > 0) {
                 Wt += T * alpha;
                 MWt += T * alpha * (h->t[k] - t0) * inv;
@@ -407,6 +511,7 @@ void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWo
         for (int k = ku - 1; k >= k0; k--) {
             real Tk = h->dsigma[k];
             int last = h->far[r] && k == end - 1;
+            const real dt = h->dts[k];
             real alpha = sample_alpha(h->far[r], k, end, h->sigma[k], dt, len);
             const real *ck = h->rgb + 3 * (size_t)k;
             real da = 0;

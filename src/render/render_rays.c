@@ -76,10 +76,7 @@ void render_work_free(RenderWork *w) {
                   &w->noise_c, &w->noise_f, &w->u, &w->rgb_c, &w->rgb_f, &w->depth_c, &w->depth_f,
                   &w->acc_c, &w->acc_f, &w->draw, &w->dinp, &w->scratch, &w->dpts, &w->dvemb_acc,
                   &w->don, &w->ddn, &w->dv};
-    for (size_t i = 0; i < sizeof f / sizeof f[0]; i++) {
-        free(*f[i]);
-        *f[i] = NULL;
-    }
+    dn_free_reals(f, sizeof f / sizeof f[0]);
 }
 
 const real *render_final_rgb(const RenderSetup *s, const RenderWork *w) { return s->fine ? w->rgb_f : w->rgb_c; }

@@ -12,6 +12,7 @@
 #include "volume.h"
 
 struct HashField;
+struct PropField;
 struct OccGrid;
 struct HashRenderWork;
 
@@ -21,6 +22,12 @@ typedef struct {
     const struct HashField *hash;
     const struct OccGrid *occ;    /* empty-space skipping; NULL: none */
     double march_step;            /* step in t (NDC t in [0,1], or scene units) */
+    /* proposal sampler (non-NULL prop): prop_samples bins of the proposal field
+     * over [near, far] place prop_fine samples of the field (no marching, no
+     * occupancy grid, no train_early_stop) */
+    const struct PropField *prop;
+    int prop_samples, prop_fine;
+    double prop_padding;          /* added to every bin's weight before sampling */
     int train_early_stop;         /* training: probe densities first, evaluate no sample behind T < 1e-4 */
     int N_samples, N_importance;
     int multires, multires_views, use_viewdirs;
@@ -57,6 +64,9 @@ typedef struct {
     /* hash backbone: weight of each ray's distortion loss in the backward
      * (0: off; set by the caller before render_backward) */
     real dist_scale;
+    /* hash backbone with a proposal field: weight of each ray's interlevel loss
+     * in the backward (0: the proposal field gets no gradient) */
+    real prop_scale;
 } RenderWork;
 
 int render_work_alloc(RenderWork *w, const RenderSetup *s, int R, int for_training);

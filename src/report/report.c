@@ -537,7 +537,13 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
         snprintf(v, sizeof v, "%d views (%d train, %d test), %dx%d", s->n, s->n_train, s->n_test, s->W, s->H);
         kv(b, "views", v);
     }
-    if (!strcmp(c->backbone, "hash"))
+    if (!strcmp(c->backbone, "hash") && c->prop_samples > 0)
+        snprintf(v, sizeof v,
+                 "hash (%d levels x %d features, 2^%d table; proposal sampler: %d bins of a %d-level 2^%d field -> %d "
+                 "samples, interlevel loss %g)",
+                 c->hash_levels, c->hash_features, c->hash_log2_size, c->prop_samples, c->prop_levels,
+                 c->prop_log2_size, c->prop_fine, c->interlevel_loss);
+    else if (!strcmp(c->backbone, "hash"))
         snprintf(v, sizeof v, "hash (%d levels x %d features, 2^%d table, march step %g)", c->hash_levels,
                  c->hash_features, c->hash_log2_size, c->march_step);
     else

@@ -26,10 +26,17 @@ static double mlp_render_floats(const RenderSetup *s, double R) {
 /* floats of the hash render work for R rays (hash_render_alloc + hash_field_work_alloc, training) */
 static double hash_render_floats(const RenderSetup *s, double R) {
     const HashField *f = s->hash;
-    const double per_ray = ceil((s->far - s->near) / s->march_step) + 2, N = R * per_ray;
+    const double per_ray = s->prop ? s->prop_fine + 2 : ceil((s->far - s->near) / s->march_step) + 2, N = R * per_ray;
     const double SD = f->sh_dim, E = f->grid.out_dim, G = f->geo_dim, cin = f->color.in;
     double fl = R * (3 * 3 + 3 + 2 + SD * 2 + 1 + 6);
-    fl += N * (1 + 3 + SD + 1 + 3) + N * (1 + 3 + 3 + SD);                           /* samples, + backward */
+    fl += N * (2 + 3 + SD + 1 + 3) + N * (1 + 3 + 3 + SD);                           /* samples, + backward */
+    if (s->prop) { /* the proposal's bins and field (prop_field_work_alloc), the field's weights */
+        const PropField *p = s->prop;
+        const double NP = R * s->prop_samples, Ep = p->grid.out_dim;
+        fl += NP * (3 + 4) + N + R;
+        fl += NP * (3 + 2 * Ep + 2) + (double)tiny_mlp_act_floats(&p->mlp, 1) * NP +
+              (double)tiny_mlp_scratch_floats(&p->mlp, (int)NP);
+    }
     fl += N * (3 + E + G + cin + 3) + (double)tiny_mlp_act_floats(&f->density, 1) * N +
           (double)tiny_mlp_act_floats(&f->color, 1) * N;                               /* field forward */
     fl += N * (3 * E + E + G + cin + 3);                                               /* field backward */

@@ -95,6 +95,15 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
             o.hi[k] = c->no_ndc ? c->box_max : 1.0;
         }
         hash_field_register(&m->field, &m->ps, &o);
+        m->has_prop = c->prop_samples > 0;
+        if (m->has_prop) {
+            PropFieldOptions po = {c->prop_levels, c->prop_log2_size, c->prop_hidden, c->hash_base_res,
+                                   c->prop_finest_res, {0}, {0}};
+            memcpy(po.lo, o.lo, sizeof po.lo);
+            memcpy(po.hi, o.hi, sizeof po.hi);
+            prop_field_register(&m->prop, &m->ps, &po);
+            m->interlevel = c->interlevel_loss;
+        }
         if (occgrid_alloc(&m->occ, c->occ_res, c->occ_threshold, c->occ_decay) != 0)
             return dn_fail(err, "out of memory for the occupancy grid");
         occgrid_fill(&m->occ);
@@ -121,6 +130,10 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
     r->hash = m->has_hash ? &m->field : NULL;
     r->occ = m->has_hash ? &m->occ : NULL;
     r->march_step = c->march_step;
+    r->prop = m->has_prop ? &m->prop : NULL;
+    r->prop_samples = m->has_prop ? c->prop_samples : 0;
+    r->prop_fine = m->has_prop ? c->prop_fine : 0;
+    r->prop_padding = c->prop_padding;
     r->train_early_stop = c->train_early_stop;
     r->N_samples = c->N_samples;
     r->N_importance = m->has_fine ? c->N_importance : 0;
@@ -157,6 +170,7 @@ void model_init_params(Model *m, uint64_t seed) {
     real *P = m->ps.data;
     if (m->has_dsk) dsk_init(&m->dsk, P, seed, RNG_STREAM_INIT * 1000 + 300);
     blur_init(&m->blur, P);
+    if (m->has_prop) prop_field_init(&m->prop, P, seed, RNG_STREAM_INIT * 1000 + 600);
     if (m->has_hash) hash_field_init(&m->field, P, seed, RNG_STREAM_INIT * 1000 + 500);
     else nerf_mlp_init(&m->coarse, P, seed, RNG_STREAM_INIT * 1000 + 100);
     if (m->has_fine) nerf_mlp_init(&m->fine, P, seed, RNG_STREAM_INIT * 1000 + 200);
@@ -177,7 +191,7 @@ int model_param_groups(const Model *m, const Config *c, ParamGroup *g, int max) 
         const ParamTensor *t = &m->ps.t[i];
         double lr = c->lrate, eps = 1e-8, wd = 0;
         const char *name = "default";
-        if (m->has_hash && !strncmp(t->name, "field.encoding", 14)) {
+        if (m->has_hash && (!strncmp(t->name, "field.encoding", 14) || !strncmp(t->name, "prop.encoding", 13))) {
             lr = c->lr_tables;
             eps = c->eps_tables;
             name = "tables";
@@ -196,7 +210,7 @@ int model_param_groups(const Model *m, const Config *c, ParamGroup *g, int max) 
         } else if (!strncmp(t->name, "blur.", 5)) {
             lr = c->blur_lrate;
             name = "blur";
-        } else if (m->has_hash && !strncmp(t->name, "field.", 6)) {
+        } else if (m->has_hash && (!strncmp(t->name, "field.", 6) || !strncmp(t->name, "prop.", 5))) {
             lr = c->lr_mlp;
             eps = c->eps_mlp;
             wd = c->weight_decay_mlp;
@@ -228,6 +242,17 @@ void model_note_unused_keys(const Config *c, FILE *f) {
         fprintf(f,
                 "Note: backbone = hash: %s %s no effect (the hash field marches at march_step with one network and "
                 "no coarse loss, density trunc_exp, view directions always)\n",
+                list, strchr(list, ',') ? "have" : "has");
+    /* the proposal sampler places the samples: no marching, grid or probe */
+    static const char *const pkeys[] = {"march_step", "train_early_stop", "occ_res", "occ_threshold", "occ_decay",
+                                        "occ_update_every", "occ_warmup"};
+    n = 0;
+    list[0] = 0;
+    for (size_t i = 0; c->prop_samples > 0 && i < sizeof pkeys / sizeof pkeys[0]; i++)
+        if (!config_is_default(c, pkeys[i]))
+            n += (size_t)snprintf(list + n, n < sizeof list ? sizeof list - n : 0, "%s%s", n ? ", " : "", pkeys[i]);
+    if (n)
+        fprintf(f, "Note: prop_samples %d: %s %s no effect (the proposal field places the samples)\n", c->prop_samples,
                 list, strchr(list, ',') ? "have" : "has");
 }
 

@@ -11,6 +11,7 @@
 #include "../model/dsk.h"
 #include "../model/hash_field.h"
 #include "../model/nerf_mlp.h"
+#include "../model/prop_field.h"
 #include "../model/tonemap.h"
 #include "../render/occgrid.h"
 #include "../render/render_rays.h"
@@ -30,6 +31,9 @@ typedef struct {
     Tonemap tm;
     int has_hash;          /* backbone = hash */
     HashField field;
+    PropField prop;        /* the proposal sampler's field (has_prop) */
+    int has_prop;
+    double interlevel;     /* its loss weight (mean over the step's rays) */
     OccGrid occ;
     int occ_update_every, occ_warmup;
     HashFieldWork occ_work; /* density evaluations of grid updates (allocated on first use) */

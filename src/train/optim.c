@@ -16,8 +16,8 @@ void model_optimizer_step(Model *m, const Config *c, Adam *opt, long long it, in
 }
 
 void model_optimizer_step_at(Model *m, const Config *c, Adam *opt, long long it, int blur_used, double budget_share) {
-    ParamGroup g[8];
-    int n = model_param_groups(m, c, g, 8);
+    ParamGroup g[16];
+    int n = model_param_groups(m, c, g, 16);
     const double progress = train_progress(c, it, budget_share);
     double decay = it == 0 ? 1.0 : lr_schedule(1.0, c->lrate_decay, it - 1);
     decay *= lr_run_factor(c->lrate_final, progress);
@@ -55,14 +55,14 @@ static void occ_density(void *ctx, const real *pts, int n, real *sigma) {
 
 
 void model_rebuild_occupancy(Model *m, uint64_t seed, long long it) {
-    if (!m->has_hash) return;
+    if (!m->has_hash || m->has_prop) return; /* the proposal sampler does not use the grid */
     if (!m->occ_work.cap && hash_field_work_alloc(&m->occ_work, &m->field, 65536, 0) != 0) return;
     OccCtx ctx = {m, &m->occ_work};
     for (int k = 0; k < 4; k++) occgrid_update(&m->occ, occ_density, &ctx, seed, (uint64_t)it + 1000003u * k);
 }
 
 int model_update_occupancy(Model *m, long long it, uint64_t seed) {
-    if (!m->has_hash) return 0;
+    if (!m->has_hash || m->has_prop) return 0; /* the proposal sampler does not use the grid */
     const long long iter = it + 1;
     if (iter < m->occ_warmup || iter % m->occ_update_every != 0) return 0;
     if (!m->occ_work.cap && hash_field_work_alloc(&m->occ_work, &m->field, 65536, 0) != 0) return 0;

@@ -50,17 +50,11 @@ void step_work_free(StepWork *w) {
     real **f[] = {&w->blur_act, &w->rays, &w->kw, &w->drays, &w->dkw, &w->o, &w->d, &w->drgb_f, &w->drgb_c, &w->d_o, &w->d_d,
                   &w->lin, &w->lin0, &w->y, &w->y0, &w->dy, &w->dy0, &w->dlin, &w->dlin0, &w->tm_act,
                   &w->tm_act0, &w->rgb, &w->rgb0};
-    for (size_t i = 0; i < sizeof f / sizeof f[0]; i++) {
-        free(*f[i]);
-        *f[i] = NULL;
-    }
+    dn_free_reals(f, sizeof f / sizeof f[0]);
     for (int h = 0; h < 2; h++) {
         real **g[] = {&w->p_lin[h], &w->p_lin0[h], &w->p_y[h], &w->p_y0[h], &w->p_dy[h], &w->p_dy0[h],
                       &w->p_dlin[h], &w->p_dlin0[h], &w->p_act[h], &w->p_act0[h], &w->pw_inv[h]};
-        for (size_t i = 0; i < sizeof g / sizeof g[0]; i++) {
-            free(*g[i]);
-            *g[i] = NULL;
-        }
+        dn_free_reals(g, sizeof g / sizeof g[0]);
     }
 }
 
@@ -182,7 +176,7 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
 
     /* mse = mean over B x 3 values; its gradient is 2 (y - t) / (3B). */
     const double gscale = 2.0 / (3.0 * B);
-    double sse = 0, sse0 = 0, lpair = 0, lpair0 = 0, dist = 0;
+    double sse = 0, sse0 = 0, lpair = 0, lpair0 = 0, dist = 0, interlevel = 0;
     const int na = blur_pair_split(bm, w->blur_act);
     const int chunk = w->R / Pk < w->px_chunk ? w->R / Pk : w->px_chunk; /* pixels per chunk */
     for (int p0 = 0; p0 < B; p0 += chunk) {
@@ -261,10 +255,13 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
                 }
         }
         w->rw.dist_scale = (real)(m->distortion / ((double)B * Pk));
+        w->rw.prop_scale = (real)(m->interlevel / ((double)B * Pk));
         render_backward(&m->rs, P, G, &w->rw, nr, w->o, w->d, drgb_f, drgb_c, ray_grad ? w->d_o : NULL,
                         ray_grad ? w->d_d : NULL);
         if (m->distortion > 0)
             for (int r = 0; r < nr; r++) dist += w->rw.hw->dist[r];
+        if (m->has_prop)
+            for (int r = 0; r < nr; r++) interlevel += w->rw.hw->il[r];
         if (ray_grad)
             for (int q = 0; q < np; q++)
                 for (int k = 0; k < Pk; k++) {
@@ -285,6 +282,7 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
      * reported mse and PSNR are those of the blend of all rays */
     const double data = na ? (lpair + lpair0) / (3.0 * B) : st->mse + st->mse0;
     st->dist = dist / ((double)B * Pk);
-    st->loss = data + (use_align ? aux_w * align : 0) + m->distortion * st->dist;
+    st->interlevel = interlevel / ((double)B * Pk);
+    st->loss = data + (use_align ? aux_w * align : 0) + m->distortion * st->dist + m->interlevel * st->interlevel;
     st->psnr = -10.0 * log10(st->mse);
 }

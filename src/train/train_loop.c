@@ -330,7 +330,10 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     int bar_shown = 0; /* the progress bar is the current line: end it before other output */
 
     char net[160];
-    if (m->has_hash)
+    if (m->has_hash && m->has_prop)
+        snprintf(net, sizeof net, "hash backbone (%d levels x %d, 2^%d, proposal %d -> %d samples)", c->hash_levels,
+                 c->hash_features, c->hash_log2_size, c->prop_samples, c->prop_fine);
+    else if (m->has_hash)
         snprintf(net, sizeof net, "hash backbone (%d levels x %d, 2^%d, step %g)", c->hash_levels, c->hash_features,
                  c->hash_log2_size, c->march_step);
     else
@@ -502,6 +505,10 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             char probed[48] = "";
             if (st.samples_probe > 0)
                 snprintf(probed, sizeof probed, ", %.0f probed", (double)st.samples_probe / (st.rays ? st.rays : 1));
+            if (m->has_prop) {
+                const size_t k = strlen(probed);
+                snprintf(probed + k, sizeof probed - k, ", %d proposal", c->prop_samples);
+            }
             printf("[TRAIN] Iter: %lld Loss: %.4f PSNR: %.5f align: %.4f %.2f it/s %.2fM samples/s (%.0f/ray%s)%s\n",
                    iter, st.loss, st.psnr, st.align, 1.0 / ema_dt, ema_sps * 1e-6,
                    (double)st.samples / (st.rays ? st.rays : 1), probed, st.used_kernel ? ktag : "");
