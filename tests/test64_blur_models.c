@@ -70,6 +70,26 @@ int main(void) {
     motion_basis(2, 1, w2);
     CHECK(w2[0] == 0 && w2[1] == 1);
 
+    /* motion_anchor mean: the basis averaged over the exposure, against a
+     * midpoint rule of 1e5 times (error ~ 1e-10 on smooth pieces; the knots
+     * between segments fall on cell edges) */
+    for (int ctrl = 2; ctrl <= 16; ctrl += ctrl == 2 ? 2 : 1) {
+        if (ctrl == 3) continue;
+        double wm[MOTION_CTRL_MAX], acc[MOTION_CTRL_MAX] = {0}, wq[MOTION_CTRL_MAX], worst = 0, sum = 0;
+        motion_basis_mean(ctrl, wm);
+        const int N = 100000;
+        for (int i = 0; i < N; i++) {
+            motion_basis(ctrl, (i + 0.5) / N, wq);
+            for (int q = 0; q < ctrl; q++) acc[q] += wq[q] / N;
+        }
+        for (int q = 0; q < ctrl; q++) {
+            worst = fmax(worst, fabs(acc[q] - wm[q]));
+            sum += wm[q];
+        }
+        CHECK(worst < 1e-9);
+        CHECK(fabs(sum - 1) < 1e-15);
+    }
+
     /* motion anchor: the path passes through the given pose at the anchor
      * time (start: the first of 3 virtual cameras, middle and learn with
      * logit 0: the second), and the other cameras keep the path's shape
@@ -81,9 +101,11 @@ int main(void) {
         real Pm[19], act0[3], rays0[3 * 6], wt0[3], aux0;
         for (int k = 0; k < 12; k++) Pm[k] = (real)(0.02 * (k + 1) * (k % 2 ? -1 : 1)); /* 2 control poses */
         Pm[12] = 0;                                                                      /* anchor logit */
-        const MotionAnchor an[4] = {MOTION_ANCHOR_START, MOTION_ANCHOR_MIDDLE, MOTION_ANCHOR_LEARN, MOTION_ANCHOR_FREE};
-        const int through[4] = {0, 1, 1, -1};
-        for (int t = 0; t < 4; t++) {
+        /* mean: 2 control poses are linear, whose time average is the middle */
+        const MotionAnchor an[5] = {MOTION_ANCHOR_START, MOTION_ANCHOR_MIDDLE, MOTION_ANCHOR_LEARN, MOTION_ANCHOR_FREE,
+                                    MOTION_ANCHOR_MEAN};
+        const int through[5] = {0, 1, 1, -1, 1};
+        for (int t = 0; t < 5; t++) {
             BlurModel mm = blur_none;
             mm.kind = BLUR_MOTION;
             mm.motion = (MotionBlur){1, 2, 3, 0, 0, an[t], 0, 12, 0, 0};

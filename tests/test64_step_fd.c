@@ -59,12 +59,14 @@ static double loss_at(Model *m, const Cameras *cam, const PixelBatch *pb, StepWo
 
 static int g_refine; /* motion_refine_pose for the next case */
 static const char *g_dparam = "lens"; /* defocus_param for the next case */
+static const char *g_anchor = "learn"; /* motion_anchor for the next case */
 
 static void run_case(int NI, const char *tm, int check_all, const char *kernel, int ctrl, const char *jloss) {
     Config c;
     small_config(&c, NI, tm);
     c.motion_refine_pose = g_refine;
     snprintf(c.defocus_param, sizeof c.defocus_param, "%s", g_dparam);
+    snprintf(c.motion_anchor, sizeof c.motion_anchor, "%s", g_anchor);
     snprintf(c.kernel_type, sizeof c.kernel_type, "%s", kernel);
     c.motion_ctrl = ctrl;
     c.motion_jitter = ctrl >= 4; /* random exposure times (fixed by seed and step) */
@@ -158,6 +160,9 @@ int main(void) {
     g_refine = 1; /* motion_refine_pose: the pose corrections too (blur.motion.pose) */
     run_case(0, "gamma", 1, "motion", 4, "single");
     g_refine = 0;
+    g_anchor = "mean"; /* the path's time average at the given pose */
+    run_case(0, "gamma", 1, "motion", 6, "single");
+    g_anchor = "learn";
     run_case(0, "learn", 1, "defocus", 2, "single");
     g_dparam = "linear"; /* the lens as (a, b), blur.defocus.coc */
     run_case(0, "gamma", 1, "defocus", 2, "single");

@@ -31,7 +31,7 @@ static const char *const E_SIGMA[] = {"relu", "exp", "softplus", NULL};
  * (transforms_{train,test}.json, or one instant-ngp transforms.json). */
 static const char *const E_DATASET[] = {"llff", "blender", NULL};
 static const char *const E_RANDMODE[] = {"input", "output", NULL};
-static const char *const E_ANCHOR[] = {"learn", "start", "middle", "free", NULL};
+static const char *const E_ANCHOR[] = {"learn", "start", "middle", "free", "mean", NULL};
 static const char *const E_JLOSS[] = {"single", "paired", NULL};
 static const char *const E_DPARAM[] = {"lens", "linear", NULL};
 static const char *const E_BACKBONE[] = {"mlp", "hash", NULL};

@@ -24,7 +24,16 @@ typedef struct {
  * passes through the given pose at exposure time s (learned per view from
  * s = 0.5, or fixed at the start / middle); free: no such constraint (every
  * control pose moves freely, so the views can drift apart). */
-typedef enum { MOTION_ANCHOR_FREE = 0, MOTION_ANCHOR_LEARN, MOTION_ANCHOR_START, MOTION_ANCHOR_MIDDLE } MotionAnchor;
+/* where the given pose lies on the path: at a learned time, at the start, at
+ * the middle (in time), nowhere (free), or at the path's time average (mean:
+ * where COLMAP on a blurry photo puts it, the centroid of each blurred point) */
+typedef enum {
+    MOTION_ANCHOR_FREE = 0,
+    MOTION_ANCHOR_LEARN,
+    MOTION_ANCHOR_START,
+    MOTION_ANCHOR_MIDDLE,
+    MOTION_ANCHOR_MEAN
+} MotionAnchor;
 
 /* Camera motion during the exposure: per view, ctrl control poses (6-vectors:
  * rotation w, translation v, applied to the given camera-to-world as
@@ -134,6 +143,8 @@ void motion_ray_backward(const real *c2w, const double *K, real x, real y, const
 /* The interpolation weights of the ctrl control poses at exposure time tau in [0, 1]
  * (ctrl entries, at most four non-zero). */
 void motion_basis(int ctrl, double tau, double *wts);
+/* the basis averaged over the exposure (tau uniform in [0, 1]): motion_anchor mean */
+void motion_basis_mean(int ctrl, double *wts);
 /* Lens point k of n (unit disc), rotated by angle phi. */
 void defocus_lens_point(int k, int n, double phi, double *u, double *v);
 

@@ -85,6 +85,22 @@ void motion_basis(int ctrl, double tau, double *w) {
     }
 }
 
+void motion_basis_mean(int ctrl, double *w) {
+    for (int q = 0; q < ctrl; q++) w[q] = 0;
+    if (ctrl < 4) { /* linear: the middle */
+        w[0] = w[1] = 0.5;
+        return;
+    }
+    /* each segment's four cubics integrate to 1/24, 11/24, 11/24, 1/24 over t in [0, 1] */
+    const int nseg = ctrl - 3;
+    for (int i = 0; i < nseg; i++) {
+        w[i] += 1.0 / 24 / nseg;
+        w[i + 1] += 11.0 / 24 / nseg;
+        w[i + 2] += 11.0 / 24 / nseg;
+        w[i + 3] += 1.0 / 24 / nseg;
+    }
+}
+
 /* exposure time of virtual camera j of n: evenly from start to end; with
  * jitter u in [0, 1) (training, motion_jitter) stratified, (j + u) / n, so
  * that over the steps every time of the exposure is seen */
@@ -151,9 +167,12 @@ void motion_ray_backward(const real *c2w, const double *K, real x, real y, const
 static double delta_weights(const MotionBlur *mb, const real *P, int v, double tau, double *w, double *ds) {
     motion_basis(mb->ctrl, tau, w);
     double s = anchor_time(mb, P, v, ds);
-    if (s >= 0) {
+    if (s >= 0 || mb->anchor == MOTION_ANCHOR_MEAN) {
         double ws[MOTION_CTRL_MAX];
-        motion_basis(mb->ctrl, s, ws);
+        if (s >= 0)
+            motion_basis(mb->ctrl, s, ws);
+        else /* mean: the path's time average is the given pose */
+            motion_basis_mean(mb->ctrl, ws);
         for (int q = 0; q < mb->ctrl; q++) w[q] -= ws[q];
     }
     return s;

@@ -63,6 +63,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
             MotionAnchor an = !strcmp(c->motion_anchor, "learn")    ? MOTION_ANCHOR_LEARN
                               : !strcmp(c->motion_anchor, "start")  ? MOTION_ANCHOR_START
                               : !strcmp(c->motion_anchor, "middle") ? MOTION_ANCHOR_MIDDLE
+                              : !strcmp(c->motion_anchor, "mean")   ? MOTION_ANCHOR_MEAN
                                                                     : MOTION_ANCHOR_FREE;
             b->motion = (MotionBlur){sc->num_img, c->motion_ctrl, c->motion_samples, c->motion_jitter, paired, an, 0, 0,
                                      c->motion_refine_pose, 0};

@@ -70,10 +70,20 @@ def basis(ctrl, t):
     return np.array([1 - t, t])
 
 
+def basis_mean(ctrl):
+    """the basis averaged over the exposure (motion_anchor mean; blur_motion.c motion_basis_mean)"""
+    if ctrl < 4:
+        return np.array([0.5, 0.5])
+    w, n = np.zeros(ctrl), ctrl - 3
+    for i in range(n):
+        w[i:i + 4] += np.array([1, 11, 11, 1]) / 24.0 / n
+    return w
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('scene'); ap.add_argument('ckpt')
-    ap.add_argument('--anchor', default=None, help='the run\'s motion_anchor (default: learn if the checkpoint has one, else free)')
+    ap.add_argument('--anchor', default=None, help='the run\'s motion_anchor: learn, start, middle, free or mean (default: learn if the checkpoint has one, else free)')
     ap.add_argument('--focal', type=float, default=None)
     a = ap.parse_args()
     meta = json.load(open(a.scene + '/render_meta.json'))
@@ -112,7 +122,7 @@ def main():
                 pt.append(c + D * (R @ rot_of(k) @ np.array([0, 0, -1.0])))
             else:
                 pt.append(c + sc * (R @ k[3:]) + D * ((R @ rot_local(k[:3]) @ R.T) @ u))
-            w = basis(ctrl, tau) - (basis(ctrl, s) if s is not None else 0)
+            w = basis(ctrl, tau) - (basis(ctrl, s) if s is not None else basis_mean(ctrl) if mode == 'mean' else 0)
             dl = w @ v[i]
             pl.append(c + dl[3:] + D * qrot(dl[:3], u))
         pt, pl = np.array(pt), np.array(pl)
