@@ -28,22 +28,18 @@ run() { # run BASEDIR LOG ARGS...
 }
 # the proposal sampler (hash only): a tiny proposal field placing 8 samples
 declare -A PROP_CASE=([hash]="motion:--motion_ctrl:2:--prop_samples:16:--prop_fine:8:--prop_levels:2:--prop_log2_size:10:--prop_finest_res:32" [mlp]="")
-# blur_pyramid: targets blurred by 2 px for iterations 1-2, 1 px for 3-4, then the images
-PYR_CASE="motion:--motion_ctrl:2:--blur_pyramid:2:--blur_pyramid_end:0.5"
 for bb in hash mlp; do
     [ $bb = hash ] && B=$HASH E=demo_room1_motion || B=$MLP E=demo_room1_motion_mlp
     for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4 --motion_refine_pose 1" "defocus" \
         "motion --motion_ctrl 6 --motion_jitter --jitter_loss paired" "defocus --defocus_param lens --jitter_loss paired" \
         "motion --motion_ctrl 2 --motion_jitter --blur_samples_late 5" "defocus --blur_samples_late 4" \
-        ${PROP_CASE[$bb]} $PYR_CASE; do
+        ${PROP_CASE[$bb]}; do
         k=${k//:/ }
         tag=$bb-$(echo "$k" | tr -d ' -')
         run "$TMP/$tag-full" "$tag-full" $B --kernel_type $k --N_iters 8 || continue
         # progress is iteration / N_iters: the first half of a late-samples split stops before its switch
         A_ARGS=
         case $k in *blur_samples_late*) A_ARGS="--blur_samples_late_at 1" ;; esac
-        # ... and a pyramid's stages, which end at blur_pyramid_end of N_iters (1 of 4 = 0.5 of 8)
-        case $k in *blur_pyramid*) A_ARGS="--blur_pyramid_end 1" ;; esac
         run "$TMP/$tag-split" "$tag-a" $B --kernel_type $k --N_iters 4 $A_ARGS || continue
         run "$TMP/$tag-split" "$tag-b" $B --kernel_type $k --N_iters 8 || continue
         grep -q "Resuming from" "$TMP/$tag-b.out" || fail "$tag: the second run did not resume"
@@ -54,13 +50,6 @@ for bb in hash mlp; do
                 fail "$tag: blur_samples_late did not switch at iteration 5"
             grep -q "3 [a-z ]*(. from 0.5 of the run)" "$TMP/$tag-full/$E/report.html" ||
                 fail "$tag: the report does not give the late samples" ;;
-        esac
-        case $k in *blur_pyramid*)
-            grep -q "^Iteration 1: targets blurred by 2 px" "$TMP/$tag-full.out" &&
-                grep -q "^Iteration 3: targets blurred by 1 px" "$TMP/$tag-full.out" &&
-                grep -q "^Iteration 5: targets are the images again" "$TMP/$tag-full.out" &&
-                grep -q "^Iteration 3: targets blurred by 1 px" "$TMP/$tag-a.out" ||
-                fail "$tag: blur_pyramid's stages are not at iterations 1, 3, 5" ;;
         esac
         grep -q "; ${k%% *}, " "$TMP/$tag-full.out" || fail "$tag: the header does not name the blur model"
         if cmp -s "$TMP/$tag-full/$E/ckpt_000008.bin" "$TMP/$tag-split/$E/ckpt_000008.bin"; then
@@ -121,9 +110,6 @@ BAD_BACKBONE=$MLP bad "prop_samples needs backbone = hash" --prop_samples 64
 bad prop_samples --prop_samples 2
 bad prop_fine --prop_samples 64 --prop_fine 1
 bad interlevel_loss --prop_samples 64 --interlevel_loss 0
-bad blur_pyramid --blur_pyramid -1
-bad blur_pyramid --kernel_type none --blur_pyramid 65
-bad blur_pyramid_end --blur_pyramid 4 --blur_pyramid_end 0
 # resuming a defocus run with the other defocus_param: one line that says which to add
 for p in lens:linear linear:lens; do
     if run "$TMP/dparam-$p" "dparam-$p" $HASH --kernel_type defocus --defocus_param ${p%:*} --N_iters 4; then

@@ -190,8 +190,6 @@ static const Key KEYS[] = {
     {"blur_lrate", K_DBL, F(blur_lrate), "1e-3", NULL, NULL},
     {"blur_samples_late", K_INT, F(blur_samples_late), "0", NULL, NULL},
     {"blur_samples_late_at", K_DBL, F(blur_samples_late_at), "0.5", NULL, NULL},
-    {"blur_pyramid", K_DBL, F(blur_pyramid), "0", NULL, NULL},
-    {"blur_pyramid_end", K_DBL, F(blur_pyramid_end), "0.25", NULL, NULL},
     {"hash_anneal_iters", K_INT, F(hash_anneal_iters), "0", NULL, NULL},
     {"distortion_loss", K_DBL, F(distortion_loss), "0", NULL, NULL},
     {"box_min", K_DBL, F(box_min), "-1.5", NULL, NULL},
@@ -619,11 +617,6 @@ int config_validate(const Config *c, DnErr *err) {
         NEED(c->blur_samples_late_at >= 0 && c->blur_samples_late_at <= 1,
              "%s: blur_samples_late_at must be in [0, 1] (got %g)", src, c->blur_samples_late_at);
     }
-    /* every kernel type (and none): the train loop's targets */
-    NEED(c->blur_pyramid >= 0 && c->blur_pyramid <= 64, "%s: blur_pyramid must be in [0, 64] px (got %g)", src,
-         c->blur_pyramid);
-    NEED(c->blur_pyramid_end > 0 && c->blur_pyramid_end <= 1, "%s: blur_pyramid_end must be in (0, 1] (got %g)", src,
-         c->blur_pyramid_end);
     if (strcmp(c->kernel_type, "deformablesparsekernel") == 0) {
         NEED(c->kernel_ptnum >= 1, "%s: kernel_ptnum must be >= 1 (got %d)", src, c->kernel_ptnum);
         NEED(c->kernel_hwindow > 0, "%s: kernel_hwindow must be positive (got %d)", src, c->kernel_hwindow);

@@ -70,8 +70,6 @@ typedef struct {
     double motion_pose_prior; /* its weight decay toward the given pose */
     int blur_samples_late;       /* motion / defocus: rays per pixel from blur_samples_late_at on (0: unchanged) */
     double blur_samples_late_at; /* the share of the run (as lrate_final's progress) */
-    double blur_pyramid;         /* coarse-to-fine targets: the first stage's Gaussian sigma in px (0: off) */
-    double blur_pyramid_end;     /* ... the share of the run after which targets are the images themselves */
     int hash_anneal_iters; /* hash: coarse-to-fine over this many iterations (0: off) */
     double distortion_loss; /* hash: weight of mip-NeRF 360's distortion loss per ray (0: off) */
     double box_min, box_max;              /* scene box for no_ndc scenes (a cube) */

@@ -16,7 +16,6 @@
 #include "mem_estimate.h"
 #include "occ_file.h"
 #include "optim.h"
-#include "pyramid.h"
 #include "../core/clock.h"
 #include "resume.h"
 #include "signals.h"
@@ -215,7 +214,6 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     PixelPool pool = {0, NULL, NULL};
     int *img = NULL;
     real *px = NULL, *py = NULL, *tg = NULL;
-    Pyramid pyr = {0, NULL}; /* blur_pyramid's blurred targets */
     FILE *quality = NULL, *tlog = NULL;
     char last_ckpt[2600] = ""; /* the newest checkpoint known good: loaded or written by this run */
     if (make_dirs(e.dir, err) != 0 || lock_dir(e.dir, &lockfd, err) != 0) {
@@ -228,10 +226,6 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     const int netchunk = c->netchunk > 0 ? c->netchunk : 65536;
     MemEstimate me;
     mem_estimate_train(m, s, B, netchunk, omp_get_max_threads(), &me);
-    if (c->blur_pyramid > 0) { /* blur_pyramid's blurred copy of the images */
-        me.total += me.images;
-        me.images *= 2;
-    }
     const double avail = mem_available_bytes();
     if (avail >= 0 && me.total > avail) {
         dn_fail(err,
@@ -406,24 +400,6 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         }                                                                                      \
     } while (0)
     for (it = start; it < c->N_iters; it++) {
-        /* the share of the time budget spent: lrate_final's, blur_samples_late's and blur_pyramid's progress */
-        const double share = o->time_budget_min > 0 ? train_time / (60.0 * o->time_budget_min) : 0;
-        const double sigma = pyramid_sigma(c->blur_pyramid, c->blur_pyramid_end, train_progress(c, it, share));
-        const int pchange = pyramid_update(&pyr, s, sigma);
-        if (pchange < 0) {
-            end_bar(&bar_shown);
-            dn_fail(err, "%s: out of memory for blur_pyramid's blurred images", e.dir);
-            rc = 1;
-            goto done;
-        }
-        if (pchange > 0 && (it > start || sigma > 0)) {
-            end_bar(&bar_shown);
-            if (sigma > 0)
-                printf("Iteration %lld: targets blurred by %g px (blur_pyramid)\n", it + 1, sigma);
-            else
-                printf("Iteration %lld: targets are the images again (blur_pyramid)\n", it + 1);
-        }
-        const float *images = pyramid_images(&pyr, s);
         /* published: iter_data = pool[i_batch : i_batch + N_rand]; reshuffle after an epoch */
         int nb = (int)((pool.n - ibatch) < B ? (pool.n - ibatch) : B);
         for (int q = 0; q < nb; q++) {
@@ -433,10 +409,9 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             img[q] = v;
             px[q] = (real)(p % s->W) + (real)0.5;
             py[q] = (real)(p / s->W) + (real)0.5;
-            const float *src = images + (size_t)g * 3;
+            const float *src = s->images + (size_t)g * 3;
             for (int ch = 0; ch < 3; ch++) tg[3 * q + ch] = (real)src[ch];
         }
-        pyramid_jitter(sigma, seed, it, nb, s->W, s->H, px, py);
         ibatch += B;
         if (ibatch >= pool.n) {
             epoch++;
@@ -444,6 +419,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             ibatch = 0;
         }
         PixelBatch pb = {nb, img, px, py, tg};
+        /* the share of the time budget spent: lrate_final's and blur_samples_late's progress */
+        const double share = o->time_budget_min > 0 ? train_time / (60.0 * o->time_budget_min) : 0;
         const int was = blur_rays_per_pixel(&m->blur);
         if (blur_set_progress(&m->blur, train_progress(c, it, share))) {
             end_bar(&bar_shown);
@@ -617,7 +594,6 @@ done:
     free(px);
     free(py);
     free(tg);
-    pyramid_free(&pyr);
     free(pool.idx);
     free(pool.base);
     step_work_free(&w);
