@@ -8,7 +8,8 @@ photo is exactly the mean, in linear light, of the sharp photo warped by the rot
 along the path; no 3-D model is needed. Each training view gets a shaky rotation path
 (per axis, three sinusoids of 0.6..2.6 cycles per exposure, as make_blur_scene.py's
 shaky paths), scaled so that its image streak is LEN px long (drawn in --len); the
-given pose is the path's middle (as COLMAP gives for blurry photos). Every HOLD-th view
+given pose is the path's middle in time, or with --pose_at mean its time average (where
+COLMAP puts a blurry photo: each blurred point's centroid). Every HOLD-th view
 stays sharp (held out for testing). A border of --crop px is cut from every image,
 so no warped pixel comes from outside the photo; the principal point stays at the
 centre.
@@ -22,7 +23,7 @@ Writes (the layout of make_blur_scene.py's scenes, which deblur-nerf reads):
   OUT/render_meta.json          per view: the path's rotations (rad, camera x/y/z) at the
                                 sub-frame times, its streak length in px (null: sharp)
 Usage: shake_photos.py SCENE OUT [--factor 8] [--len 12 30] [--crop 32] [--hold 8]
-                       [--subframes 64] [--seed 7]
+                       [--subframes 64] [--seed 7] [--pose_at middle|mean]
 Needs python3-numpy only (PNG read and written here)."""
 import argparse, json, math, os, struct, sys, zlib
 import numpy as np
@@ -154,6 +155,8 @@ def main():
     ap.add_argument('--subframes', type=int, default=64)
     ap.add_argument('--roll', type=float, default=0.3, help='roll amplitude relative to pan/tilt')
     ap.add_argument('--seed', type=int, default=7)
+    ap.add_argument('--pose_at', choices=['middle', 'mean'], default='middle',
+                    help="where the given pose lies on each path: its middle in time, or its time average")
     a = ap.parse_args()
     src = os.path.join(a.scene, 'poses_bounds.npy')
     imgdir = os.path.join(a.scene, 'images_%d' % a.factor if a.factor > 1 else 'images')
@@ -171,7 +174,7 @@ def main():
     meta = {'source': os.path.abspath(a.scene), 'factor': a.factor, 'crop': a.crop, 'hold': a.hold,
             'subframes': a.subframes, 'seed': a.seed, 'len_px': a.len, 'roll': a.roll,
             'rotation': 'Rz Ry Rx about camera x right, y down, z forward; pixel = K R K^-1 x',
-            'pose_at': 'middle', 'motion': []}
+            'pose_at': a.pose_at, 'motion': []}
     for i, name in enumerate(names):
         img = read_png(os.path.join(imgdir, name))
         H, W, _ = img.shape
@@ -189,7 +192,9 @@ def main():
             continue
         path = shaky_path(rng, a.roll)
         ts = (np.arange(a.subframes) + 0.5) / a.subframes
-        raw = np.array([path(t) for t in ts]) - path(0.5)  # the given pose is the middle
+        raw = np.array([path(t) for t in ts])
+        # the given pose: the path's middle, or its time average (each blurred point's centroid)
+        raw -= raw.mean(0) if a.pose_at == 'mean' else path(0.5)
         # streak length at the centre (pan/tilt move it f * angle): scale to the drawn length
         ctr = raw[:, :2] * f
         length = np.sum(np.linalg.norm(np.diff(ctr, axis=0), axis=1))
