@@ -22,11 +22,10 @@ typedef struct {
 
 /* Where in the exposure the given pose lies: the path is shifted so that it
  * passes through the given pose at exposure time s (learned per view from
- * s = 0.5, or fixed at the start / middle); free: no such constraint (every
- * control pose moves freely, so the views can drift apart). */
-/* where the given pose lies on the path: at a learned time, at the start, at
- * the middle (in time), nowhere (free), or at the path's time average (mean:
- * where COLMAP on a blurry photo puts it, the centroid of each blurred point) */
+ * s = 0.5, or fixed at the start / middle), or so that its time average is
+ * the given pose (mean: where COLMAP puts a blurry photo, each blurred point's
+ * centroid); free: no such constraint (every control pose moves freely, so
+ * the views can drift apart). */
 typedef enum {
     MOTION_ANCHOR_FREE = 0,
     MOTION_ANCHOR_LEARN,
