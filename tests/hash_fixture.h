@@ -3,10 +3,12 @@
  * view; parameters from seed 3. Tests tweak the Config between the two calls. */
 #ifndef DN_TEST_HASH_FIXTURE_H
 #define DN_TEST_HASH_FIXTURE_H
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include "../src/render/hash_render.h"
 #include "../src/train/model.h"
+#include "testutil.h"
 
 static inline void hash_fixture_config(Config *c, int ndc, double march_step) {
     config_defaults(c);
@@ -48,5 +50,16 @@ static inline double hash_fixture_loss(Model *m, RenderWork *w, int nr, const re
         free(v);
     }
     return L;
+}
+/* One analytic gradient against its central difference: relative 1e-6 of the
+ * larger of |fd| and scale (the tensor's magnitude), plus 1e-10 absolute. */
+static inline int hash_fixture_check(const char *what, double g, double fd, double scale) {
+    double e = fabs(g - fd), lim = 1e-6 * fmax(fabs(fd), scale) + 1e-10;
+    if (!(e <= lim)) {
+        printf("  %-28s FAIL grad %.10g fd %.10g\n", what, g, fd);
+        tu_failures++;
+        return 0;
+    }
+    return 1;
 }
 #endif

@@ -52,16 +52,6 @@ static double dist_brute(const RenderSetup *s, const RenderWork *w, int r) {
     return L;
 }
 
-static int check(const char *what, double g, double fd, double scale) {
-    double e = fabs(g - fd), lim = 1e-6 * fmax(fabs(fd), scale) + 1e-10;
-    if (!(e <= lim)) {
-        printf("  %-28s FAIL grad %.10g fd %.10g\n", what, g, fd);
-        tu_failures++;
-        return 0;
-    }
-    return 1;
-}
-
 /* act: rgb_activate; noise: raw_noise_std (fixed draws, so the loss is smooth in
  * everything else) */
 static void run(int ndc, int white, const char *act, double noise, double anneal, double dist) {
@@ -125,14 +115,14 @@ static void run(int ndc, int white, const char *act, double noise, double anneal
         o[i] = keep - eps;
         double lm = loss_of(&m, &w, o, d, G);
         o[i] = keep;
-        ok &= check("d origin", d_o[i], (lp - lm) / (2 * eps), scale);
+        ok &= hash_fixture_check("d origin", d_o[i], (lp - lm) / (2 * eps), scale);
         keep = d[i];
         d[i] = keep + eps;
         lp = loss_of(&m, &w, o, d, G);
         d[i] = keep - eps;
         lm = loss_of(&m, &w, o, d, G);
         d[i] = keep;
-        ok &= check("d direction", d_d[i], (lp - lm) / (2 * eps), scale);
+        ok &= hash_fixture_check("d direction", d_d[i], (lp - lm) / (2 * eps), scale);
     }
     /* parameters: a few entries of every tensor */
     real *g = malloc(sizeof(real) * m.ps.total);
@@ -151,7 +141,7 @@ static void run(int ndc, int white, const char *act, double noise, double anneal
             m.ps.data[i] = keep - eps;
             double lm = loss_of(&m, &w, o, d, G);
             m.ps.data[i] = keep;
-            ok &= check(T->name, g[i], (lp - lm) / (2 * eps), sc2);
+            ok &= hash_fixture_check(T->name, g[i], (lp - lm) / (2 * eps), sc2);
             np++;
         }
     }

@@ -21,16 +21,6 @@
 #include "hash_fixture.h"
 #include "testutil.h"
 
-static int check(const char *what, double g, double fd, double scale) {
-    double e = fabs(g - fd), lim = 1e-6 * fmax(fabs(fd), scale) + 1e-10;
-    if (!(e <= lim)) {
-        printf("  %-28s FAIL grad %.10g fd %.10g\n", what, g, fd);
-        tu_failures++;
-        return 0;
-    }
-    return 1;
-}
-
 #define PB 24
 
 static double weights_loss(const real *sigma, real x, const real *g) {
@@ -60,7 +50,7 @@ static void test_weights(void) {
         sigma[i] = keep - eps;
         double lm = weights_loss(sigma, x, g);
         sigma[i] = keep;
-        ok &= check("d sigma of the bin weights", ds[i], (lp - lm) / (2 * eps), scale);
+        ok &= hash_fixture_check("d sigma of the bin weights", ds[i], (lp - lm) / (2 * eps), scale);
     }
     printf("  bin weights backward (%d bins): %s\n", PB, ok ? "ok" : "FAIL");
 }
@@ -119,7 +109,7 @@ static void test_interlevel(void) {
         wp[i] = keep - eps;
         double lm = interlevel_brute(t, dt, wf, NF, wp, t0, t1);
         wp[i] = keep;
-        ok &= check("d wp of the interlevel loss", dwp[i], (lp - lm) / (2 * eps), scale);
+        ok &= hash_fixture_check("d wp of the interlevel loss", dwp[i], (lp - lm) / (2 * eps), scale);
         active += dwp[i] != 0;
     }
     CHECK(active >= 3);
@@ -242,7 +232,7 @@ static void test_render(int ndc, double dist) {
             m.ps.data[i] = keep - eps;
             double lm = render_loss(&m, &w, o, d, G, dist);
             m.ps.data[i] = keep;
-            ok &= check(T->name, g0[i], (lp - lm) / (2 * eps), sc);
+            ok &= hash_fixture_check(T->name, g0[i], (lp - lm) / (2 * eps), sc);
             np++;
         }
     }
@@ -325,7 +315,7 @@ static void test_prop_field(void) {
                 for (int j = 0; j < NP; j++) L[s] += g[j] * sg[j];
             }
             m.ps.data[i] = keep;
-            ok &= check(T->name, m.ps.grad[i], (L[0] - L[1]) / (2 * eps), sc);
+            ok &= hash_fixture_check(T->name, m.ps.grad[i], (L[0] - L[1]) / (2 * eps), sc);
             np++;
         }
     }
