@@ -226,6 +226,18 @@ int model_param_groups(const Model *m, const Config *c, ParamGroup *g, int max) 
     return n;
 }
 
+/* Prints "Note: <what>: k1, k2 have no effect (<why>)" for those of the keys
+ * that the config sets to other than their defaults (nothing if none). */
+static void note_unused(const Config *c, FILE *f, const char *const *keys, size_t nkeys, const char *what,
+                        const char *why) {
+    char list[512] = "";
+    size_t n = 0;
+    for (size_t i = 0; i < nkeys; i++)
+        if (!config_is_default(c, keys[i]))
+            n += (size_t)snprintf(list + n, n < sizeof list ? sizeof list - n : 0, "%s%s", n ? ", " : "", keys[i]);
+    if (n) fprintf(f, "Note: %s: %s %s no effect (%s)\n", what, list, strchr(list, ',') ? "have" : "has", why);
+}
+
 void model_note_unused_keys(const Config *c, FILE *f) {
     if (strcmp(c->backbone, "hash") != 0) return;
     /* what the hash backbone does instead: marches at march_step (no N_samples
@@ -234,27 +246,17 @@ void model_note_unused_keys(const Config *c, FILE *f) {
     static const char *const keys[] = {"N_samples", "N_importance", "netdepth", "netwidth", "netdepth_fine",
                                        "netwidth_fine", "multires", "multires_views", "i_embed", "use_viewdirs",
                                        "sigma_activate", "lindisp"};
-    char list[512] = "";
-    size_t n = 0;
-    for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++)
-        if (!config_is_default(c, keys[i]))
-            n += (size_t)snprintf(list + n, n < sizeof list ? sizeof list - n : 0, "%s%s", n ? ", " : "", keys[i]);
-    if (n)
-        fprintf(f,
-                "Note: backbone = hash: %s %s no effect (the hash field marches at march_step with one network and "
-                "no coarse loss, density trunc_exp, view directions always)\n",
-                list, strchr(list, ',') ? "have" : "has");
+    note_unused(c, f, keys, sizeof keys / sizeof keys[0], "backbone = hash",
+                "the hash field marches at march_step with one network and no coarse loss, density trunc_exp, view "
+                "directions always");
     /* the proposal sampler places the samples: no marching, grid or probe */
     static const char *const pkeys[] = {"march_step", "train_early_stop", "occ_res", "occ_threshold", "occ_decay",
                                         "occ_update_every", "occ_warmup"};
-    n = 0;
-    list[0] = 0;
-    for (size_t i = 0; c->prop_samples > 0 && i < sizeof pkeys / sizeof pkeys[0]; i++)
-        if (!config_is_default(c, pkeys[i]))
-            n += (size_t)snprintf(list + n, n < sizeof list ? sizeof list - n : 0, "%s%s", n ? ", " : "", pkeys[i]);
-    if (n)
-        fprintf(f, "Note: prop_samples %d: %s %s no effect (the proposal field places the samples)\n", c->prop_samples,
-                list, strchr(list, ',') ? "have" : "has");
+    if (c->prop_samples > 0) {
+        char what[64];
+        snprintf(what, sizeof what, "prop_samples %d", c->prop_samples);
+        note_unused(c, f, pkeys, sizeof pkeys / sizeof pkeys[0], what, "the proposal field places the samples");
+    }
 }
 
 RenderSetup model_test_setup(const Model *m) {
