@@ -249,9 +249,10 @@ void model_note_unused_keys(const Config *c, FILE *f) {
     note_unused(c, f, keys, sizeof keys / sizeof keys[0], "backbone = hash",
                 "the hash field marches at march_step with one network and no coarse loss, density trunc_exp, view "
                 "directions always");
-    /* the proposal sampler places the samples: no marching, grid or probe */
-    static const char *const pkeys[] = {"march_step", "train_early_stop", "occ_res", "occ_threshold", "occ_decay",
-                                        "occ_update_every", "occ_warmup"};
+    /* the proposal sampler places the samples: no marching, no grid (train_early_stop
+     * still probes, choosing rays by the proposal's optical depth) */
+    static const char *const pkeys[] = {"march_step", "occ_res", "occ_threshold", "occ_decay", "occ_update_every",
+                                        "occ_warmup"};
     if (c->prop_samples > 0) {
         char what[64];
         snprintf(what, sizeof what, "prop_samples %d", c->prop_samples);
