@@ -5,9 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include "sh.h"
+#include "trunc_exp.h"
 
-/* instant-ngp's trunc_exp: exp forward, gradient with the argument clamped at 15 */
-#define TRUNC_EXP_CLAMP 15.0
 
 void hash_field_register(HashField *f, ParamSet *ps, const HashFieldOptions *o) {
     memset(f, 0, sizeof *f);
@@ -169,9 +168,7 @@ void hash_field_backward(const HashField *f, const real *P, real *Gr, HashFieldW
         const real *dci = w->dcin + (size_t)i * C;
         real *dg = w->dgeo + (size_t)i * G;
         double g0 = w->geo[(size_t)i * G];
-        /* trunc_exp: d sigma / d g0 = exp(clamp(g0, -15, 15)) */
-        double gc = g0 > TRUNC_EXP_CLAMP ? TRUNC_EXP_CLAMP : g0 < -TRUNC_EXP_CLAMP ? -TRUNC_EXP_CLAMP : g0;
-        dg[0] = dsigma[i] * (real)exp(gc);
+        dg[0] = dsigma[i] * (real)trunc_exp_grad(g0);
         memcpy(dg + 1, dci + S, sizeof(real) * (G - 1));
         if (dsh) memcpy(dsh + (size_t)i * lddsh, dci, sizeof(real) * S);
     }

@@ -3,8 +3,8 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include "trunc_exp.h"
 
-#define TRUNC_EXP_CLAMP 15.0 /* as hash_field.c */
 
 void prop_field_register(PropField *f, ParamSet *ps, const PropFieldOptions *o) {
     memset(f, 0, sizeof *f);
@@ -64,10 +64,7 @@ void prop_field_forward(const PropField *f, const real *P, PropFieldWork *w, con
 void prop_field_backward(const PropField *f, const real *P, real *G, PropFieldWork *w, int n, const real *dsigma) {
     const int E = f->grid.out_dim;
 #pragma omp parallel for schedule(static)
-    for (int i = 0; i < n; i++) {
-        const double g = w->raw[i], gc = g > TRUNC_EXP_CLAMP ? TRUNC_EXP_CLAMP : g < -TRUNC_EXP_CLAMP ? -TRUNC_EXP_CLAMP : g;
-        w->draw[i] = dsigma[i] * (real)exp(gc);
-    }
+    for (int i = 0; i < n; i++) w->draw[i] = dsigma[i] * (real)trunc_exp_grad(w->raw[i]);
     tiny_mlp_backward(&f->mlp, P, G, w->enc, E, n, w->act, w->draw, 1, w->denc, E, w->scratch);
     hashgrid_backward(&f->grid, P, G, w->x01, n, w->denc, E, NULL, NULL);
 }
