@@ -40,7 +40,7 @@ int main(int argc, char **argv) {
     const int H = e.scene.H, W = e.scene.W;
     RenderSetup rs = model_test_setup(&e.model);
     RenderWork work;
-    if (render_work_alloc(&work, &rs, 256, 0) != 0) return 1;
+    if (render_work_alloc(&work, &rs, render_chunk_rays(&rs), 0) != 0) return 1;
     float *rgb = malloc(sizeof(float) * 3 * H * W), *depth = malloc(sizeof(float) * H * W);
     double best = 1e30;
     for (int r = 0; r < reps; r++) {

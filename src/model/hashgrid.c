@@ -31,6 +31,9 @@
  * prefetches of a block's 512 corners land before the second pass (measured:
  * 64 beat 32, 128 and 256 on random points). */
 #define HG_BLOCK 64
+/* Blocks per span of the forward (forward_range): a render 3% faster on one
+ * thread (8 and 64 alike; bench_render on fern). */
+#define HG_SPAN 8
 
 void hashgrid_register(HashGrid *g, ParamSet *ps, const char *prefix) {
     if (g->L < 1) g->L = 1;
@@ -188,29 +191,36 @@ static inline void level_backward(const HashGrid *g, int l, real *gt, int i0, in
     }
 }
 
+/* Points i0..i1 in blocks of HG_BLOCK, level after level: one level's table
+ * (1 MB at 2^17 x 2 floats) stays in L2 for all the blocks of the range
+ * instead of all levels' tables passing through it for every block. */
 static void forward_range(const HashGrid *g, const real *P, const real *x, int i0, int i1, real *out, int ldo,
                           real *dfdx) {
     LevelBlock lb;
     for (int l = 0; l < g->L; l++) {
         const real *tab = P + g->table + g->level_off[l];
-        level_prep(g, l, tab, x, i0, i1 - i0, &lb, 0);
-        switch (g->F) {
-        case 1: level_forward(g, l, tab, i0, i1, &lb, out, ldo, dfdx, 1); break;
-        case 2: level_forward(g, l, tab, i0, i1, &lb, out, ldo, dfdx, 2); break;
-        case 4: level_forward(g, l, tab, i0, i1, &lb, out, ldo, dfdx, 4); break;
-        default: level_forward(g, l, tab, i0, i1, &lb, out, ldo, dfdx, g->F); break;
+        for (int b0 = i0; b0 < i1; b0 += HG_BLOCK) {
+            const int b1 = b0 + HG_BLOCK < i1 ? b0 + HG_BLOCK : i1;
+            level_prep(g, l, tab, x, b0, b1 - b0, &lb, 0);
+            switch (g->F) {
+            case 1: level_forward(g, l, tab, b0, b1, &lb, out, ldo, dfdx, 1); break;
+            case 2: level_forward(g, l, tab, b0, b1, &lb, out, ldo, dfdx, 2); break;
+            case 4: level_forward(g, l, tab, b0, b1, &lb, out, ldo, dfdx, 4); break;
+            default: level_forward(g, l, tab, b0, b1, &lb, out, ldo, dfdx, g->F); break;
+            }
         }
     }
 }
 
 void hashgrid_forward(const HashGrid *g, const real *P, const real *x, int n, real *out, int ldo, real *dfdx) {
-    int nb = (n + HG_BLOCK - 1) / HG_BLOCK;
+    const int span = HG_BLOCK * HG_SPAN;
+    int nb = (n + span - 1) / span;
     /* Each point's outputs depend only on that point: any thread count gives the same bits.
-     * Dynamic: on a busy machine a thread that has the core takes over the blocks
+     * Dynamic: on a busy machine a thread that has the core takes over the spans
      * of one that was preempted instead of waiting for it at the barrier. */
-#pragma omp parallel for schedule(dynamic, 8) if (nb > 1)
+#pragma omp parallel for schedule(dynamic, 1) if (nb > 1)
     for (int b = 0; b < nb; b++) {
-        int i0 = b * HG_BLOCK, i1 = i0 + HG_BLOCK < n ? i0 + HG_BLOCK : n;
+        int i0 = b * span, i1 = i0 + span < n ? i0 + span : n;
         forward_range(g, P, x, i0, i1, out, ldo, dfdx);
     }
 }

@@ -10,6 +10,7 @@
  *   d Q_l^m / dz = Q_l^{m+1},  d (x+iy)^m / dx = m (x+iy)^{m-1},  d/dy = i m (x+iy)^{m-1}. */
 #include "sh.h"
 #include <math.h>
+#include <pthread.h>
 #include <stddef.h>
 
 #define SH_MAX_DEGREE 8
@@ -41,6 +42,21 @@ static void sh_consts(int D, ShConst *c) {
             c->rb[l][m] = (real)((double)(l + m - 1) / (l - m));
         }
     }
+}
+
+/* The constants of every degree, computed once: sh_forward / sh_backward are
+ * called per ray (n = 1) in the renderer's per-ray loops, where computing them
+ * on each call (16 square roots and factorial loops) took a tenth of a render. */
+static ShConst sh_table[SH_MAX_DEGREE + 1];
+static pthread_once_t sh_table_once = PTHREAD_ONCE_INIT;
+
+static void sh_table_init(void) {
+    for (int D = 1; D <= SH_MAX_DEGREE; D++) sh_consts(D, &sh_table[D]);
+}
+
+static const ShConst *sh_consts_of(int D) {
+    pthread_once(&sh_table_once, sh_table_init);
+    return &sh_table[D];
 }
 
 /* Q[l][m] for 0 <= m <= l < D, and Q[l][l+1] = 0 (for d/dz). */
@@ -110,37 +126,35 @@ static int sh_clamp_degree(int degree) { return degree < 1 ? 1 : degree > SH_MAX
 
 void sh_forward(const real *d, int n, int degree, real *out, int ldo) {
     const int D = sh_clamp_degree(degree);
-    ShConst c;
-    sh_consts(D, &c);
+    const ShConst *c = sh_consts_of(D);
 #pragma omp parallel for schedule(static) if (n >= 8192)
     for (int i = 0; i < n; i++) {
         const real *di = d + 3 * (size_t)i;
         if (D == 4)
-            sh4_row(c.A, di[0], di[1], di[2], out + (size_t)i * ldo);
+            sh4_row(c->A, di[0], di[1], di[2], out + (size_t)i * ldo);
         else
-            sh_row(&c, D, di[0], di[1], di[2], out + (size_t)i * ldo);
+            sh_row(c, D, di[0], di[1], di[2], out + (size_t)i * ldo);
     }
 }
 
 void sh_backward(const real *d, int n, int degree, const real *dout, int ldo, real *dd) {
     const int D = sh_clamp_degree(degree);
-    ShConst c;
-    sh_consts(D, &c);
+    const ShConst *c = sh_consts_of(D);
 #pragma omp parallel for schedule(static) if (n >= 8192)
     for (int i = 0; i < n; i++) {
         real Q[SH_MAX_DEGREE][SH_MAX_DEGREE + 1], Cm[SH_MAX_DEGREE], Sm[SH_MAX_DEGREE];
         const real *di = d + 3 * (size_t)i, *g = dout + (size_t)i * ldo;
         if (D == 4) {
             real gx, gy, gz;
-            sh4_row_backward(c.A, di[0], di[1], di[2], g, &gx, &gy, &gz);
+            sh4_row_backward(c->A, di[0], di[1], di[2], g, &gx, &gy, &gz);
             dd[3 * (size_t)i] += gx, dd[3 * (size_t)i + 1] += gy, dd[3 * (size_t)i + 2] += gz;
             continue;
         }
-        sh_q(&c, D, di[2], Q);
+        sh_q(c, D, di[2], Q);
         sh_cs(D, di[0], di[1], Cm, Sm);
         real gx = 0, gy = 0, gz = 0;
         for (int l = 1; l < D; l++) {
-            const real *A = c.A + l * l + l, *gl = g + l * l + l;
+            const real *A = c->A + l * l + l, *gl = g + l * l + l;
             gz += gl[0] * A[0] * Q[l][1];
             for (int m = 1; m <= l; m++) {
                 real wc = gl[m] * A[m], ws = gl[-m] * A[-m];

@@ -6,9 +6,9 @@ int render_image_until(const RenderSetup *s, const Tonemap *tm, const real *P, R
                        const double *K, int H, int W, float *rgb, float *depth, int (*stop)(void)) {
     const int R = work->R;
     const long npix = (long)H * W;
-    real o[3 * 256], d[3 * 256];
-    const int R2 = R < 256 ? R : 256;
-    real *tm_act = malloc(sizeof(real) * (tonemap_act_floats(tm, 3 * 256) + 1));
+    real o[3 * RENDER_CHUNK_MAX], d[3 * RENDER_CHUNK_MAX];
+    const int R2 = R < RENDER_CHUNK_MAX ? R : RENDER_CHUNK_MAX;
+    real *tm_act = malloc(sizeof(real) * (tonemap_act_floats(tm, 3 * RENDER_CHUNK_MAX) + 1));
     int stopped = 0;
     for (long p0 = 0; p0 < npix; p0 += R2) {
         if (stop && stop()) {
@@ -22,7 +22,7 @@ int render_image_until(const RenderSetup *s, const Tonemap *tm, const real *P, R
         }
         render_forward(s, P, work, nr, o, d, NULL);
         const real *lin = render_final_rgb(s, work);
-        real y[3 * 256];
+        real y[3 * RENDER_CHUNK_MAX];
         tonemap_forward(tm, P, lin, nr * 3, tm_act, y);
         for (int i = 0; i < nr * 3; i++) rgb[p0 * 3 + i] = (float)y[i];
         if (depth) {
@@ -32,6 +32,13 @@ int render_image_until(const RenderSetup *s, const Tonemap *tm, const real *P, R
     }
     free(tm_act);
     return stopped;
+}
+
+int render_chunk_rays(const RenderSetup *s) {
+    /* the hash backbone's work per ray is small and each chunk costs a few
+     * dozen parallel regions: 4096 rays take a tenth of them; the NeRF MLP's
+     * activations per ray are large (192 samples x 256 wide) */
+    return s->hash ? RENDER_CHUNK_MAX : 256;
 }
 
 void render_image(const RenderSetup *s, const Tonemap *tm, const real *P, RenderWork *work, const real *c2w,

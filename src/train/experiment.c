@@ -153,7 +153,7 @@ int experiment_render_views(Experiment *e, const double *poses, int n, const cha
     if (outdir && make_dirs(outdir, err) != 0) return -1;
     RenderSetup rs = model_test_setup(&e->model);
     RenderWork work;
-    if (render_work_alloc(&work, &rs, 256, 0) != 0) return dn_fail(err, "out of memory for rendering");
+    if (render_work_alloc(&work, &rs, render_chunk_rays(&rs), 0) != 0) return dn_fail(err, "out of memory for rendering");
     const int depth_on = outdir && save_depth, video = depth_on && n >= 2;
     float *rgb = malloc(sizeof(float) * 3 * np), *depth = malloc(sizeof(float) * np);
     float *drgb = depth_on ? malloc(sizeof(float) * 3 * np) : NULL;
