@@ -110,6 +110,33 @@ BAD_BACKBONE=$MLP bad "prop_samples needs backbone = hash" --prop_samples 64
 bad prop_samples --prop_samples 2
 bad prop_fine --prop_samples 64 --prop_fine 1
 bad interlevel_loss --prop_samples 64 --interlevel_loss 0
+# motion_init: the control poses a run starts from (tools/blender/true_paths.py writes a scene's
+# true paths so). npy_f32 FILE SHAPE BYTE4: a float32 .npy of SHAPE ("a, b, c"), every value the
+# little-endian 4 bytes BYTE4 (printf escapes)
+npy_f32() {
+    local n=1 d h
+    for d in ${2//,/ }; do n=$((n * d)); done
+    h="{'descr': '<f4', 'fortran_order': False, 'shape': ($2), }"
+    while [ $(((10 + ${#h} + 1) % 64)) -ne 0 ]; do h="$h "; done
+    { printf '\x93NUMPY\x01\x00'; printf "\\x$(printf %02x $(((${#h} + 1) % 256)))\\x$(printf %02x $(((${#h} + 1) / 256)))";
+      printf '%s\n' "$h"; for ((i = 0; i < n; i++)); do printf "$3"; done; } >"$1"
+}
+NV=$(ls "$SRC/demo/room1_motion/images_2" | wc -l)
+npy_f32 "$TMP/zero.npy" "$NV, 4, 6" '\x00\x00\x00\x00'
+npy_f32 "$TMP/turn.npy" "$NV, 4, 6" '\x0a\xd7\x23\x3c' # 0.01: about 1 px of the demo's 250 px focal length
+npy_f32 "$TMP/short.npy" "$NV, 2, 6" '\x00\x00\x00\x00'
+MI="--kernel_type motion --motion_ctrl 4 --N_iters 4"
+if run "$TMP/mi-none" mi-none $HASH $MI && run "$TMP/mi-zero" mi-zero $HASH $MI --motion_init "$TMP/zero.npy" &&
+    run "$TMP/mi-turn" mi-turn $HASH $MI --motion_init "$TMP/turn.npy"; then
+    C=demo_room1_motion/ckpt_000004.bin
+    cmp -s "$TMP/mi-none/$C" "$TMP/mi-zero/$C" && ! cmp -s "$TMP/mi-none/$C" "$TMP/mi-turn/$C" &&
+        ok "motion_init: zeros give the checkpoint of no motion_init, 0.01 another" ||
+        fail "motion_init: zeros should equal the default start and 0.01 differ from it"
+fi
+bad "motion_init needs a float32 or float64 array of shape ($NV, 4, 6)" --kernel_type motion --motion_ctrl 4 \
+    --motion_init "$TMP/short.npy"
+bad "cannot open" --kernel_type motion --motion_init "$TMP/none.npy"
+bad "motion_init needs kernel_type motion" --kernel_type defocus --motion_init "$TMP/zero.npy"
 # resuming a defocus run with the other defocus_param: one line that says which to add
 for p in lens:linear linear:lens; do
     if run "$TMP/dparam-$p" "dparam-$p" $HASH --kernel_type defocus --defocus_param ${p%:*} --N_iters 4; then

@@ -183,6 +183,7 @@ static const Key KEYS[] = {
     {"motion_anchor_lrate", K_DBL, F(motion_anchor_lrate), "3e-2", NULL, NULL},
     {"motion_refine_pose", K_INT, F(motion_refine_pose), "0", NULL, NULL},
     {"motion_pose_prior", K_DBL, F(motion_pose_prior), "1", NULL, NULL},
+    {"motion_init", K_STR, F(motion_init), "", NULL, NULL},
     {"jitter_loss", K_STR, F(jitter_loss), "single", E_JLOSS, NULL},
     {"defocus_samples", K_INT, F(defocus_samples), "7", NULL, NULL},
     {"defocus_param", K_STR, F(defocus_param), "linear", E_DPARAM, NULL},
@@ -645,6 +646,8 @@ int config_validate(const Config *c, DnErr *err) {
      * published, so that a config can switch kernel_type on the command line) */
     const int is_motion = strcmp(c->kernel_type, "motion") == 0, is_defocus = strcmp(c->kernel_type, "defocus") == 0;
     NEED(!c->motion_refine_pose || is_motion, "%s: motion_refine_pose needs kernel_type motion (got kernel_type %s)", src,
+         c->kernel_type);
+    NEED(!c->motion_init[0] || is_motion, "%s: motion_init needs kernel_type motion (got kernel_type %s)", src,
          c->kernel_type);
     NEED(!config_jitter_paired(c) || (is_motion && c->motion_jitter) || is_defocus,
          "%s: jitter_loss paired needs kernel_type motion with motion_jitter, or defocus (got kernel_type %s%s)", src,

@@ -1,5 +1,7 @@
 #include "model.h"
+#include "../io/npy.h"
 #include <stdio.h>
+#include <math.h>
 #include <string.h>
 #include "../core/rng.h"
 #include "../model/embed.h"
@@ -21,6 +23,8 @@ static int parse_sigma_act(const char *s, SigmaAct *a) {
     else return -1;
     return 0;
 }
+
+static int read_motion_init(const char *path, int views, int ctrl, real *dst, DnErr *err);
 
 int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
     memset(m, 0, sizeof *m);
@@ -79,6 +83,10 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
         m->blur_t0 = m->ps.ntensors;
         blur_register(b, &m->ps);
         m->blur_t1 = m->ps.ntensors;
+        /* checked here, before the run makes its folder; read at the initialisation */
+        if (b->kind == BLUR_MOTION && c->motion_init[0] &&
+            read_motion_init(c->motion_init, b->motion.num_img, b->motion.ctrl, NULL, err) != 0)
+            return -1;
     }
     m->has_blur = m->blur.kind != BLUR_NONE;
     m->scene_depth = sc->focus_depth;
@@ -176,6 +184,30 @@ void model_init_params(Model *m, uint64_t seed) {
     else nerf_mlp_init(&m->coarse, P, seed, RNG_STREAM_INIT * 1000 + 100);
     if (m->has_fine) nerf_mlp_init(&m->fine, P, seed, RNG_STREAM_INIT * 1000 + 200);
     tonemap_init(&m->tm, P, seed, RNG_STREAM_INIT * 1000 + 400);
+}
+
+/* motion_init's control poses (views x ctrl x 6) into dst, or only checked (dst NULL) */
+static int read_motion_init(const char *path, int views, int ctrl, real *dst, DnErr *err) {
+    NpyArray a;
+    if (npy_load(path, &a, err) != 0) return -1;
+    int rc = 0;
+    if ((a.dtype != NPY_F32 && a.dtype != NPY_F64) || a.ndim != 3 || a.shape[0] != views || a.shape[1] != ctrl ||
+        a.shape[2] != 6)
+        rc = dn_fail(err, "%s: motion_init needs a float32 or float64 array of shape (%d, %d, 6) (views, motion_ctrl, 6)",
+                     path, views, ctrl);
+    for (size_t i = 0; rc == 0 && i < a.count; i++) {
+        const double v = npy_get(&a, i);
+        if (!isfinite(v)) rc = dn_fail(err, "%s: motion_init has a non-finite value (element %zu)", path, i);
+        else if (dst) dst[i] = (real)v;
+    }
+    npy_free(&a);
+    return rc;
+}
+
+int model_load_motion_init(Model *m, const Config *c, DnErr *err) {
+    if (m->blur.kind != BLUR_MOTION || !c->motion_init[0]) return 0;
+    const MotionBlur *mb = &m->blur.motion;
+    return read_motion_init(c->motion_init, mb->num_img, mb->ctrl, m->ps.data + mb->off, err);
 }
 
 void model_free(Model *m) {

@@ -81,6 +81,10 @@ void model_set_iteration(Model *m, long long iter);
 
 /* Initialises every parameter from the seed (PyTorch's init rules, our RNG). */
 void model_init_params(Model *m, uint64_t seed);
+/* kernel_type motion with motion_init: the control poses from that .npy (views x
+ * motion_ctrl x 6, the layout of "blur.motion.ctrl"; tools/blender/true_paths.py
+ * writes a scene's true paths so) instead of no motion. A fresh run only. */
+int model_load_motion_init(Model *m, const Config *c, DnErr *err);
 void model_free(Model *m);
 /* The settings for rendering test views: no jitter, no noise, rmnearplane. */
 RenderSetup model_test_setup(const Model *m);

@@ -294,6 +294,10 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     if (!resumed) {
         model_init_params(m, seed);
         model_set_iteration(m, 0);
+        if (model_load_motion_init(m, c, err) != 0) {
+            rc = 2;
+            goto done;
+        }
     }
     /* Written only once the checkpoint (if any) matched: a resume that fails
      * on other model settings must not leave a config.txt that no longer
