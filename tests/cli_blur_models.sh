@@ -33,6 +33,7 @@ for bb in hash mlp; do
     for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4 --motion_refine_pose 1" "defocus" \
         "motion --motion_ctrl 6 --motion_jitter --jitter_loss paired" "defocus --defocus_param lens --jitter_loss paired" \
         "motion --motion_ctrl 2 --motion_jitter --blur_samples_late 5" "defocus --blur_samples_late 4" \
+        "motion --motion_ctrl 5 --motion_path_prior 1e-7" \
         ${PROP_CASE[$bb]}; do
         k=${k//:/ }
         tag=$bb-$(echo "$k" | tr -d ' -')
@@ -137,6 +138,8 @@ bad "motion_init needs a float32 or float64 array of shape ($NV, 4, 6)" --kernel
     --motion_init "$TMP/short.npy"
 bad "cannot open" --kernel_type motion --motion_init "$TMP/none.npy"
 bad "motion_init needs kernel_type motion" --kernel_type defocus --motion_init "$TMP/zero.npy"
+bad motion_path_prior --kernel_type motion --motion_path_prior -1
+bad "motion_path_prior needs kernel_type motion" --kernel_type defocus --motion_path_prior 1e-7
 # resuming a defocus run with the other defocus_param: one line that says which to add
 for p in lens:linear linear:lens; do
     if run "$TMP/dparam-$p" "dparam-$p" $HASH --kernel_type defocus --defocus_param ${p%:*} --N_iters 4; then

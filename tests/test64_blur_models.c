@@ -108,7 +108,7 @@ int main(void) {
         for (int t = 0; t < 5; t++) {
             BlurModel mm = blur_none;
             mm.kind = BLUR_MOTION;
-            mm.motion = (MotionBlur){1, 2, 3, 0, 0, an[t], 0, 12, 0, 0};
+            mm.motion = (MotionBlur){1, 2, 3, 0, 0, an[t], 0, 12, 0, 0, 0, 0, 0};
             blur_forward(&mm, Pm, &mbatch, NULL, act0, rays0, wt0, &aux0);
             for (int j = 0; j < 3; j++) {
                 real oj[3], dj[3];
@@ -132,7 +132,7 @@ int main(void) {
         for (int k = 0; k < 6; k++) Pm[13 + k] = (real)(0.01 * (k + 1) * (k % 3 ? 1 : -1));
         BlurModel mm = blur_none;
         mm.kind = BLUR_MOTION;
-        mm.motion = (MotionBlur){1, 2, 3, 0, 0, MOTION_ANCHOR_START, 0, 12, 1, 13};
+        mm.motion = (MotionBlur){1, 2, 3, 0, 0, MOTION_ANCHOR_START, 0, 12, 1, 13, 0, 0, 0};
         blur_forward(&mm, Pm, &mbatch, NULL, act0, rays0, wt0, &aux0);
         real oc[3], dc[3], o2[3], d2[3];
         motion_ray(c2w, mbatch.K, x, y, Pm + 13, oc, dc);
@@ -200,5 +200,51 @@ int main(void) {
     blur_forward(&blur_none, P, &b, NULL, act, rays, wt, &aux);
     CHECK(wt[0] == 1 && blur_rays_per_pixel(&blur_none) == 1 && !blur_needs_ray_grad(&blur_none));
     for (int k = 0; k < 3; k++) CHECK(rays[2 * k] == o0[k] && rays[2 * k + 1] == d0[k]);
+    /* motion_path_prior: 2 views x 3 control poses; the energy is the mean over
+     * views of the squared steps in pixels (rotation x px_rot, translation x
+     * px_trans), its gradient matches central differences, blur_forward reports
+     * it as the aux term and blur_aux_weight gives its weight */
+    {
+        real Pp[36];
+        for (int i = 0; i < 36; i++) Pp[i] = (real)(0.01 * sin(1.3 * i + 0.2));
+        MotionBlur pm = (MotionBlur){2, 3, 3, 0, 0, MOTION_ANCHOR_START, 0, 0, 0, 0, 0.5, 300, 40};
+        double want = 0;
+        for (int v = 0; v < 2; v++)
+            for (int q = 0; q < 2; q++)
+                for (int k = 0; k < 6; k++) {
+                    const double d = Pp[v * 18 + (q + 1) * 6 + k] - Pp[v * 18 + q * 6 + k], sk = k < 3 ? 300 : 40;
+                    want += sk * sk * d * d / 2;
+                }
+        const double e = motion_path_prior(&pm, Pp, NULL, 0);
+        CHECK(fabs(e - want) < 1e-12 * want && want > 1);
+        real Gp[36] = {0};
+        motion_path_prior(&pm, Pp, Gp, (real)0.5);
+        double worst = 0;
+        for (int i = 0; i < 36; i++) {
+            const real keep = Pp[i], h = (real)1e-6;
+            Pp[i] = keep + h;
+            const double ep = motion_path_prior(&pm, Pp, NULL, 0);
+            Pp[i] = keep - h;
+            const double em = motion_path_prior(&pm, Pp, NULL, 0);
+            Pp[i] = keep;
+            const double fd = 0.5 * (ep - em) / (2 * h), err = fabs(fd - Gp[i]) / (fabs(fd) + 1e-3);
+            if (err > worst) worst = err;
+        }
+        CHECK(worst < 1e-7); /* the energy is quadratic: central differences are exact up to rounding */
+        BlurModel mm = blur_none;
+        mm.kind = BLUR_MOTION;
+        mm.motion = pm;
+        mm.motion.num_img = 1; /* one view in this batch */
+        const int img0 = 0;
+        const real px0 = x, py0 = y;
+        BlurBatch mbatch = {1, &img0, &px0, &py0, 40, 60, {50, 0, 30, 0, 50, 20, 0, 0, 1}, c2w};
+        real act0[3], rays0[3 * 6], wt0[3], auxp = 0;
+        blur_forward(&mm, Pp, &mbatch, NULL, act0, rays0, wt0, &auxp);
+        CHECK(fabs(auxp - motion_path_prior(&mm.motion, Pp, NULL, 0)) < 1e-12 && auxp > 0);
+        CHECK(blur_aux_weight(&mm, 1) == 0.5);
+        mm.motion.prior_w = 0;
+        blur_forward(&mm, Pp, &mbatch, NULL, act0, rays0, wt0, &auxp);
+        CHECK(auxp == 0 && blur_aux_weight(&mm, 1) == 0);
+    }
     return tu_finish("test64_blur_models");
 }

@@ -184,6 +184,7 @@ static const Key KEYS[] = {
     {"motion_refine_pose", K_INT, F(motion_refine_pose), "0", NULL, NULL},
     {"motion_pose_prior", K_DBL, F(motion_pose_prior), "1", NULL, NULL},
     {"motion_init", K_STR, F(motion_init), "", NULL, NULL},
+    {"motion_path_prior", K_DBL, F(motion_path_prior), "0", NULL, NULL},
     {"jitter_loss", K_STR, F(jitter_loss), "single", E_JLOSS, NULL},
     {"defocus_samples", K_INT, F(defocus_samples), "7", NULL, NULL},
     {"defocus_param", K_STR, F(defocus_param), "linear", E_DPARAM, NULL},
@@ -610,6 +611,8 @@ int config_validate(const Config *c, DnErr *err) {
              "%s: motion_anchor_lrate must be positive (got %g)", src, c->motion_anchor_lrate);
         NEED(c->motion_refine_pose == 0 || c->motion_refine_pose == 1, "%s: motion_refine_pose must be 0 or 1 (got %d)",
              src, c->motion_refine_pose);
+        NEED(c->motion_path_prior >= 0 && isfinite(c->motion_path_prior),
+             "%s: motion_path_prior must be >= 0 (got %g)", src, c->motion_path_prior);
         NEED(c->motion_pose_prior >= 0 && isfinite(c->motion_pose_prior),
              "%s: motion_pose_prior must be >= 0 (got %g)", src, c->motion_pose_prior);
         NEED(c->blur_samples_late >= 0, "%s: blur_samples_late must be >= 0 (got %d)", src, c->blur_samples_late);
@@ -647,6 +650,8 @@ int config_validate(const Config *c, DnErr *err) {
     const int is_motion = strcmp(c->kernel_type, "motion") == 0, is_defocus = strcmp(c->kernel_type, "defocus") == 0;
     NEED(!c->motion_refine_pose || is_motion, "%s: motion_refine_pose needs kernel_type motion (got kernel_type %s)", src,
          c->kernel_type);
+    NEED(!(c->motion_path_prior > 0) || is_motion, "%s: motion_path_prior needs kernel_type motion (got kernel_type %s)",
+         src, c->kernel_type);
     NEED(!c->motion_init[0] || is_motion, "%s: motion_init needs kernel_type motion (got kernel_type %s)", src,
          c->kernel_type);
     NEED(!config_jitter_paired(c) || (is_motion && c->motion_jitter) || is_defocus,

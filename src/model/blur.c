@@ -6,14 +6,15 @@
 #include "../core/rng.h"
 #include "../render/rays.h"
 
-const BlurModel blur_none = {BLUR_NONE, NULL, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0}, {0, 0, 0, 0, 0, 0, 0}, 0, 0, 0, 0, 0, 0};
+const BlurModel blur_none = {BLUR_NONE, NULL, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0}, {0, 0, 0, 0, 0, 0, 0}, 0, 0, 0, 0, 0, 0};
 
 /* in blur_motion.c / blur_defocus.c */
 void motion_register(MotionBlur *mb, ParamSet *ps);
 void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, const BlurRng *rng, real *act,
                     real *rays, real *weight);
 void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBatch *b, const real *act,
-                     const real *drays);
+                     const real *drays, real aux_weight);
+double motion_path_prior(const MotionBlur *mb, const real *P, real *G, real weight);
 void defocus_register(DefocusBlur *db, ParamSet *ps);
 void defocus_init(const DefocusBlur *db, real *P);
 void defocus_forward(const DefocusBlur *db, const real *P, const BlurBatch *b, const BlurRng *rng, real *act,
@@ -106,12 +107,16 @@ void blur_forward(const BlurModel *b, const real *P, const BlurBatch *batch, con
         dsk_forward(d, P, batch, jit, act, rays, weight, aux);
         break;
     }
-    case BLUR_MOTION: motion_forward(&b->motion, P, batch, rng, act, rays, weight); break;
+    case BLUR_MOTION:
+        motion_forward(&b->motion, P, batch, rng, act, rays, weight);
+        if (b->motion.prior_w > 0) *aux = (real)motion_path_prior(&b->motion, P, NULL, 0);
+        break;
     case BLUR_DEFOCUS: defocus_forward(&b->defocus, P, batch, rng, act, rays, weight); break;
     }
 }
 
 double blur_aux_weight(const BlurModel *b, long long iter) {
+    if (b->kind == BLUR_MOTION) return b->motion.prior_w > 0 ? b->motion.prior_w : 0;
     if (b->kind != BLUR_DSK || !(b->align_weight > 0)) return 0;
     return b->align_start_iter <= iter && iter <= b->align_end_iter ? b->align_weight : 0;
 }
@@ -120,7 +125,7 @@ void blur_backward(const BlurModel *b, const real *P, real *G, const BlurBatch *
                    const real *drays, const real *dweight, real aux_weight) {
     switch (b->kind) {
     case BLUR_DSK: dsk_backward(b->dsk, P, G, batch, act, drays, dweight, aux_weight); break;
-    case BLUR_MOTION: motion_backward(&b->motion, P, G, batch, act, drays); break;
+    case BLUR_MOTION: motion_backward(&b->motion, P, G, batch, act, drays, aux_weight); break;
     case BLUR_DEFOCUS: defocus_backward(&b->defocus, P, G, batch, act, drays); break;
     default: break;
     }

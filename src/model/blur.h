@@ -52,6 +52,10 @@ typedef struct {
     size_t off_anchor; /* "blur.motion.anchor": num_img logits of s (anchor learn) */
     int refine;        /* motion_refine_pose: the whole path moves by a learned correction of the given pose */
     size_t off_pose;   /* "blur.motion.pose": num_img x 6 (w, v as the control poses), added to every delta */
+    /* motion_path_prior: the weight of the path energy, the mean over views of the sum of
+     * squared steps between successive control poses in pixels (rotation x px_rot,
+     * translation x px_trans); the model's aux loss term */
+    double prior_w, px_rot, px_trans;
 } MotionBlur;
 
 /* A thin lens per view: aperture radius rho and inverse focus distance kappa
@@ -144,6 +148,9 @@ void motion_ray_backward(const real *c2w, const double *K, real x, real y, const
 void motion_basis(int ctrl, double tau, double *wts);
 /* the basis averaged over the exposure (tau uniform in [0, 1]): motion_anchor mean */
 void motion_basis_mean(int ctrl, double *wts);
+/* motion_path_prior's energy of the control poses in P (see MotionBlur); with G,
+ * adds weight x its gradient. Exposed for tests. */
+double motion_path_prior(const MotionBlur *mb, const real *P, real *G, real weight);
 /* Lens point k of n (unit disc), rotated by angle phi. */
 void defocus_lens_point(int k, int n, double phi, double *u, double *v);
 

@@ -221,8 +221,34 @@ void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, con
     }
 }
 
+/* The path energy (motion_path_prior): a path of 8 control poses can meet
+ * the given pose at its anchor and spend its exposure anywhere near it, so
+ * the blurry images leave a shift of every path and the scene together free
+ * (README, Results, session 15); steps between control poses cost, so a
+ * detour to the pose does. Returns the energy; with G, adds weight x its gradient. */
+double motion_path_prior(const MotionBlur *mb, const real *P, real *G, real weight) {
+    double e = 0;
+    const double inv = 1.0 / (mb->num_img > 0 ? mb->num_img : 1);
+    for (int v = 0; v < mb->num_img; v++) {
+        const size_t o = mb->off + (size_t)v * mb->ctrl * 6;
+        for (int q = 0; q + 1 < mb->ctrl; q++)
+            for (int k = 0; k < 6; k++) {
+                const double s = k < 3 ? mb->px_rot : mb->px_trans;
+                const double d = (double)P[o + (q + 1) * 6 + k] - (double)P[o + q * 6 + k];
+                e += s * s * d * d * inv;
+                if (G) {
+                    const double g = 2 * s * s * d * inv * weight;
+                    G[o + (q + 1) * 6 + k] += (real)g;
+                    G[o + q * 6 + k] -= (real)g;
+                }
+            }
+    }
+    return e;
+}
+
 void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBatch *b, const real *act,
-                     const real *drays) {
+                     const real *drays, real aux_weight) {
+    if (aux_weight > 0) motion_path_prior(mb, P, G, aux_weight);
     const int n = mb->samples;
     /* serial over pixels: many pixels share a view's control poses */
     for (int i = 0; i < b->B; i++) {

@@ -70,7 +70,8 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
                               : !strcmp(c->motion_anchor, "mean")   ? MOTION_ANCHOR_MEAN
                                                                     : MOTION_ANCHOR_FREE;
             b->motion = (MotionBlur){sc->num_img, c->motion_ctrl, c->motion_samples, c->motion_jitter, paired, an, 0, 0,
-                                     c->motion_refine_pose, 0};
+                                     c->motion_refine_pose, 0, c->motion_path_prior, sc->focal,
+                                     sc->focal / (sc->focus_depth > 0 ? sc->focus_depth : 1.0)};
         } else {
             b->kind = BLUR_DEFOCUS;
             double fd = sc->focus_depth > 0 ? sc->focus_depth : 1.0;
