@@ -45,8 +45,8 @@ static void sh_consts(int D, ShConst *c) {
 }
 
 /* The constants of every degree, computed once: sh_forward / sh_backward are
- * called per ray (n = 1) in the renderer's per-ray loops, where computing them
- * on each call (16 square roots and factorial loops) took a tenth of a render. */
+ * called per ray (n = 1) in the renderer's per-ray loops, which recomputed
+ * them (square roots and factorial loops) for every ray. */
 static ShConst sh_table[SH_MAX_DEGREE + 1];
 static pthread_once_t sh_table_once = PTHREAD_ONCE_INIT;
 
