@@ -82,7 +82,11 @@ int experiment_open(Experiment *e, const Config *c, int load_images, DnErr *err)
         }
     }
     ModelScene ms = {s->n, s->H, s->W, s->focal, near, far, scene_focus_depth(s, near, far)};
-    if (model_build(&e->model, &e->cfg, &ms, err) != 0) return -1;
+    if (model_build(&e->model, &e->cfg, &ms, err) != 0) { /* e.g. a bad motion_init file */
+        model_free(&e->model);
+        scene_free(&e->scene);
+        return -1;
+    }
     e->poses = malloc(sizeof(real) * 12 * s->n);
     if (!e->poses) return dn_fail(err, "out of memory");
     for (int i = 0; i < 12 * s->n; i++) e->poses[i] = (real)s->poses[i];
