@@ -55,6 +55,23 @@ def rot_local(r):  # Blender's Rz Ry Rx
     return Rz @ Ry @ Rx
 
 
+def true_offset(meta, m, tau):
+    """view m's true pose offset at exposure time tau, from render_meta.json (shake_photos.py's
+    rotations at sub-frame times, make_blur_scene.py's keys, or a linear end offset): the
+    camera-local rotation and the camera-frame translation (scene units, before the loader's scale)"""
+    if 'subframes' in meta:  # tools/shake_photos.py: rotations (image axes: x right, y down, z forward)
+        rr, M = np.array(m['rot_rad']), np.diag([1.0, -1.0, -1.0])  # image axes <-> camera axes
+        ts = (np.arange(len(rr)) + 0.5) / len(rr)
+        k = np.array([np.interp(tau, ts, rr[:, j]) for j in range(3)])
+        return M @ rot_local(k) @ M, np.zeros(3)
+    if 'keys' in m:
+        keys = np.array(m['keys'])
+        k = np.array([np.interp(tau, keys[:, 0], keys[:, j]) for j in range(1, 7)])
+    else:
+        k = tau * np.array(m['rot_rad'] + m['trans_cam'])
+    return rot_local(k[:3]), k[3:]
+
+
 def qrot(w, u):  # the motion model's rotation: quaternion (1, w / 2)
     a = 0.5 * w; aa = a @ a
     return ((1 - aa) * u + 2 * (a @ u) * a + 2 * np.cross(a, u)) / (1 + aa)
@@ -101,27 +118,13 @@ def main():
     for i, m in enumerate(meta['motion']):
         if m is None:
             continue
-        if 'subframes' in meta:  # tools/shake_photos.py: rotations (image axes: x right, y down, z forward)
-            rr, M = np.array(m['rot_rad']), np.diag([1.0, -1.0, -1.0])  # image axes <-> camera axes
-            ts = (np.arange(len(rr)) + 0.5) / len(rr)
-            off = lambda tau, rr=rr, ts=ts: np.array([np.interp(tau, ts, rr[:, j]) for j in range(3)])
-            rot_of = lambda k: M @ rot_local(k) @ M
-        elif 'keys' in m:
-            keys = np.array(m['keys'])
-            off = lambda tau: np.array([np.interp(tau, keys[:, 0], keys[:, j]) for j in range(1, 7)])
-        else:
-            end = np.array(m['rot_rad'] + m['trans_cam'])
-            off = lambda tau, end=end: tau * end
         R, c = P[i, :, :3], P[i, :, 3]
         u = R @ np.array([0, 0, -1.0])
         s = {'learn': anc[i] if anc is not None else 0.5, 'start': 0.0, 'middle': 0.5}.get(mode)
         pt, pl = [], []
         for tau in np.linspace(0, 1, 33 if 'subframes' in meta else 9):  # shaky photo paths turn often
-            k = off(tau)
-            if len(k) == 3:
-                pt.append(c + D * (R @ rot_of(k) @ np.array([0, 0, -1.0])))
-            else:
-                pt.append(c + sc * (R @ k[3:]) + D * ((R @ rot_local(k[:3]) @ R.T) @ u))
+            Rl, kt = true_offset(meta, m, tau)
+            pt.append(c + sc * (R @ kt) + D * ((R @ Rl @ R.T) @ u))
             w = basis(ctrl, tau) - (basis(ctrl, s) if s is not None else basis_mean(ctrl) if mode == 'mean' else 0)
             dl = w @ v[i]
             pl.append(c + dl[3:] + D * qrot(dl[:3], u))

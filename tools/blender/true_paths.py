@@ -20,7 +20,7 @@ Needs python3-numpy."""
 import argparse, json, os, sys
 import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from compare_paths import loader_poses, rot_local, basis, basis_mean  # noqa: E402
+from compare_paths import loader_poses, true_offset, basis, basis_mean  # noqa: E402
 
 
 def log_rot(R):
@@ -35,20 +35,8 @@ def true_offsets(meta, m, R, sc, taus):
     """the true path of one view at exposure times taus: (len(taus), 6) world-frame (w, v)"""
     out = []
     for tau in taus:
-        if 'subframes' in meta:  # shake_photos.py: rotations about image axes (x right, y down, z forward)
-            rr = np.array(m['rot_rad'])
-            ts = (np.arange(len(rr)) + 0.5) / len(rr)
-            k = np.array([np.interp(tau, ts, rr[:, j]) for j in range(3)])
-            M = np.diag([1.0, -1.0, -1.0])
-            Rl, tr = M @ rot_local(k) @ M, np.zeros(3)
-        elif 'keys' in m:
-            keys = np.array(m['keys'])
-            k = np.array([np.interp(tau, keys[:, 0], keys[:, j]) for j in range(1, 7)])
-            Rl, tr = rot_local(k[:3]), sc * (R @ k[3:])
-        else:  # linear: the end offset
-            k = tau * np.array(m['rot_rad'] + m['trans_cam'])
-            Rl, tr = rot_local(k[:3]), sc * (R @ k[3:])
-        out.append(np.concatenate([log_rot(R @ Rl @ R.T), tr]))
+        Rl, kt = true_offset(meta, m, tau)
+        out.append(np.concatenate([log_rot(R @ Rl @ R.T), sc * (R @ kt)]))
     return np.array(out)
 
 
