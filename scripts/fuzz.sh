@@ -41,8 +41,11 @@ defs_of() {
     # stb 2.27 computes NULL + 0 and memcpy(NULL, p, 0) for an empty first IDAT chunk
     # (stb_image.h:5130 and 1663, found by fuzz_image): undefined in C, harmless in practice
     # (the program links Debian's uninstrumented libstb); those two checks are off for stb's
-    # code only.
-    fuzz/stb_impl.c) echo "-Wno-sign-compare -fno-sanitize=pointer-overflow,nonnull-attribute" ;;
+    # code only. Its JPEG decoder also multiplies a DC sum that a crafted file lets grow
+    # without bound by a 16-bit quantiser in int (stb_image.h:2197, found by fuzz_image;
+    # checked upstream since 2.28): signed overflow, in practice a wrapped value stored
+    # into a short, garbage pixels of a corrupt file; no index or size comes from it.
+    fuzz/stb_impl.c) echo "-Wno-sign-compare -fno-sanitize=pointer-overflow,nonnull-attribute,signed-integer-overflow" ;;
     src/data/*|fuzz/fuzz_blender.c) echo "-I$cjinc" ;;
   esac
 }

@@ -114,8 +114,27 @@ static void errors(void) {
     printf("unwritable: %s\n", err.msg);
 }
 
+/* The JPEG table checks (image.c) refuse only broken files: baseline,
+ * progressive and greyscale JPEGs from libjpeg's cjpeg load with their size. */
+static void jpegs(void) {
+    static const struct { const char *name; int w, h; } f[] = {
+        {"tiny.jpg", 16, 11}, {"tiny_gray.jpg", 9, 7}, {"tiny_progressive.jpg", 16, 11}};
+    for (size_t i = 0; i < sizeof f / sizeof f[0]; i++) {
+        char path[1024];
+        snprintf(path, sizeof path, "%s/fuzz/corpus/image/%s", DN_SOURCE_DIR, f[i].name);
+        float *px = NULL;
+        int w = 0, h = 0;
+        DnErr err = {{0}};
+        CHECK(image_load(path, 0, &px, &w, &h, &err) == 0);
+        CHECK(w == f[i].w && h == f[i].h);
+        if (err.msg[0]) fprintf(stderr, "%s\n", err.msg);
+        free(px);
+    }
+}
+
 int main(void) {
     rgb_round_trip();
+    jpegs();
     grey();
     rgba();
     errors();

@@ -18,11 +18,15 @@
 #define DN_IMAGE_MAX_PIXELS (1L << 27)
 #endif
 
-/* stb v2.27 (Debian's libstb) writes past a Huffman table when a DHT segment
- * declares more than 256 codes (found by fuzz/fuzz_image.c; fixed upstream in
- * 2.28). Walks every marker segment, between scans too (progressive files
- * define tables there), and rejects such tables before stb sees them. */
-static int jpeg_dht_ok(const unsigned char *b, size_t n) {
+/* Two holes in stb v2.27 (Debian's libstb), both found by fuzz/fuzz_image.c:
+ * it writes past a Huffman table when a DHT segment declares more than 256
+ * codes (fixed upstream in 2.28), and it decodes a scan with a table that no
+ * DHT defined: its decoder is malloc'ed, not cleared, so it indexes with
+ * whatever the heap held (an out-of-bounds read). Walks every marker segment,
+ * between scans too (progressive files define tables there), and returns why
+ * the file is refused, or NULL. */
+static const char *jpeg_tables_bad(const unsigned char *b, size_t n) {
+    int defined[2][4] = {{0}}, progressive = 0;
     size_t i = 2; /* after SOI */
     while (i + 1 < n) {
         if (b[i] != 0xFF) { /* entropy-coded data: skip to the next real marker */
@@ -32,26 +36,40 @@ static int jpeg_dht_ok(const unsigned char *b, size_t n) {
         unsigned m = b[i + 1];
         if (m == 0xFF) { i++; continue; }                     /* fill byte */
         if (m == 0x00 || (m >= 0xD0 && m <= 0xD8) || m == 0x01) { i += 2; continue; } /* stuffing, RSTn, SOI, TEM */
-        if (m == 0xD9) return 1;                              /* EOI */
-        if (i + 3 >= n) return 1;                             /* truncated: stb fails on its own */
+        if (m == 0xD9) return NULL;                           /* EOI */
+        if (i + 3 >= n) return NULL;                          /* truncated: stb fails on its own */
         size_t L = (size_t)b[i + 2] << 8 | b[i + 3], end = i + 2 + L;
-        if (L < 2) return 1;
+        if (L < 2) return NULL;
         if (end > n) end = n;
+        if (m == 0xC2) progressive = 1;
         if (m == 0xC4) { /* as stb reads it: tables until the length is used up */
             long rem = (long)L - 2;
             size_t p = i + 4;
             while (rem > 0) {
                 unsigned codes = 0;
                 for (size_t k = 1; k <= 16; k++) codes += p + k < n ? b[p + k] : 0;
-                if (codes > 256) return 0;
+                if (codes > 256) return "a Huffman table of more than 256 codes";
+                if (p < n && b[p] >> 4 <= 1 && (b[p] & 15) <= 3) defined[b[p] >> 4][b[p] & 15] = 1;
                 rem -= 17 + (long)codes;
                 p += 17 + codes;
             }
-            if (rem < 0) return 1; /* stb rejects the segment itself */
+            if (rem < 0) return NULL; /* stb rejects the segment itself */
+        }
+        if (m == 0xDA && i + 4 < n) { /* SOS: Ns, then (component, DC table << 4 | AC table) each, then Ss */
+            const unsigned ns = b[i + 4];
+            const size_t ss_at = i + 5 + 2 * (size_t)ns;
+            if (ss_at >= n) return NULL; /* truncated: stb fails on its own */
+            /* a progressive scan with Ss 0 codes DC only, else AC only; a baseline scan both */
+            const int dc = !progressive || b[ss_at] == 0, ac = !progressive || b[ss_at] != 0;
+            for (unsigned c = 0; c < ns; c++) {
+                const unsigned t = b[i + 6 + 2 * c];
+                if ((dc && (t >> 4) <= 3 && !defined[0][t >> 4]) || (ac && (t & 15) <= 3 && !defined[1][t & 15]))
+                    return "a scan uses a Huffman table that no DHT segment defines";
+            }
         }
         i = end;
     }
-    return 1;
+    return NULL;
 }
 
 /* stb v2.27 grows its IDAT buffer to a chunk's declared length (doubling, up
@@ -91,9 +109,11 @@ static int guarded_open(const char *path, int req_comp, unsigned char **px, int 
     int png = fsize >= 8 && memcmp(file, "\x89PNG\r\n\x1a\n", 8) == 0;
     int jpeg = fsize >= 3 && file[0] == 0xFF && file[1] == 0xD8 && file[2] == 0xFF;
     int w, h, n;
-    const char *why = NULL;
+    const char *why = NULL, *bad_jpeg = jpeg ? jpeg_tables_bad(file, fsize) : NULL;
+    char jpeg_why[96];
+    if (bad_jpeg) snprintf(jpeg_why, sizeof jpeg_why, "corrupt JPEG (%s)", bad_jpeg);
     if (!png && !jpeg) why = "not a PNG or JPEG file";
-    else if (jpeg && !jpeg_dht_ok(file, fsize)) why = "corrupt JPEG (Huffman table of more than 256 codes)";
+    else if (bad_jpeg) why = jpeg_why;
     else if (png && !png_chunks_fit(file, fsize)) why = "truncated PNG (a chunk is longer than the file)";
     else if (!stbi_info_from_memory(file, (int)fsize, &w, &h, &n)) why = stb_reason();
     else if (w <= 0 || h <= 0 || (double)w * h > (double)DN_IMAGE_MAX_PIXELS) {
