@@ -108,7 +108,7 @@ int main(void) {
         for (int t = 0; t < 5; t++) {
             BlurModel mm = blur_none;
             mm.kind = BLUR_MOTION;
-            mm.motion = (MotionBlur){1, 2, 3, 0, 0, an[t], 0, 12, 0, 0, 0, 0, 0};
+            mm.motion = (MotionBlur){1, 2, 3, 0, 0, an[t], 0, 12, 0, 0, 0, 0, 0, 0, 0, NULL};
             blur_forward(&mm, Pm, &mbatch, NULL, act0, rays0, wt0, &aux0);
             for (int j = 0; j < 3; j++) {
                 real oj[3], dj[3];
@@ -132,7 +132,7 @@ int main(void) {
         for (int k = 0; k < 6; k++) Pm[13 + k] = (real)(0.01 * (k + 1) * (k % 3 ? 1 : -1));
         BlurModel mm = blur_none;
         mm.kind = BLUR_MOTION;
-        mm.motion = (MotionBlur){1, 2, 3, 0, 0, MOTION_ANCHOR_START, 0, 12, 1, 13, 0, 0, 0};
+        mm.motion = (MotionBlur){1, 2, 3, 0, 0, MOTION_ANCHOR_START, 0, 12, 1, 13, 0, 0, 0, 0, 0, NULL};
         blur_forward(&mm, Pm, &mbatch, NULL, act0, rays0, wt0, &aux0);
         real oc[3], dc[3], o2[3], d2[3];
         motion_ray(c2w, mbatch.K, x, y, Pm + 13, oc, dc);
@@ -207,7 +207,7 @@ int main(void) {
     {
         real Pp[36];
         for (int i = 0; i < 36; i++) Pp[i] = (real)(0.01 * sin(1.3 * i + 0.2));
-        MotionBlur pm = (MotionBlur){2, 3, 3, 0, 0, MOTION_ANCHOR_START, 0, 0, 0, 0, 0.5, 300, 40};
+        MotionBlur pm = (MotionBlur){2, 3, 3, 0, 0, MOTION_ANCHOR_START, 0, 0, 0, 0, 0.5, 300, 40, 0, 0, NULL};
         double want = 0;
         for (int v = 0; v < 2; v++)
             for (int q = 0; q < 2; q++)
@@ -245,6 +245,37 @@ int main(void) {
         mm.motion.prior_w = 0;
         blur_forward(&mm, Pp, &mbatch, NULL, act0, rays0, wt0, &auxp);
         CHECK(auxp == 0 && blur_aux_weight(&mm, 1) == 0);
+    }
+    /* motion_gauge centroid: the mean over the views in mean_views of the
+     * paths' time averages is taken out of every delta. 2 views, linear paths
+     * from the start (their time average is the middle), the mean over view 0
+     * only: view 0's middle camera sees the pixel's own ray, whatever its
+     * control poses; view 1's cameras all move by minus view 0's middle */
+    {
+        real Pg[24];
+        for (int i = 0; i < 24; i++) Pg[i] = (real)(0.02 * sin(0.9 * i + 0.4));
+        int only0 = 0;
+        BlurModel mm = blur_none;
+        mm.kind = BLUR_MOTION;
+        mm.motion = (MotionBlur){2, 2, 3, 0, 0, MOTION_ANCHOR_START, 0, 0, 0, 0, 0, 0, 0, 1, 1, &only0};
+        const int imgs[2] = {0, 1};
+        const real pxs[2] = {x, x}, pys[2] = {y, y};
+        real c2w2[24]; /* both views at the same pose */
+        for (int k = 0; k < 24; k++) c2w2[k] = c2w[k % 12];
+        BlurBatch gb = {2, imgs, pxs, pys, 40, 60, {50, 0, 30, 0, 50, 20, 0, 0, 1}, c2w2};
+        real actg[5], raysg[2 * 3 * 6], wtg[6], auxg;
+        blur_forward(&mm, Pg, &gb, NULL, actg, raysg, wtg, &auxg);
+        double e0 = 0;
+        for (int k = 0; k < 3; k++) e0 += fabs(raysg[6 + 2 * k] - o0[k]) + fabs(raysg[6 + 2 * k + 1] - d0[k]);
+        CHECK(e0 < 1e-14);
+        for (int j = 0; j < 3; j++) /* view 1 at tau = j / 2: v(tau) - v(0) - m, m = (v1 - v0) / 2 of view 0 */
+            for (int k = 0; k < 3; k++) {
+                const double want = 0.5 * j * (Pg[12 + 9 + k] - Pg[12 + 3 + k]) - 0.5 * (Pg[9 + k] - Pg[3 + k]);
+                CHECK(fabs(raysg[18 + 6 * j + 2 * k] - o0[k] - want) < 1e-14);
+            }
+        mm.motion.gauge_centroid = 0; /* off: view 0's path starts at its pose again */
+        blur_forward(&mm, Pg, &gb, NULL, actg, raysg, wtg, &auxg);
+        for (int k = 0; k < 3; k++) CHECK(fabs(raysg[2 * k] - o0[k]) < 1e-15 && fabs(raysg[2 * k + 1] - d0[k]) < 1e-15);
     }
     return tu_finish("test64_blur_models");
 }

@@ -60,6 +60,7 @@ static double loss_at(Model *m, const Cameras *cam, const PixelBatch *pb, StepWo
 static int g_refine; /* motion_refine_pose for the next case */
 static const char *g_dparam = "lens"; /* defocus_param for the next case */
 static const char *g_anchor = "learn"; /* motion_anchor for the next case */
+static const char *g_gauge = "anchor"; /* motion_gauge for the next case */
 
 static void run_case(int NI, const char *tm, int check_all, const char *kernel, int ctrl, const char *jloss) {
     Config c;
@@ -67,6 +68,7 @@ static void run_case(int NI, const char *tm, int check_all, const char *kernel, 
     c.motion_refine_pose = g_refine;
     snprintf(c.defocus_param, sizeof c.defocus_param, "%s", g_dparam);
     snprintf(c.motion_anchor, sizeof c.motion_anchor, "%s", g_anchor);
+    snprintf(c.motion_gauge, sizeof c.motion_gauge, "%s", g_gauge);
     snprintf(c.kernel_type, sizeof c.kernel_type, "%s", kernel);
     c.motion_ctrl = ctrl;
     c.motion_jitter = ctrl >= 4; /* random exposure times (fixed by seed and step) */
@@ -163,6 +165,16 @@ int main(void) {
     g_anchor = "mean"; /* the path's time average at the given pose */
     run_case(0, "gamma", 1, "motion", 6, "single");
     g_anchor = "learn";
+    /* motion_gauge centroid: the views' common shift taken out of every delta
+     * (its gradient reaches every view's poses, anchor logits and corrections) */
+    g_gauge = "centroid";
+    run_case(0, "gamma", 1, "motion", 6, "single");
+    g_refine = 1;
+    g_anchor = "start";
+    run_case(0, "gamma", 1, "motion", 4, "single");
+    g_refine = 0;
+    g_anchor = "learn";
+    g_gauge = "anchor";
     run_case(0, "learn", 1, "defocus", 2, "single");
     g_dparam = "linear"; /* the lens as (a, b), blur.defocus.coc */
     run_case(0, "gamma", 1, "defocus", 2, "single");

@@ -32,6 +32,7 @@ static const char *const E_SIGMA[] = {"relu", "exp", "softplus", NULL};
 static const char *const E_DATASET[] = {"llff", "blender", NULL};
 static const char *const E_RANDMODE[] = {"input", "output", NULL};
 static const char *const E_ANCHOR[] = {"learn", "start", "middle", "free", "mean", NULL};
+static const char *const E_GAUGE[] = {"anchor", "centroid", NULL};
 static const char *const E_JLOSS[] = {"single", "paired", NULL};
 static const char *const E_DPARAM[] = {"lens", "linear", NULL};
 static const char *const E_BACKBONE[] = {"mlp", "hash", NULL};
@@ -185,6 +186,7 @@ static const Key KEYS[] = {
     {"motion_pose_prior", K_DBL, F(motion_pose_prior), "1", NULL, NULL},
     {"motion_init", K_STR, F(motion_init), "", NULL, NULL},
     {"motion_path_prior", K_DBL, F(motion_path_prior), "0", NULL, NULL},
+    {"motion_gauge", K_STR, F(motion_gauge), "anchor", E_GAUGE, NULL},
     {"jitter_loss", K_STR, F(jitter_loss), "single", E_JLOSS, NULL},
     {"defocus_samples", K_INT, F(defocus_samples), "7", NULL, NULL},
     {"defocus_param", K_STR, F(defocus_param), "linear", E_DPARAM, NULL},
@@ -652,6 +654,8 @@ int config_validate(const Config *c, DnErr *err) {
          c->kernel_type);
     NEED(!(c->motion_path_prior > 0) || is_motion, "%s: motion_path_prior needs kernel_type motion (got kernel_type %s)",
          src, c->kernel_type);
+    NEED(!strcmp(c->motion_gauge, "anchor") || is_motion, "%s: motion_gauge %s needs kernel_type motion (got kernel_type %s)",
+         src, c->motion_gauge, c->kernel_type);
     NEED(!c->motion_init[0] || is_motion, "%s: motion_init needs kernel_type motion (got kernel_type %s)", src,
          c->kernel_type);
     NEED(!config_jitter_paired(c) || (is_motion && c->motion_jitter) || is_defocus,

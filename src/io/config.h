@@ -33,6 +33,7 @@ typedef struct {
     double kernel_random_hwindow;
     char kernel_random_mode[CFG_STR];
     char motion_anchor[CFG_STR]; /* learn | start | middle | free: where the given pose lies on the path */
+    char motion_gauge[CFG_STR];  /* anchor | centroid: what fixes the shift common to every view's path */
     char defocus_param[CFG_STR]; /* lens | linear: what kernel_type defocus learns per view (model/blur.h) */
     char jitter_loss[CFG_STR];   /* single | paired: the loss of the motion / defocus models' random samples */
     int kernel_img_embed, kernel_rand_embed, kernel_spatial_embed, kernel_depth_embed;

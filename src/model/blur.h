@@ -56,6 +56,16 @@ typedef struct {
      * squared steps between successive control poses in pixels (rotation x px_rot,
      * translation x px_trans); the model's aux loss term */
     double prior_w, px_rot, px_trans;
+    /* motion_gauge centroid: the mean over views of the paths' time averages
+     * (with refine, the pose corrections in) is subtracted from every delta,
+     * so that the views' paths cannot shift together: a shift common to all
+     * views and the scene's own shift explain the blurry images alike, and
+     * the anchor pins it only weakly (garden, session 15) */
+    int gauge_centroid;
+    /* the views that mean is over (the training views: held-out views keep
+     * their start and would dilute it); NULL: all num_img */
+    int n_mean;
+    int *mean_views;
 } MotionBlur;
 
 /* A thin lens per view: aperture radius rho and inverse focus distance kappa

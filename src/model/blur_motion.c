@@ -178,18 +178,77 @@ static double delta_weights(const MotionBlur *mb, const real *P, int v, double t
     return s;
 }
 
+/* the weights a of view v's control poses in its path's time average: the
+ * mean basis minus the basis at the anchor (the anchor mean: zero) */
+static double centroid_weights(const MotionBlur *mb, const real *P, int v, double *a, double *ds) {
+    double ws[MOTION_CTRL_MAX];
+    motion_basis_mean(mb->ctrl, a);
+    const double s = anchor_time(mb, P, v, ds);
+    if (s >= 0) motion_basis(mb->ctrl, s, ws);
+    for (int q = 0; q < mb->ctrl; q++)
+        a[q] = mb->anchor == MOTION_ANCHOR_MEAN ? 0 : s >= 0 ? a[q] - ws[q] : a[q];
+    return s;
+}
+
+/* motion_gauge centroid: m, the mean over views of the paths' time averages
+ * (plus the pose corrections); else zeros */
+static void common_shift(const MotionBlur *mb, const real *P, double *m) {
+    for (int k = 0; k < 6; k++) m[k] = 0;
+    const int nv = mb->mean_views ? mb->n_mean : mb->num_img;
+    if (!mb->gauge_centroid || nv < 1) return;
+    for (int i = 0; i < nv; i++) {
+        const int v = mb->mean_views ? mb->mean_views[i] : i;
+        double a[MOTION_CTRL_MAX], ds;
+        centroid_weights(mb, P, v, a, &ds);
+        const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
+        for (int k = 0; k < 6; k++) {
+            double acc = mb->refine ? (double)P[mb->off_pose + (size_t)v * 6 + k] : 0;
+            for (int q = 0; q < mb->ctrl; q++) acc += a[q] * cp[q * 6 + k];
+            m[k] += acc / nv;
+        }
+    }
+}
+
 /* the delta of view v at virtual camera j, and the weights and anchor time
  * it came from (kept for the backward); with refine, plus the view's pose
- * correction (so the path passes through the corrected pose at the anchor) */
-static double delta_at(const MotionBlur *mb, const real *P, int v, double tau, real *xi, double *w, double *ds) {
+ * correction (so the path passes through the corrected pose at the anchor);
+ * minus the common shift m */
+static double delta_at(const MotionBlur *mb, const real *P, int v, double tau, const double *m, real *xi, double *w,
+                       double *ds) {
     const double s = delta_weights(mb, P, v, tau, w, ds);
     const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
     for (int k = 0; k < 6; k++) {
         double acc = mb->refine ? (double)P[mb->off_pose + (size_t)v * 6 + k] : 0;
         for (int q = 0; q < mb->ctrl; q++) acc += w[q] * cp[q * 6 + k];
-        xi[k] = (real)acc;
+        xi[k] = (real)(acc - m[k]);
     }
     return s;
+}
+
+/* the backward of the common shift: gm, the sum of d xi over every virtual
+ * camera of the batch, goes to every view's control poses (and pose
+ * corrections, anchor logits) as d m / d theta . (-gm) */
+static void common_shift_backward(const MotionBlur *mb, const real *P, real *G, const double *gm) {
+    const int nv = mb->mean_views ? mb->n_mean : mb->num_img;
+    const double inv = 1.0 / nv;
+    for (int i = 0; i < nv; i++) {
+        const int v = mb->mean_views ? mb->mean_views[i] : i;
+        double a[MOTION_CTRL_MAX], ds;
+        const double s = centroid_weights(mb, P, v, a, &ds);
+        real *gc = G + mb->off + (size_t)v * mb->ctrl * 6;
+        const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
+        for (int q = 0; q < mb->ctrl; q++)
+            for (int k = 0; k < 6; k++) gc[q * 6 + k] -= (real)(a[q] * inv * gm[k]);
+        if (mb->refine)
+            for (int k = 0; k < 6; k++) G[mb->off_pose + (size_t)v * 6 + k] -= (real)(inv * gm[k]);
+        if (ds > 0) { /* a_q = wbar_q - w_q(s): d m / d s = -inv sum_q w_q'(s) c_q */
+            double wd[MOTION_CTRL_MAX], g = 0;
+            motion_basis_d(mb->ctrl, s, wd);
+            for (int q = 0; q < mb->ctrl; q++)
+                for (int k = 0; k < 6; k++) g += inv * wd[q] * cp[q * 6 + k] * gm[k];
+            G[mb->off_anchor + v] += (real)(g * ds);
+        }
+    }
 }
 
 /* act: the pair split (blur_pair_split), then per pixel the jitter of each of
@@ -203,13 +262,15 @@ void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, con
         act[1 + 2 * i] = jit ? (real)rng_uniform(rng->seed, RNG_STREAM_EXPOSURE + rng->step, (uint64_t)i) : (real)-1;
         act[2 + 2 * i] = jit ? (real)rng_uniform(rng->seed, RNG_STREAM_EXPOSURE_B + rng->step, (uint64_t)i) : (real)-1;
     }
+    double m[6];
+    common_shift(mb, P, m);
 #pragma omp parallel for schedule(static) if (b->B > 256)
     for (int i = 0; i < b->B; i++) {
         const int v = b->img_idx[i];
         for (int j = 0; j < n; j++) {
             real xi[6], o[3], d[3];
             double w[MOTION_CTRL_MAX], ds;
-            delta_at(mb, P, v, exposure_time(mb, act, i, j), xi, w, &ds);
+            delta_at(mb, P, v, exposure_time(mb, act, i, j), m, xi, w, &ds);
             motion_ray(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, o, d);
             real *ry = rays + ((size_t)i * n + j) * 6;
             for (int c = 0; c < 3; c++) {
@@ -250,6 +311,8 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
                      const real *drays, real aux_weight) {
     if (aux_weight > 0) motion_path_prior(mb, P, G, aux_weight);
     const int n = mb->samples;
+    double m[6], gm[6] = {0, 0, 0, 0, 0, 0};
+    common_shift(mb, P, m);
     /* serial over pixels: many pixels share a view's control poses */
     for (int i = 0; i < b->B; i++) {
         const int v = b->img_idx[i];
@@ -263,8 +326,9 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
                 gd[c] = dr[2 * c + 1];
             }
             double w[MOTION_CTRL_MAX], ds;
-            const double s = delta_at(mb, P, v, exposure_time(mb, act, i, j), xi, w, &ds);
+            const double s = delta_at(mb, P, v, exposure_time(mb, act, i, j), m, xi, w, &ds);
             motion_ray_backward(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, go, gd, dxi);
+            for (int k = 0; k < 6; k++) gm[k] += dxi[k];
             for (int q = 0; q < mb->ctrl; q++)
                 for (int k = 0; k < 6; k++) gc[q * 6 + k] += (real)(w[q] * dxi[k]);
             if (mb->refine)
@@ -278,4 +342,5 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
             }
         }
     }
+    if (mb->gauge_centroid && (mb->mean_views ? mb->n_mean : mb->num_img) > 0) common_shift_backward(mb, P, G, gm);
 }

@@ -82,8 +82,9 @@ int experiment_open(Experiment *e, const Config *c, int load_images, DnErr *err)
         }
     }
     ModelScene ms = {s->n, s->H, s->W, s->focal, near, far, scene_focus_depth(s, near, far)};
-    if (model_build(&e->model, &e->cfg, &ms, err) != 0) { /* e.g. a bad motion_init file */
-        model_free(&e->model);
+    if (model_build(&e->model, &e->cfg, &ms, err) != 0 || model_set_train_views(&e->model, s->i_train, s->n_train) != 0) {
+        if (!err->msg[0]) dn_fail(err, "out of memory");
+        model_free(&e->model); /* e.g. a bad motion_init file */
         scene_free(&e->scene);
         return -1;
     }

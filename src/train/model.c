@@ -2,6 +2,7 @@
 #include "../io/npy.h"
 #include <stdio.h>
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 #include "../core/rng.h"
 #include "../model/embed.h"
@@ -71,7 +72,8 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
                                                                     : MOTION_ANCHOR_FREE;
             b->motion = (MotionBlur){sc->num_img, c->motion_ctrl, c->motion_samples, c->motion_jitter, paired, an, 0, 0,
                                      c->motion_refine_pose, 0, c->motion_path_prior, sc->focal,
-                                     sc->focal / (sc->focus_depth > 0 ? sc->focus_depth : 1.0)};
+                                     sc->focal / (sc->focus_depth > 0 ? sc->focus_depth : 1.0),
+                                     !strcmp(c->motion_gauge, "centroid"), 0, NULL};
         } else {
             b->kind = BLUR_DEFOCUS;
             double fd = sc->focus_depth > 0 ? sc->focus_depth : 1.0;
@@ -211,7 +213,22 @@ int model_load_motion_init(Model *m, const Config *c, DnErr *err) {
     return read_motion_init(c->motion_init, mb->num_img, mb->ctrl, m->ps.data + mb->off, err);
 }
 
+int model_set_train_views(Model *m, const int *views, int n) {
+    MotionBlur *mb = &m->blur.motion;
+    if (m->blur.kind != BLUR_MOTION || !mb->gauge_centroid || n < 1) return 0;
+    free(mb->mean_views);
+    mb->mean_views = malloc(sizeof(int) * (size_t)n);
+    if (!mb->mean_views) return -1;
+    memcpy(mb->mean_views, views, sizeof(int) * (size_t)n);
+    mb->n_mean = n;
+    return 0;
+}
+
 void model_free(Model *m) {
+    if (m->blur.kind == BLUR_MOTION) {
+        free(m->blur.motion.mean_views);
+        m->blur.motion.mean_views = NULL;
+    }
     params_free(&m->ps);
     if (m->has_hash) {
         occgrid_free(&m->occ);

@@ -53,6 +53,9 @@ typedef struct {
 } ModelScene;
 
 int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err);
+/* The training views (motion_gauge centroid takes its mean over them; other
+ * models ignore it). Copied; 0, or -1 when out of memory. */
+int model_set_train_views(Model *m, const int *views, int n);
 /* Optimiser settings of a contiguous range of the parameter buffer. */
 typedef struct {
     size_t begin, end;
