@@ -257,7 +257,7 @@ int main(void) {
         int only0 = 0;
         BlurModel mm = blur_none;
         mm.kind = BLUR_MOTION;
-        mm.motion = (MotionBlur){2, 2, 3, 0, 0, MOTION_ANCHOR_START, 0, 0, 0, 0, 0, 0, 0, MOTION_GAUGE_CENTROID, 1, &only0};
+        mm.motion = (MotionBlur){2, 2, 3, 0, 0, MOTION_ANCHOR_START, 0, 0, 0, 0, 0, 0, 0, 1, 1, &only0};
         const int imgs[2] = {0, 1};
         const real pxs[2] = {x, x}, pys[2] = {y, y};
         real c2w2[24]; /* both views at the same pose */
@@ -273,14 +273,7 @@ int main(void) {
                 const double want = 0.5 * j * (Pg[12 + 9 + k] - Pg[12 + 3 + k]) - 0.5 * (Pg[9 + k] - Pg[3 + k]);
                 CHECK(fabs(raysg[18 + 6 * j + 2 * k] - o0[k] - want) < 1e-14);
             }
-        /* gauge start, paths through their poses in the middle: view 0's first camera */
-        mm.motion.gauge = MOTION_GAUGE_START;
-        mm.motion.anchor = MOTION_ANCHOR_MIDDLE;
-        blur_forward(&mm, Pg, &gb, NULL, actg, raysg, wtg, &auxg);
-        for (int k = 0; k < 3; k++) CHECK(fabs(raysg[2 * k] - o0[k]) < 1e-14 && fabs(raysg[2 * k + 1] - d0[k]) < 1e-14);
-        CHECK(fabs(raysg[6] - o0[0]) > 1e-3); /* its middle has moved */
-        mm.motion.anchor = MOTION_ANCHOR_START;
-        mm.motion.gauge = MOTION_GAUGE_ANCHOR; /* off: view 0's path starts at its pose again */
+        mm.motion.gauge_centroid = 0; /* off: view 0's path starts at its pose again */
         blur_forward(&mm, Pg, &gb, NULL, actg, raysg, wtg, &auxg);
         for (int k = 0; k < 3; k++) CHECK(fabs(raysg[2 * k] - o0[k]) < 1e-15 && fabs(raysg[2 * k + 1] - d0[k]) < 1e-15);
     }

@@ -173,12 +173,6 @@ int main(void) {
     g_anchor = "start";
     run_case(0, "gamma", 1, "motion", 4, "single");
     g_refine = 0;
-    g_anchor = "mean";
-    g_gauge = "start"; /* the mean over views of the paths' starts */
-    run_case(0, "gamma", 1, "motion", 6, "single");
-    g_anchor = "learn";
-    g_gauge = "middle";
-    run_case(0, "gamma", 1, "motion", 4, "single");
     g_anchor = "learn";
     g_gauge = "anchor";
     run_case(0, "learn", 1, "defocus", 2, "single");

@@ -34,11 +34,6 @@ typedef enum {
     MOTION_ANCHOR_MEAN
 } MotionAnchor;
 
-/* What fixes the shift common to all views' paths (motion_gauge): only each
- * path's anchor, or the mean over views of the paths' time averages, starts
- * or middles being the given poses'. */
-typedef enum { MOTION_GAUGE_ANCHOR = 0, MOTION_GAUGE_CENTROID, MOTION_GAUGE_START, MOTION_GAUGE_MIDDLE } MotionGauge;
-
 /* Camera motion during the exposure: per view, ctrl control poses (6-vectors:
  * rotation w, translation v, applied to the given camera-to-world as
  * R' = Rq(w) R, t' = t + v with Rq the rotation of the quaternion (1, w/2)),
@@ -61,13 +56,12 @@ typedef struct {
      * squared steps between successive control poses in pixels (rotation x px_rot,
      * translation x px_trans); the model's aux loss term */
     double prior_w, px_rot, px_trans;
-    /* motion_gauge: with MOTION_GAUGE_CENTROID, the mean over views of the
-     * paths' time averages (with refine, the pose corrections in) is
-     * subtracted from every delta; START / MIDDLE, of the paths at that
-     * exposure time. So the views' paths cannot shift together: a shift
-     * common to all views and the scene's own shift explain the blurry images
-     * alike, and each path's anchor pins it only weakly (garden, session 15) */
-    MotionGauge gauge;
+    /* motion_gauge centroid: the mean over views of the paths' time averages
+     * (with refine, the pose corrections in) is subtracted from every delta,
+     * so that the views' paths cannot shift together: a shift common to all
+     * views and the scene's own shift explain the blurry images alike, and
+     * the anchor pins it only weakly (garden, session 15) */
+    int gauge_centroid;
     /* the views that mean is over (the training views: held-out views keep
      * their start and would dilute it); NULL: all num_img */
     int n_mean;

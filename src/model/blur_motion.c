@@ -178,26 +178,24 @@ static double delta_weights(const MotionBlur *mb, const real *P, int v, double t
     return s;
 }
 
-/* the weights a of view v's control poses in its delta at the gauge's time
- * (centroid: its time average): the basis there minus the basis at the
- * anchor (as delta_weights) */
+/* the weights a of view v's control poses in its path's time average: the
+ * mean basis minus the basis at the anchor (the anchor mean: zero) */
 static double centroid_weights(const MotionBlur *mb, const real *P, int v, double *a, double *ds) {
     double ws[MOTION_CTRL_MAX];
-    if (mb->gauge == MOTION_GAUGE_CENTROID) motion_basis_mean(mb->ctrl, a);
-    else motion_basis(mb->ctrl, mb->gauge == MOTION_GAUGE_START ? 0 : 0.5, a);
+    motion_basis_mean(mb->ctrl, a);
     const double s = anchor_time(mb, P, v, ds);
     if (s >= 0) motion_basis(mb->ctrl, s, ws);
-    else if (mb->anchor == MOTION_ANCHOR_MEAN) motion_basis_mean(mb->ctrl, ws);
-    for (int q = 0; q < mb->ctrl; q++) a[q] -= s >= 0 || mb->anchor == MOTION_ANCHOR_MEAN ? ws[q] : 0;
+    for (int q = 0; q < mb->ctrl; q++)
+        a[q] = mb->anchor == MOTION_ANCHOR_MEAN ? 0 : s >= 0 ? a[q] - ws[q] : a[q];
     return s;
 }
 
-/* motion_gauge centroid / start / middle: m, the mean over views of the
- * paths' time averages / starts / middles (plus the pose corrections); else zeros */
+/* motion_gauge centroid: m, the mean over views of the paths' time averages
+ * (plus the pose corrections); else zeros */
 static void common_shift(const MotionBlur *mb, const real *P, double *m) {
     for (int k = 0; k < 6; k++) m[k] = 0;
     const int nv = mb->mean_views ? mb->n_mean : mb->num_img;
-    if (mb->gauge == MOTION_GAUGE_ANCHOR || nv < 1) return;
+    if (!mb->gauge_centroid || nv < 1) return;
     for (int i = 0; i < nv; i++) {
         const int v = mb->mean_views ? mb->mean_views[i] : i;
         double a[MOTION_CTRL_MAX], ds;
@@ -344,5 +342,5 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
             }
         }
     }
-    if (mb->gauge != MOTION_GAUGE_ANCHOR && (mb->mean_views ? mb->n_mean : mb->num_img) > 0) common_shift_backward(mb, P, G, gm);
+    if (mb->gauge_centroid && (mb->mean_views ? mb->n_mean : mb->num_img) > 0) common_shift_backward(mb, P, G, gm);
 }
