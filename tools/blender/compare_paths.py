@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Learned camera paths (kernel_type motion) against a make_blur_scene.py scene's true ones.
 
-Usage: compare_paths.py SCENE CKPT [--anchor learn|start|middle|free] [--focal F]
+Usage: compare_paths.py SCENE CKPT [--anchor learn|start|middle|free|mean] [--gauge anchor|centroid] [--focal F]
   SCENE  a scene folder made by make_blur_scene.py or tools/shake_photos.py (render_meta.json,
          motion/poses_bounds.npy)
   CKPT   a checkpoint (ckpt_N.bin) of a motion run on SCENE/motion (LLFF loader defaults:
@@ -97,11 +97,26 @@ def basis_mean(ctrl):
     return w
 
 
+def run_config(ckpt):
+    """the key = value lines of the run's config.txt beside the checkpoint ({} without one)"""
+    import os
+    cfg = {}
+    try:
+        for line in open(os.path.join(os.path.dirname(os.path.abspath(ckpt)), 'config.txt')):
+            k, eq, val = line.partition('=')
+            if eq:
+                cfg[k.strip()] = val.strip()
+    except OSError:
+        pass
+    return cfg
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('scene'); ap.add_argument('ckpt')
     ap.add_argument('--anchor', default=None, help='the run\'s motion_anchor: learn, start, middle, free or mean (default: learn if the checkpoint has one, else free)')
     ap.add_argument('--focal', type=float, default=None)
+    ap.add_argument('--gauge', default=None, help='the run\'s motion_gauge: anchor or centroid (default: its config.txt beside CKPT, else anchor)')
     a = ap.parse_args()
     meta = json.load(open(a.scene + '/render_meta.json'))
     P, sc, bds = loader_poses(np.load(a.scene + '/motion/poses_bounds.npy'))
@@ -112,6 +127,19 @@ def main():
     ctrl = v.shape[1]
     mode = a.anchor or ('learn' if 'blur.motion.anchor' in t else 'free')
     anc = 1 / (1 + np.exp(-t['blur.motion.anchor'].astype(float))) if mode == 'learn' else None
+    cfg = run_config(a.ckpt)
+    gauge = a.gauge or cfg.get('motion_gauge', 'anchor')
+    corr = t['blur.motion.pose'].astype(float) if 'blur.motion.pose' in t else np.zeros((len(v), 6))
+
+    def anchor_weights(i):
+        s = {'learn': anc[i] if anc is not None else 0.5, 'start': 0.0, 'middle': 0.5}.get(mode)
+        return s, (basis(ctrl, s) if s is not None else basis_mean(ctrl) if mode == 'mean' else 0)
+
+    shift = np.zeros(6)  # motion_gauge centroid: the mean over the training views of the time averages
+    if gauge == 'centroid':
+        hold = int(cfg.get('llffhold', 8))
+        train = [i for i in range(len(v)) if not (hold > 0 and i % hold == 0)]
+        shift = np.mean([(basis_mean(ctrl) - anchor_weights(i)[1]) @ v[i] + corr[i] for i in train], 0)
     f = a.focal or meta.get('focal_px', 350.0)
     D = 2 * np.median(bds[:, 0])
     rows = []
@@ -120,13 +148,12 @@ def main():
             continue
         R, c = P[i, :, :3], P[i, :, 3]
         u = R @ np.array([0, 0, -1.0])
-        s = {'learn': anc[i] if anc is not None else 0.5, 'start': 0.0, 'middle': 0.5}.get(mode)
+        s, wa = anchor_weights(i)
         pt, pl = [], []
         for tau in np.linspace(0, 1, 33 if 'subframes' in meta else 9):  # shaky photo paths turn often
             Rl, kt = true_offset(meta, m, tau)
             pt.append(c + sc * (R @ kt) + D * ((R @ Rl @ R.T) @ u))
-            w = basis(ctrl, tau) - (basis(ctrl, s) if s is not None else basis_mean(ctrl) if mode == 'mean' else 0)
-            dl = w @ v[i]
+            dl = (basis(ctrl, tau) - wa) @ v[i] + corr[i] - shift
             pl.append(c + dl[3:] + D * qrot(dl[:3], u))
         pt, pl = np.array(pt), np.array(pl)
         err = min(np.linalg.norm(pt - pl, axis=1).mean(), np.linalg.norm(pt - pl[::-1], axis=1).mean())
@@ -136,8 +163,8 @@ def main():
     for r in rows:
         print('%4d  %14.1f  %14.1f  %17.1f  %11.2f' % r)
     r = np.array(rows)
-    print('median %13.1f  %14.1f  %17.1f  %11.2f   (%d blurry views, depth %.2f, anchor %s)'
-          % (*np.median(r[:, 1:], 0), len(rows), D, mode))
+    print('median %13.1f  %14.1f  %17.1f  %11.2f   (%d blurry views, depth %.2f, anchor %s, gauge %s)'
+          % (*np.median(r[:, 1:], 0), len(rows), D, mode, gauge))
 
 
 if __name__ == '__main__':
