@@ -32,7 +32,7 @@ for bb in hash mlp; do
     [ $bb = hash ] && B=$HASH E=demo_room1_motion || B=$MLP E=demo_room1_motion_mlp
     for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4 --motion_refine_pose 1" "defocus" \
         "motion --motion_ctrl 6 --motion_jitter --jitter_loss paired" "defocus --defocus_param lens --jitter_loss paired" \
-        "motion --motion_ctrl 2 --motion_jitter --blur_samples_late 5" "defocus --blur_samples_late 4" \
+        "motion --motion_ctrl 2 --motion_jitter --blur_samples_late 5 --motion_gauge_prior 1e-4" "defocus --blur_samples_late 4" \
         "motion --motion_ctrl 5 --motion_path_prior 1e-7 --motion_gauge centroid" \
         ${PROP_CASE[$bb]}; do
         k=${k//:/ }
@@ -142,6 +142,9 @@ bad motion_path_prior --kernel_type motion --motion_path_prior -1
 bad "motion_path_prior needs kernel_type motion" --kernel_type defocus --motion_path_prior 1e-7
 bad motion_gauge --kernel_type motion --motion_gauge middle
 bad "motion_gauge centroid needs kernel_type motion" --kernel_type defocus --motion_gauge centroid
+bad motion_gauge_prior --kernel_type motion --motion_gauge_prior -1
+bad "motion_gauge_prior needs kernel_type motion" --kernel_type defocus --motion_gauge_prior 1e-4
+bad "soft form of motion_gauge centroid" --kernel_type motion --motion_gauge centroid --motion_gauge_prior 1e-4
 # resuming a defocus run with the other defocus_param: one line that says which to add
 for p in lens:linear linear:lens; do
     if run "$TMP/dparam-$p" "dparam-$p" $HASH --kernel_type defocus --defocus_param ${p%:*} --N_iters 4; then

@@ -61,6 +61,7 @@ static int g_refine; /* motion_refine_pose for the next case */
 static const char *g_dparam = "lens"; /* defocus_param for the next case */
 static const char *g_anchor = "learn"; /* motion_anchor for the next case */
 static const char *g_gauge = "anchor"; /* motion_gauge for the next case */
+static double g_gprior; /* motion_gauge_prior for the next case */
 
 static void run_case(int NI, const char *tm, int check_all, const char *kernel, int ctrl, const char *jloss) {
     Config c;
@@ -69,6 +70,7 @@ static void run_case(int NI, const char *tm, int check_all, const char *kernel, 
     snprintf(c.defocus_param, sizeof c.defocus_param, "%s", g_dparam);
     snprintf(c.motion_anchor, sizeof c.motion_anchor, "%s", g_anchor);
     snprintf(c.motion_gauge, sizeof c.motion_gauge, "%s", g_gauge);
+    c.motion_gauge_prior = g_gprior;
     snprintf(c.kernel_type, sizeof c.kernel_type, "%s", kernel);
     c.motion_ctrl = ctrl;
     c.motion_jitter = ctrl >= 4; /* random exposure times (fixed by seed and step) */
@@ -108,6 +110,7 @@ static void run_case(int NI, const char *tm, int check_all, const char *kernel, 
     train_step_grad(&m, &cam, &pb, 3, 7, 1, &w, &st0);
     /* the paired cases use the error product (the loss is not the mse then), the others the mse */
     if (!strcmp(jloss, "paired")) CHECK(fabs(st0.loss - (st0.mse + st0.mse0)) > 1e-9);
+    else if (g_gprior > 0) CHECK(st0.align > 0 && fabs(st0.loss - (st0.mse + st0.mse0 + st0.align)) < 1e-12);
     else if (strcmp(kernel, "deformablesparsekernel")) CHECK(st0.loss == st0.mse + st0.mse0);
     real *g = malloc(sizeof(real) * m.ps.total);
     memcpy(g, m.ps.grad, sizeof(real) * m.ps.total);
@@ -175,6 +178,16 @@ int main(void) {
     g_refine = 0;
     g_anchor = "learn";
     g_gauge = "anchor";
+    /* motion_gauge_prior: the squared pixel offset of the mean centroid as a loss term
+     * (1e-3 x (50 px x 0.05)^2: the size of the data term here) */
+    g_gprior = 1e-3;
+    run_case(0, "gamma", 1, "motion", 6, "single");
+    g_refine = 1;
+    g_anchor = "start";
+    run_case(0, "gamma", 1, "motion", 4, "single");
+    g_refine = 0;
+    g_anchor = "learn";
+    g_gprior = 0;
     run_case(0, "learn", 1, "defocus", 2, "single");
     g_dparam = "linear"; /* the lens as (a, b), blur.defocus.coc */
     run_case(0, "gamma", 1, "defocus", 2, "single");

@@ -187,6 +187,7 @@ static const Key KEYS[] = {
     {"motion_init", K_STR, F(motion_init), "", NULL, NULL},
     {"motion_path_prior", K_DBL, F(motion_path_prior), "0", NULL, NULL},
     {"motion_gauge", K_STR, F(motion_gauge), "anchor", E_GAUGE, NULL},
+    {"motion_gauge_prior", K_DBL, F(motion_gauge_prior), "0", NULL, NULL},
     {"jitter_loss", K_STR, F(jitter_loss), "single", E_JLOSS, NULL},
     {"defocus_samples", K_INT, F(defocus_samples), "7", NULL, NULL},
     {"defocus_param", K_STR, F(defocus_param), "linear", E_DPARAM, NULL},
@@ -615,6 +616,8 @@ int config_validate(const Config *c, DnErr *err) {
              src, c->motion_refine_pose);
         NEED(c->motion_path_prior >= 0 && isfinite(c->motion_path_prior),
              "%s: motion_path_prior must be >= 0 (got %g)", src, c->motion_path_prior);
+        NEED(c->motion_gauge_prior >= 0 && isfinite(c->motion_gauge_prior),
+             "%s: motion_gauge_prior must be >= 0 (got %g)", src, c->motion_gauge_prior);
         NEED(c->motion_pose_prior >= 0 && isfinite(c->motion_pose_prior),
              "%s: motion_pose_prior must be >= 0 (got %g)", src, c->motion_pose_prior);
         NEED(c->blur_samples_late >= 0, "%s: blur_samples_late must be >= 0 (got %d)", src, c->blur_samples_late);
@@ -656,6 +659,10 @@ int config_validate(const Config *c, DnErr *err) {
          src, c->kernel_type);
     NEED(!strcmp(c->motion_gauge, "anchor") || is_motion, "%s: motion_gauge %s needs kernel_type motion (got kernel_type %s)",
          src, c->motion_gauge, c->kernel_type);
+    NEED(!(c->motion_gauge_prior > 0) || is_motion,
+         "%s: motion_gauge_prior needs kernel_type motion (got kernel_type %s)", src, c->kernel_type);
+    NEED(!(c->motion_gauge_prior > 0) || strcmp(c->motion_gauge, "centroid"),
+         "%s: motion_gauge_prior is the soft form of motion_gauge centroid: give one of them", src);
     NEED(!c->motion_init[0] || is_motion, "%s: motion_init needs kernel_type motion (got kernel_type %s)", src,
          c->kernel_type);
     NEED(!config_jitter_paired(c) || (is_motion && c->motion_jitter) || is_defocus,

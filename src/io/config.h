@@ -70,6 +70,7 @@ typedef struct {
     int motion_refine_pose;   /* motion: learn a correction of each view's given pose (1) */
     double motion_pose_prior; /* its weight decay toward the given pose */
     double motion_path_prior; /* weight of the path energy (px^2 per view), 0 off */
+    double motion_gauge_prior; /* weight of the squared px offset of the views' mean path centroid, 0 off */
     char motion_init[CFG_STR]; /* "" or a .npy of the control poses to start from (views x ctrl x 6) */
     int blur_samples_late;       /* motion / defocus: rays per pixel from blur_samples_late_at on (0: unchanged) */
     double blur_samples_late_at; /* the share of the run (as lrate_final's progress) */

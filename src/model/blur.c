@@ -6,7 +6,7 @@
 #include "../core/rng.h"
 #include "../render/rays.h"
 
-const BlurModel blur_none = {BLUR_NONE, NULL, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, NULL}, {0, 0, 0, 0, 0, 0, 0}, 0, 0, 0, 0, 0, 0};
+const BlurModel blur_none = {BLUR_NONE, NULL, {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, NULL}, {0, 0, 0, 0, 0, 0, 0}, 0, 0, 0, 0, 0, 0};
 
 /* in blur_motion.c / blur_defocus.c */
 void motion_register(MotionBlur *mb, ParamSet *ps);
@@ -15,6 +15,7 @@ void motion_forward(const MotionBlur *mb, const real *P, const BlurBatch *b, con
 void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBatch *b, const real *act,
                      const real *drays, real aux_weight);
 double motion_path_prior(const MotionBlur *mb, const real *P, real *G, real weight);
+double motion_aux(const MotionBlur *mb, const real *P, real *G, real weight);
 void defocus_register(DefocusBlur *db, ParamSet *ps);
 void defocus_init(const DefocusBlur *db, real *P);
 void defocus_forward(const DefocusBlur *db, const real *P, const BlurBatch *b, const BlurRng *rng, real *act,
@@ -109,14 +110,14 @@ void blur_forward(const BlurModel *b, const real *P, const BlurBatch *batch, con
     }
     case BLUR_MOTION:
         motion_forward(&b->motion, P, batch, rng, act, rays, weight);
-        if (b->motion.prior_w > 0) *aux = (real)motion_path_prior(&b->motion, P, NULL, 0);
+        *aux = (real)motion_aux(&b->motion, P, NULL, 0);
         break;
     case BLUR_DEFOCUS: defocus_forward(&b->defocus, P, batch, rng, act, rays, weight); break;
     }
 }
 
 double blur_aux_weight(const BlurModel *b, long long iter) {
-    if (b->kind == BLUR_MOTION) return b->motion.prior_w > 0 ? b->motion.prior_w : 0;
+    if (b->kind == BLUR_MOTION) return b->motion.prior_w > 0 || b->motion.gauge_w > 0 ? 1 : 0; /* weighted in motion_aux */
     if (b->kind != BLUR_DSK || !(b->align_weight > 0)) return 0;
     return b->align_start_iter <= iter && iter <= b->align_end_iter ? b->align_weight : 0;
 }

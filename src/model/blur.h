@@ -62,6 +62,10 @@ typedef struct {
      * views and the scene's own shift explain the blurry images alike, and
      * the anchor pins it only weakly (garden, session 15) */
     int gauge_centroid;
+    /* motion_gauge_prior: the weight of the soft version, the squared offset of
+     * that mean in pixels (rotation x px_rot, translation x px_trans); with
+     * motion_path_prior the model's aux loss term */
+    double gauge_w;
     /* the views that mean is over (the training views: held-out views keep
      * their start and would dilute it); NULL: all num_img */
     int n_mean;
@@ -161,6 +165,9 @@ void motion_basis_mean(int ctrl, double *wts);
 /* motion_path_prior's energy of the control poses in P (see MotionBlur); with G,
  * adds weight x its gradient. Exposed for tests. */
 double motion_path_prior(const MotionBlur *mb, const real *P, real *G, real weight);
+/* The motion model's aux term: prior_w x the path energy + gauge_w x the squared
+ * pixel offset of the views' mean time average; with G, adds weight x its gradient. */
+double motion_aux(const MotionBlur *mb, const real *P, real *G, real weight);
 /* Lens point k of n (unit disc), rotated by angle phi. */
 void defocus_lens_point(int k, int n, double phi, double *u, double *v);
 

@@ -190,12 +190,12 @@ static double centroid_weights(const MotionBlur *mb, const real *P, int v, doubl
     return s;
 }
 
-/* motion_gauge centroid: m, the mean over views of the paths' time averages
- * (plus the pose corrections); else zeros */
-static void common_shift(const MotionBlur *mb, const real *P, double *m) {
+/* m, the mean over the views of the paths' time averages (plus the pose
+ * corrections) */
+static void mean_centroid(const MotionBlur *mb, const real *P, double *m) {
     for (int k = 0; k < 6; k++) m[k] = 0;
     const int nv = mb->mean_views ? mb->n_mean : mb->num_img;
-    if (!mb->gauge_centroid || nv < 1) return;
+    if (nv < 1) return;
     for (int i = 0; i < nv; i++) {
         const int v = mb->mean_views ? mb->mean_views[i] : i;
         double a[MOTION_CTRL_MAX], ds;
@@ -207,6 +207,13 @@ static void common_shift(const MotionBlur *mb, const real *P, double *m) {
             m[k] += acc / nv;
         }
     }
+}
+
+/* motion_gauge centroid: the mean centroid, taken out of every delta; else zeros */
+static void common_shift(const MotionBlur *mb, const real *P, double *m) {
+    if (mb->gauge_centroid) mean_centroid(mb, P, m);
+    else
+        for (int k = 0; k < 6; k++) m[k] = 0;
 }
 
 /* the delta of view v at virtual camera j, and the weights and anchor time
@@ -307,9 +314,31 @@ double motion_path_prior(const MotionBlur *mb, const real *P, real *G, real weig
     return e;
 }
 
+/* motion_gauge_prior: the squared pixel offset of the mean centroid; with G,
+ * adds weight x its gradient (through common_shift_backward, which adds
+ * d m / d theta . (-gm)) */
+static double gauge_prior(const MotionBlur *mb, const real *P, real *G, real weight) {
+    double m[6], gm[6], e = 0;
+    mean_centroid(mb, P, m);
+    for (int k = 0; k < 6; k++) {
+        const double s = k < 3 ? mb->px_rot : mb->px_trans;
+        e += s * s * m[k] * m[k];
+        gm[k] = -2 * weight * s * s * m[k];
+    }
+    if (G && (mb->mean_views ? mb->n_mean : mb->num_img) > 0) common_shift_backward(mb, P, G, gm);
+    return e;
+}
+
+double motion_aux(const MotionBlur *mb, const real *P, real *G, real weight) {
+    double e = 0;
+    if (mb->prior_w > 0) e += mb->prior_w * motion_path_prior(mb, P, G, (real)(weight * mb->prior_w));
+    if (mb->gauge_w > 0) e += mb->gauge_w * gauge_prior(mb, P, G, (real)(weight * mb->gauge_w));
+    return e;
+}
+
 void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBatch *b, const real *act,
                      const real *drays, real aux_weight) {
-    if (aux_weight > 0) motion_path_prior(mb, P, G, aux_weight);
+    if (aux_weight > 0) motion_aux(mb, P, G, aux_weight);
     const int n = mb->samples;
     double m[6], gm[6] = {0, 0, 0, 0, 0, 0};
     common_shift(mb, P, m);

@@ -73,7 +73,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
             b->motion = (MotionBlur){sc->num_img, c->motion_ctrl, c->motion_samples, c->motion_jitter, paired, an, 0, 0,
                                      c->motion_refine_pose, 0, c->motion_path_prior, sc->focal,
                                      sc->focal / (sc->focus_depth > 0 ? sc->focus_depth : 1.0),
-                                     !strcmp(c->motion_gauge, "centroid"), 0, NULL};
+                                     !strcmp(c->motion_gauge, "centroid"), c->motion_gauge_prior, 0, NULL};
         } else {
             b->kind = BLUR_DEFOCUS;
             double fd = sc->focus_depth > 0 ? sc->focus_depth : 1.0;
@@ -215,7 +215,7 @@ int model_load_motion_init(Model *m, const Config *c, DnErr *err) {
 
 int model_set_train_views(Model *m, const int *views, int n) {
     MotionBlur *mb = &m->blur.motion;
-    if (m->blur.kind != BLUR_MOTION || !mb->gauge_centroid || n < 1) return 0;
+    if (m->blur.kind != BLUR_MOTION || (!mb->gauge_centroid && !(mb->gauge_w > 0)) || n < 1) return 0;
     free(mb->mean_views);
     mb->mean_views = malloc(sizeof(int) * (size_t)n);
     if (!mb->mean_views) return -1;
