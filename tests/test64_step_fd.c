@@ -63,6 +63,24 @@ static const char *g_anchor = "learn"; /* motion_anchor for the next case */
 static const char *g_gauge = "anchor"; /* motion_gauge for the next case */
 static double g_gprior; /* motion_gauge_prior for the next case */
 
+static void run_case(int NI, const char *tm, int check_all, const char *kernel, int ctrl, const char *jloss);
+
+/* the two pinned-shift cases under gauge (motion_gauge) and gauge prior
+ * (motion_gauge_prior): anchor learn with 6 control poses, then pose
+ * corrections with the anchor at the start and 4 */
+static void gauge_cases(const char *gauge, double prior) {
+    g_gauge = gauge;
+    g_gprior = prior;
+    run_case(0, "gamma", 1, "motion", 6, "single");
+    g_refine = 1;
+    g_anchor = "start";
+    run_case(0, "gamma", 1, "motion", 4, "single");
+    g_refine = 0;
+    g_anchor = "learn";
+    g_gauge = "anchor";
+    g_gprior = 0;
+}
+
 static void run_case(int NI, const char *tm, int check_all, const char *kernel, int ctrl, const char *jloss) {
     Config c;
     small_config(&c, NI, tm);
@@ -170,24 +188,10 @@ int main(void) {
     g_anchor = "learn";
     /* motion_gauge centroid: the views' common shift taken out of every delta
      * (its gradient reaches every view's poses, anchor logits and corrections) */
-    g_gauge = "centroid";
-    run_case(0, "gamma", 1, "motion", 6, "single");
-    g_refine = 1;
-    g_anchor = "start";
-    run_case(0, "gamma", 1, "motion", 4, "single");
-    g_refine = 0;
-    g_anchor = "learn";
-    g_gauge = "anchor";
+    gauge_cases("centroid", 0);
     /* motion_gauge_prior: the squared pixel offset of the mean centroid as a loss term
      * (1e-3 x (50 px x 0.05)^2: the size of the data term here) */
-    g_gprior = 1e-3;
-    run_case(0, "gamma", 1, "motion", 6, "single");
-    g_refine = 1;
-    g_anchor = "start";
-    run_case(0, "gamma", 1, "motion", 4, "single");
-    g_refine = 0;
-    g_anchor = "learn";
-    g_gprior = 0;
+    gauge_cases("anchor", 1e-3);
     run_case(0, "learn", 1, "defocus", 2, "single");
     g_dparam = "linear"; /* the lens as (a, b), blur.defocus.coc */
     run_case(0, "gamma", 1, "defocus", 2, "single");

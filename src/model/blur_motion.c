@@ -161,20 +161,27 @@ void motion_ray_backward(const real *c2w, const double *K, real x, real y, const
     }
 }
 
+/* Every delta of view v is sum_q (b_q - ws_q) c_q with ws the basis where
+ * the path meets the given pose. Fills ws: the basis at the anchor time, the
+ * mean basis (anchor mean: the path's time average is the given pose), or
+ * zeros (free); returns the anchor time (-1 for none). */
+static double anchor_weights(const MotionBlur *mb, const real *P, int v, double *ws, double *ds) {
+    const double s = anchor_time(mb, P, v, ds);
+    if (s >= 0) motion_basis(mb->ctrl, s, ws);
+    else if (mb->anchor == MOTION_ANCHOR_MEAN) motion_basis_mean(mb->ctrl, ws);
+    else
+        for (int q = 0; q < mb->ctrl; q++) ws[q] = 0;
+    return s;
+}
+
 /* the weights of view v's control poses in the delta of virtual camera j:
- * the basis at its time minus the basis at the anchor time (so that the
- * path passes through the given pose there); returns the anchor time */
+ * the basis at its time minus the basis at the anchor (so that the path
+ * passes through the given pose there); returns the anchor time */
 static double delta_weights(const MotionBlur *mb, const real *P, int v, double tau, double *w, double *ds) {
+    double ws[MOTION_CTRL_MAX];
     motion_basis(mb->ctrl, tau, w);
-    double s = anchor_time(mb, P, v, ds);
-    if (s >= 0 || mb->anchor == MOTION_ANCHOR_MEAN) {
-        double ws[MOTION_CTRL_MAX];
-        if (s >= 0)
-            motion_basis(mb->ctrl, s, ws);
-        else /* mean: the path's time average is the given pose */
-            motion_basis_mean(mb->ctrl, ws);
-        for (int q = 0; q < mb->ctrl; q++) w[q] -= ws[q];
-    }
+    const double s = anchor_weights(mb, P, v, ws, ds);
+    for (int q = 0; q < mb->ctrl; q++) w[q] -= ws[q];
     return s;
 }
 
@@ -183,29 +190,37 @@ static double delta_weights(const MotionBlur *mb, const real *P, int v, double t
 static double centroid_weights(const MotionBlur *mb, const real *P, int v, double *a, double *ds) {
     double ws[MOTION_CTRL_MAX];
     motion_basis_mean(mb->ctrl, a);
-    const double s = anchor_time(mb, P, v, ds);
-    if (s >= 0) motion_basis(mb->ctrl, s, ws);
-    for (int q = 0; q < mb->ctrl; q++)
-        a[q] = mb->anchor == MOTION_ANCHOR_MEAN ? 0 : s >= 0 ? a[q] - ws[q] : a[q];
+    const double s = anchor_weights(mb, P, v, ws, ds);
+    for (int q = 0; q < mb->ctrl; q++) a[q] -= ws[q];
     return s;
 }
 
-/* m, the mean over the views of the paths' time averages (plus the pose
+/* view v's delta for control-pose weights w: the weighted control poses, plus
+ * the view's pose correction with refine */
+static void weighted_delta(const MotionBlur *mb, const real *P, int v, const double *w, double *out) {
+    const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
+    for (int k = 0; k < 6; k++) {
+        double acc = mb->refine ? (double)P[mb->off_pose + (size_t)v * 6 + k] : 0;
+        for (int q = 0; q < mb->ctrl; q++) acc += w[q] * cp[q * 6 + k];
+        out[k] = acc;
+    }
+}
+
+/* the views the mean centroid is over: the training views, or all */
+static int mean_count(const MotionBlur *mb) { return mb->mean_views ? mb->n_mean : mb->num_img; }
+static int mean_view(const MotionBlur *mb, int i) { return mb->mean_views ? mb->mean_views[i] : i; }
+
+/* m, the mean over those views of the paths' time averages (plus the pose
  * corrections) */
 static void mean_centroid(const MotionBlur *mb, const real *P, double *m) {
     for (int k = 0; k < 6; k++) m[k] = 0;
-    const int nv = mb->mean_views ? mb->n_mean : mb->num_img;
-    if (nv < 1) return;
+    const int nv = mean_count(mb);
     for (int i = 0; i < nv; i++) {
-        const int v = mb->mean_views ? mb->mean_views[i] : i;
-        double a[MOTION_CTRL_MAX], ds;
+        const int v = mean_view(mb, i);
+        double a[MOTION_CTRL_MAX], ds, c[6];
         centroid_weights(mb, P, v, a, &ds);
-        const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
-        for (int k = 0; k < 6; k++) {
-            double acc = mb->refine ? (double)P[mb->off_pose + (size_t)v * 6 + k] : 0;
-            for (int q = 0; q < mb->ctrl; q++) acc += a[q] * cp[q * 6 + k];
-            m[k] += acc / nv;
-        }
+        weighted_delta(mb, P, v, a, c);
+        for (int k = 0; k < 6; k++) m[k] += c[k] / nv;
     }
 }
 
@@ -223,12 +238,9 @@ static void common_shift(const MotionBlur *mb, const real *P, double *m) {
 static double delta_at(const MotionBlur *mb, const real *P, int v, double tau, const double *m, real *xi, double *w,
                        double *ds) {
     const double s = delta_weights(mb, P, v, tau, w, ds);
-    const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
-    for (int k = 0; k < 6; k++) {
-        double acc = mb->refine ? (double)P[mb->off_pose + (size_t)v * 6 + k] : 0;
-        for (int q = 0; q < mb->ctrl; q++) acc += w[q] * cp[q * 6 + k];
-        xi[k] = (real)(acc - m[k]);
-    }
+    double acc[6];
+    weighted_delta(mb, P, v, w, acc);
+    for (int k = 0; k < 6; k++) xi[k] = (real)(acc[k] - m[k]);
     return s;
 }
 
@@ -236,10 +248,10 @@ static double delta_at(const MotionBlur *mb, const real *P, int v, double tau, c
  * camera of the batch, goes to every view's control poses (and pose
  * corrections, anchor logits) as d m / d theta . (-gm) */
 static void common_shift_backward(const MotionBlur *mb, const real *P, real *G, const double *gm) {
-    const int nv = mb->mean_views ? mb->n_mean : mb->num_img;
-    const double inv = 1.0 / nv;
+    const int nv = mean_count(mb);
+    const double inv = 1.0 / (nv > 0 ? nv : 1);
     for (int i = 0; i < nv; i++) {
-        const int v = mb->mean_views ? mb->mean_views[i] : i;
+        const int v = mean_view(mb, i);
         double a[MOTION_CTRL_MAX], ds;
         const double s = centroid_weights(mb, P, v, a, &ds);
         real *gc = G + mb->off + (size_t)v * mb->ctrl * 6;
@@ -325,7 +337,7 @@ static double gauge_prior(const MotionBlur *mb, const real *P, real *G, real wei
         e += s * s * m[k] * m[k];
         gm[k] = -2 * weight * s * s * m[k];
     }
-    if (G && (mb->mean_views ? mb->n_mean : mb->num_img) > 0) common_shift_backward(mb, P, G, gm);
+    if (G) common_shift_backward(mb, P, G, gm);
     return e;
 }
 
@@ -371,5 +383,5 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
             }
         }
     }
-    if (mb->gauge_centroid && (mb->mean_views ? mb->n_mean : mb->num_img) > 0) common_shift_backward(mb, P, G, gm);
+    if (mb->gauge_centroid) common_shift_backward(mb, P, G, gm);
 }
