@@ -44,7 +44,7 @@ set(DN_COMMON_SRC
   src/eval/metrics.c src/eval/shift.c src/eval/blur.c src/eval/image_list.c src/report/report.c)
 # Numeric sources: compiled as float (the program) and as double (tests).
 file(GLOB DN_REAL_SRC CONFIGURE_DEPENDS
-  src/core/gemm.c src/core/params.c src/core/mem.c
+  src/core/gemm.c src/core/params.c src/core/mem.c src/core/runtime.c
   src/model/*.c src/render/*.c src/train/*.c)
 
 add_library(dn_common STATIC ${DN_COMMON_SRC})

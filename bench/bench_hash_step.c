@@ -15,12 +15,15 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include "../src/core/runtime.h"
 #include "../src/core/rng.h"
 #include "../src/train/experiment.h"
 #include "../src/train/optim.h"
 #include "../src/train/resume.h"
 
 int main(int argc, char **argv) {
+    dn_runtime_env(argv); /* what deblur-nerf runs with */
+    dn_heap_keep();
     const char *cfg = argc > 1 ? argv[1] : "configs/demo_room1_motion.txt";
     int warm = argc > 2 ? atoi(argv[2]) : 300, steps = argc > 3 ? atoi(argv[3]) : 20;
     int log2 = argc > 4 ? atoi(argv[4]) : 19;

@@ -4,6 +4,7 @@
 #include <omp.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include "../src/core/runtime.h"
 #include "../src/io/config.h"
 #include "../src/render/render_image.h"
 #include "../src/train/checkpoint.h"
@@ -11,6 +12,8 @@
 #include "../src/train/optim.h"
 
 int main(int argc, char **argv) {
+    dn_runtime_env(argv); /* what deblur-nerf runs with */
+    dn_heap_keep();
     if (argc < 2) {
         fprintf(stderr, "usage: bench_render EXPDIR/config.txt [REPEATS]\n");
         return 2;

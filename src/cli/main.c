@@ -3,6 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
+#include "../core/runtime.h"
 #include "cmd_colmap.h"
 #include "cmd_eval.h"
 #include "cmd_report.h"
@@ -130,32 +131,9 @@ static int wants_help(int argc, char **argv) {
     return 0;
 }
 
-/* Settings the libraries read when they load, before main: set them and
- * re-execute once. Debian's OpenBLAS 0.3.21 runs its AVX2 kernels on AVX-512
- * CPUs it does not recognise; its SkylakeX kernels are ~1.5x faster here
- * (bench_mlp). libgomp's threads busy-wait at every barrier unless
- * OMP_WAIT_POLICY is passive: on a machine busy with other work a waiting
- * thread then burns the time slice its partner needs (bench/busy_machine.sh).
- * A user's own settings are kept; DN_NO_REEXEC=1 disables this. */
-static void runtime_env(char **argv) {
-    if (getenv("DN_NO_REEXEC")) return;
-    int set = 0;
-    if (!getenv("OMP_WAIT_POLICY")) {
-        setenv("OMP_WAIT_POLICY", "passive", 1);
-        set = 1;
-    }
-#if defined(__x86_64__) && defined(__GNUC__)
-    __builtin_cpu_init();
-    if (!getenv("OPENBLAS_CORETYPE") && __builtin_cpu_supports("avx512f")) {
-        setenv("OPENBLAS_CORETYPE", "SkylakeX", 1);
-        set = 1;
-    }
-#endif
-    if (set) execv("/proc/self/exe", argv); /* failed: go on as we are */
-}
-
 int main(int argc, char **argv) {
-    runtime_env(argv);
+    dn_runtime_env(argv);
+    dn_heap_keep();
     if (argc < 2 || !strcmp(argv[1], "-h") || !strcmp(argv[1], "--help") || !strcmp(argv[1], "help")) {
         /* help COMMAND: that command's usage */
         const CommandHelp *h = argc >= 3 && !strcmp(argv[1], "help") ? find_command(argv[2]) : NULL;
