@@ -1,5 +1,6 @@
 /* Throughput of the hash backbone's two networks (density 32 -> 64 -> 16, colour
- * 31 -> 64 -> 64 -> 3) with the fused row-block kernels, next to the same network
+ * 31 -> 64 -> 64 -> 3) with the fused row-block kernels (float, and bf16 products
+ * where the CPU has AVX512-BF16: hash_mlp_bf16), next to the same network
  * built from OpenBLAS sgemm per layer (linear_forward/backward + ReLU passes), and of
  * the degree-4 SH encoding.
  * Usage: bench_tiny_mlp [n_rows (262144)] [reps (7)]
@@ -75,8 +76,19 @@ int main(int argc, char **argv) {
         double fwd = 0;
         for (int l = 0; l < m.nl; l++) fwd += 2.0 * m.l[l].in * m.l[l].out;
         const double bwd = 2 * fwd;
-        double t[4] = {1e30, 1e30, 1e30, 1e30};
+        double t[6] = {1e30, 1e30, 1e30, 1e30, 1e30, 1e30};
+        const int nk = tiny_mlp_bf16_available() ? 6 : 4;
         for (int r = 0; r <= reps; r++) { /* r = 0: warm-up (page faults) */
+            if (nk == 6) {
+                m.bf16 = 1;
+                double b0 = omp_get_wtime();
+                tiny_mlp_forward(&m, ps.data, in, sh->in, n, act, out, sh->out);
+                double b1 = omp_get_wtime();
+                tiny_mlp_backward(&m, ps.data, ps.grad, in, sh->in, n, act, dout, sh->out, din, sh->in, scratch);
+                double b2 = omp_get_wtime();
+                m.bf16 = 0;
+                if (r) t[4] = dmin(t[4], b1 - b0), t[5] = dmin(t[5], b2 - b1);
+            }
             double t0 = omp_get_wtime();
             tiny_mlp_forward(&m, ps.data, in, sh->in, n, act, out, sh->out);
             double t1 = omp_get_wtime();
@@ -90,9 +102,10 @@ int main(int argc, char **argv) {
             t[0] = dmin(t[0], t1 - t0), t[1] = dmin(t[1], t2 - t1), t[2] = dmin(t[2], t3 - t2),
             t[3] = dmin(t[3], t4 - t3);
         }
-        const char *what[4] = {"fused forward", "fused backward", "sgemm/layer forward", "sgemm/layer backward"};
+        const char *what[6] = {"fused forward",       "fused backward",     "sgemm/layer forward",
+                               "sgemm/layer backward", "fused bf16 forward", "fused bf16 backward"};
         printf("  %s %d -> %d x%d -> %d\n", sh->name, sh->in, sh->width, sh->n_hidden, sh->out);
-        for (int k = 0; k < 4; k++)
+        for (int k = 0; k < nk; k++)
             printf("    %-22s %8.2f ms  %7.1f Mrows/s  %7.1f GFLOP/s\n", what[k], t[k] * 1e3, n / t[k] * 1e-6,
                    (k & 1 ? bwd : fwd) * n / t[k] * 1e-9);
         free(in), free(dout), free(out), free(din), free(act), free(scratch), free(buf);

@@ -103,6 +103,7 @@ bad blur_samples_late_at --kernel_type defocus --blur_samples_late 9 --blur_samp
 bad kernel_type --kernel_type shake
 bad distortion_loss --distortion_loss -0.01
 bad train_early_stop --train_early_stop 2
+bad hash_mlp_bf16 --hash_mlp_bf16 2
 bad kernel_anchor_weight --kernel_type deformablesparsekernel --kernel_anchor_weight 1
 bad "jitter_loss paired needs kernel_type motion with motion_jitter" --kernel_type motion --jitter_loss paired
 bad "jitter_loss paired needs kernel_type motion with motion_jitter" --kernel_type deformablesparsekernel --jitter_loss paired

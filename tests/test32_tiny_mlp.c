@@ -37,9 +37,12 @@ static void check_shape(const Shape *s, int n) {
     real *scratch = malloc(sizeof(real) * tiny_mlp_scratch_floats(&m, n));
     for (size_t i = 0; i < (size_t)n * ldi; i++) in[i] = (real)(2 * rng_uniform(7, 1, i) - 1);
     for (size_t i = 0; i < no; i++) g[i] = (real)rng_normal(7, 2, i);
-    Result res[4];
-    for (int k = 0; k < 4; k++) {
-        const int threads = k == 2 ? 1 : 2, scalar = k == 3;
+    /* 0, 1: two runs; 2: one thread; 3: the scalar path; 4, 5: bf16 products (2, 1 threads) */
+    const int nres = tiny_mlp_bf16_available() ? 6 : 4;
+    Result res[6];
+    for (int k = 0; k < nres; k++) {
+        const int threads = k == 2 || k == 5 ? 1 : 2, scalar = k == 3;
+        m.bf16 = k >= 4;
         Result *r = &res[k];
         r->out = calloc(no, sizeof(real)), r->act = calloc(na + 1, sizeof(real));
         r->G = malloc(sizeof(real) * np), r->din = calloc(nd, sizeof(real));
@@ -50,17 +53,23 @@ static void check_shape(const Shape *s, int n) {
             tiny_mlp_backward_scalar(&m, ps.data, ps.grad, in, ldi, n, r->act, g, ldo, r->din, lddin, scratch);
         } else {
             tiny_mlp_forward(&m, ps.data, in, ldi, n, r->act, r->out, ldo);
-            tiny_mlp_backward(&m, ps.data, ps.grad, in, ldi, n, r->act, g, ldo, r->din, lddin, scratch);
+            /* bf16: the backward from the float forward's activations, so that the
+             * ReLU masks are the same (a unit whose pre-activation the rounding
+             * flips across 0 changes its gradient term by all of it) */
+            tiny_mlp_backward(&m, ps.data, ps.grad, in, ldi, n, k >= 4 ? res[0].act : r->act, g, ldo, r->din, lddin,
+                              scratch);
         }
         memcpy(r->G, ps.grad, sizeof(real) * np);
     }
-    for (int k = 1; k <= 2; k++) {
-        int same = !memcmp(res[0].out, res[k].out, no * sizeof(real)) &&
-                   !memcmp(res[0].act, res[k].act, na * sizeof(real)) &&
-                   !memcmp(res[0].G, res[k].G, np * sizeof(real)) &&
-                   !memcmp(res[0].din, res[k].din, nd * sizeof(real));
-        printf("%s n=%d: %s bit-identical %s\n", s->name, n, k == 1 ? "two runs" : "1 vs 2 threads",
-               same ? "ok" : "FAIL");
+    for (int k = 1; k < nres; k++) {
+        if (k == 3 || k == 4) continue;
+        const int a = k == 5 ? 4 : 0;
+        int same = !memcmp(res[a].out, res[k].out, no * sizeof(real)) &&
+                   !memcmp(res[a].act, res[k].act, na * sizeof(real)) &&
+                   !memcmp(res[a].G, res[k].G, np * sizeof(real)) &&
+                   !memcmp(res[a].din, res[k].din, nd * sizeof(real));
+        printf("%s n=%d: %s bit-identical %s\n", s->name, n,
+               k == 1 ? "two runs" : k == 2 ? "1 vs 2 threads" : "bf16, 1 vs 2 threads", same ? "ok" : "FAIL");
         CHECK(same);
     }
     size_t big = no > na ? no : na;
@@ -76,8 +85,32 @@ static void check_shape(const Shape *s, int n) {
     CMP(G, np, "grads")
     CMP(din, nd, "d input")
 #undef CMP
+    /* bf16 operands (8-bit mantissa, relative rounding <= 2^-9 each): a layer's
+     * products are off by ~2e-3 of their scale (measured 1.5e-3 with one hidden
+     * layer, 1e-8 for a single layer on bf16-exact inputs: the kernels are exact),
+     * compounded over <= 4 layers; 1e-2 norm-wise holds that with room, while a
+     * wrong index, pair or padding is O(1). It must also differ from the float
+     * result by more than float round-off: else the bf16 path did not run. */
+    if (nres > 4) {
+        const real *bf[4] = {res[4].out, res[4].act, res[4].G, res[4].din};
+        const real *fl[4] = {res[3].out, res[3].act, res[3].G, res[3].din};
+        const size_t cnt[4] = {no, na, np, nd};
+        const char *what[4] = {"out", "act", "grads", "d input"};
+        for (int q = 0; q < 4; q++) {
+            double e2 = 0, r2 = 0;
+            for (size_t i = 0; i < cnt[q]; i++) {
+                const double d = (double)bf[q][i] - fl[q][i];
+                e2 += d * d, r2 += (double)fl[q][i] * fl[q][i];
+            }
+            const double rel = r2 > 0 ? sqrt(e2 / r2) : sqrt(e2);
+            const int ok = rel < 1e-2 && rel > 1e-5;
+            printf("%s n=%d bf16 vs float %s: relative error %.2e (want 1e-5 .. 1e-2) %s\n", s->name, n, what[q], rel,
+                   ok ? "ok" : "FAIL");
+            CHECK(ok);
+        }
+    }
     free(ref);
-    for (int k = 0; k < 4; k++) free(res[k].out), free(res[k].act), free(res[k].G), free(res[k].din);
+    for (int k = 0; k < nres; k++) free(res[k].out), free(res[k].act), free(res[k].G), free(res[k].din);
     free(in), free(g), free(scratch);
     params_free(&ps);
 }

@@ -157,6 +157,7 @@ static const Key KEYS[] = {
     {"sh_degree", K_INT, F(sh_degree), "4", NULL, NULL},
     {"march_step", K_DBL, F(march_step), "0.00390625", NULL, NULL},
     {"train_early_stop", K_INT, F(train_early_stop), "1", NULL, NULL},
+    {"hash_mlp_bf16", K_INT, F(hash_mlp_bf16), "1", NULL, NULL},
     /* The proposal sampler (nerfacto): 0 bins = march instead. */
     {"prop_samples", K_INT, F(prop_samples), "0", NULL, NULL},
     {"prop_fine", K_INT, F(prop_fine), "48", NULL, NULL},
@@ -560,6 +561,8 @@ int config_validate(const Config *c, DnErr *err) {
         NEED(c->occ_res >= 8 && c->occ_res <= 512, "%s: occ_res must be in [8, 512] (got %d)", src, c->occ_res);
         NEED(c->train_early_stop == 0 || c->train_early_stop == 1, "%s: train_early_stop must be 0 or 1 (got %d)", src,
              c->train_early_stop);
+        NEED(c->hash_mlp_bf16 == 0 || c->hash_mlp_bf16 == 1, "%s: hash_mlp_bf16 must be 0 or 1 (got %d)", src,
+             c->hash_mlp_bf16);
         NEED(c->occ_update_every >= 1 && c->occ_warmup >= 0, "%s: occ_update_every must be >= 1, occ_warmup >= 0",
              src);
         NEED(c->occ_threshold >= 0 && c->occ_decay > 0 && c->occ_decay < 1,

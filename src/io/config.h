@@ -57,6 +57,7 @@ typedef struct {
     double hash_base_res, hash_finest_res;
     int density_hidden, density_layers, geo_features, color_hidden, color_layers, sh_degree;
     double march_step;
+    int hash_mlp_bf16;    /* hash: the tiny MLPs' products on bf16 operands (1) or float (0); needs AVX512-BF16 */
     int train_early_stop; /* hash: a density probe cuts every training ray where T < 1e-4 (1) or not (0) */
     /* hash: the proposal sampler (prop_samples bins of a small density field
      * place prop_fine samples; 0: march at march_step) */

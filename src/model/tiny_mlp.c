@@ -455,13 +455,301 @@ static void backward_vec(const TinyMlp *m, const real *P, real *G, const real *i
     }
     reduce_parts(m, G, part, np, 1);
 }
+
+/* ------------------------------------------------------------ bf16 products */
+/* With AVX512-BF16 (m->bf16 set: the hash backbone's key hash_mlp_bf16), every
+ * product of the three kinds above runs on bf16 inputs with float accumulators:
+ * one VDPBF16PS does two multiply-adds per lane, along the summed index, so both
+ * operands hold pairs (j, j+1) of it in one 32-bit element (low half first).
+ * Activations, gradients, biases and the ReLU masks stay float; only the
+ * operands of the products are rounded (to nearest even, 8 bits of mantissa).
+ * Per block the float rows are converted once per layer: the conversions are
+ * about 1% of the multiply-adds. The kernel tile is the float one's. */
+#if defined(__AVX512BF16__) && !defined(DN_REAL_IS_DOUBLE)
+#define TINY_BF16 1
+typedef uint32_t bfp; /* two bf16 of consecutive summed indices */
+
+static inline uint32_t bf16_bits(float f) {
+    uint32_t u;
+    memcpy(&u, &f, sizeof u);
+    if ((u & 0x7fffffffu) > 0x7f800000u) return (u >> 16) | 0x40u; /* NaN stays NaN */
+    return (u + 0x7fffu + ((u >> 16) & 1u)) >> 16;
+}
+
+/* rows x cols floats (row stride ld) -> rows x ceil(cols/2) pairs along each row
+ * (a missing last column is zero), row stride ldo pairs. */
+static void bf_rows(const float *x, ptrdiff_t ld, int rows, int cols, bfp *o, int ldo) {
+    const int np = (cols + 1) / 2;
+    for (int r = 0; r < rows; r++) {
+        const float *xr = x + (size_t)r * ld;
+        bfp *orow = o + (size_t)r * ldo;
+        for (int c = 0; c < cols; c += 32) {
+            const int n = cols - c < 32 ? cols - c : 32;
+            const __mmask16 ml = (__mmask16)(n >= 16 ? 0xffffu : (1u << n) - 1);
+            const __mmask16 mh = (__mmask16)(n >= 32 ? 0xffffu : n > 16 ? (1u << (n - 16)) - 1 : 0);
+            const __m512 lo = _mm512_maskz_loadu_ps(ml, xr + c), hi = _mm512_maskz_loadu_ps(mh, xr + c + 16);
+            const __m512i v = (__m512i)_mm512_cvtne2ps_pbh(hi, lo);
+            const int p = np - c / 2 < 16 ? np - c / 2 : 16;
+            _mm512_mask_storeu_epi32(orow + c / 2, (__mmask16)(p >= 16 ? 0xffffu : (1u << p) - 1), v);
+        }
+    }
+}
+
+/* rows x cols floats (row stride ld) -> ceil(rows/2) x cols pairs of rows (row 2p
+ * low, 2p + 1 high; a missing last row is zero), row stride ldo; cols a multiple of 16. */
+static void bf_pair_rows(const float *x, ptrdiff_t ld, int rows, int cols, bfp *o, int ldo) {
+    for (int p = 0; 2 * p < rows; p++) {
+        const float *a = x + (size_t)(2 * p) * ld, *b = 2 * p + 1 < rows ? a + ld : NULL;
+        for (int c = 0; c < cols; c += 16) {
+            const __m512 va = _mm512_loadu_ps(a + c), vb = b ? _mm512_loadu_ps(b + c) : _mm512_setzero_ps();
+            const __m512i lo = _mm512_cvtepu16_epi32((__m256i)_mm512_cvtneps_pbh(va));
+            const __m512i hi = _mm512_cvtepu16_epi32((__m256i)_mm512_cvtneps_pbh(vb));
+            _mm512_storeu_si512(o + (size_t)p * ldo + c, _mm512_or_si512(lo, _mm512_slli_epi32(hi, 16)));
+        }
+    }
+}
+
+/* W (N x K, PyTorch layout) as the pairs the products need: transposed = 0, pairs of
+ * rows (N2 x Kc: the d input's M); transposed = 1, pairs of W^T's rows (K2 x Nc: the
+ * forward's M). Columns beyond the matrix are zero. */
+static void bf_weights(const real *W, int N, int K, int transposed, int cols, bfp *o) {
+    const int R = transposed ? K : N, C = transposed ? N : K;
+    for (int p = 0; 2 * p < R; p++)
+        for (int c = 0; c < cols; c++) {
+            uint32_t v[2] = {0, 0};
+            for (int h = 0; h < 2; h++) {
+                const int r = 2 * p + h;
+                if (r < R && c < C) v[h] = bf16_bits(transposed ? W[(size_t)c * K + r] : W[(size_t)r * K + c]);
+            }
+            o[(size_t)p * cols + c] = v[0] | v[1] << 16;
+        }
+}
+
+typedef struct {
+    const bfp *A;
+    ptrdiff_t sai, saj; /* in pairs */
+    const bfp *M;
+    ptrdiff_t ldm; /* in pairs */
+    real *C;
+    ptrdiff_t ldc;
+    const real *bias;
+    const real *mask;
+    ptrdiff_t ldmask;
+    int J, mode; /* J: pairs of the summed index */
+    int ncols;
+} KArgsB;
+
+static inline __attribute__((always_inline)) void ktile_bf(const int RI, const int NV, const KArgsB *a, const bfp *A,
+                                                           const bfp *M, real *C, const real *bias,
+                                                           const real *mask, const int cvalid) {
+    vr acc[12][NVT];
+    const ptrdiff_t sai = a->sai, saj = a->saj, ldm = a->ldm;
+#pragma GCC unroll 12
+    for (int i = 0; i < RI; i++)
+#pragma GCC unroll 4
+        for (int v = 0; v < NV; v++)
+            acc[i][v] = (a->mode & K_LOAD)   ? VLOAD(C + i * a->ldc + v * VL)
+                        : (a->mode & K_BIAS) ? VLOAD(bias + v * VL)
+                                             : VZERO();
+    for (int j = 0; j < a->J; j++) {
+        __m512bh mv[NVT];
+        const bfp *Mj = M + j * ldm, *Aj = A + j * saj;
+#pragma GCC unroll 4
+        for (int v = 0; v < NV; v++) mv[v] = (__m512bh)_mm512_loadu_si512(Mj + v * VL);
+#pragma GCC unroll 12
+        for (int i = 0; i < RI; i++) {
+            const __m512bh b = (__m512bh)_mm512_set1_epi32((int)Aj[i * sai]);
+#pragma GCC unroll 4
+            for (int v = 0; v < NV; v++) acc[i][v] = _mm512_dpbf16_ps(acc[i][v], b, mv[v]);
+        }
+    }
+#pragma GCC unroll 12
+    for (int i = 0; i < RI; i++)
+#pragma GCC unroll 4
+        for (int v = 0; v < NV; v++) {
+            vr x = acc[i][v];
+            if (a->mode & K_RELU) x = VRELU(x);
+            if (a->mode & K_MASK) x = VMASKPOS(x, VLOAD(mask + i * a->ldmask + v * VL));
+            if (cvalid >= (v + 1) * VL)
+                VSTORE(C + i * a->ldc + v * VL, x);
+            else
+                VSTOREN(C + i * a->ldc + v * VL, x, cvalid - v * VL);
+        }
+}
+
+#define KTB(RI, NV)                                                                                           \
+    static void ktb_##RI##_##NV(const KArgsB *a, const bfp *A, const bfp *M, real *C, const real *bias,      \
+                                const real *mask, int cvalid) {                                              \
+        ktile_bf(RI, NV, a, A, M, C, bias, mask, cvalid);                                                    \
+    }
+typedef void (*KtbFn)(const KArgsB *, const bfp *, const bfp *, real *, const real *, const real *, int);
+KTB(12, 1) KTB(8, 2) KTB(6, 3) KTB(6, 4)
+KTB(4, 1) KTB(4, 2) KTB(4, 3) KTB(4, 4) KTB(2, 1) KTB(2, 2) KTB(2, 3) KTB(2, 4) KTB(1, 1) KTB(1, 2) KTB(1, 3) KTB(1, 4)
+static const KtbFn ktb_big[NVT + 1] = {0, ktb_12_1, ktb_8_2, ktb_6_3, ktb_6_4};
+static const KtbFn ktb_4[NVT + 1] = {0, ktb_4_1, ktb_4_2, ktb_4_3, ktb_4_4};
+static const KtbFn ktb_2[NVT + 1] = {0, ktb_2_1, ktb_2_2, ktb_2_3, ktb_2_4};
+static const KtbFn ktb_1[NVT + 1] = {0, ktb_1_1, ktb_1_2, ktb_1_3, ktb_1_4};
+
+static void kgemm_bf(const KArgsB *a, int I, int N) {
+    for (int c0 = 0; c0 < N; c0 += NVT * VL) {
+        const int nv = (N - c0) / VL < NVT ? (N - c0) / VL : NVT, big = RI_BIG(nv);
+        const bfp *M = a->M + c0;
+        const real *bias = a->bias ? a->bias + c0 : NULL;
+        for (int i = 0; i < I;) {
+            const int left = I - i, ri = left >= big ? big : left >= 4 ? 4 : left >= 2 ? 2 : 1;
+            const KtbFn f = ri == big ? ktb_big[nv] : ri == 4 ? ktb_4[nv] : ri == 2 ? ktb_2[nv] : ktb_1[nv];
+            f(a, a->A + i * a->sai, M, a->C + i * a->ldc + c0, bias, a->mask ? a->mask + i * a->ldmask + c0 : NULL,
+              a->ncols - c0);
+            i += ri;
+        }
+    }
+}
+
+#define BF_HALF (TINY_FAST_W / 2 + 1) /* pairs of a row of at most 64 (+1: odd widths) */
+#define BF_WMAX (TINY_FWD_MAX + TINY_MAX_LAYERS * TINY_FAST_W) /* pair matrices of all layers */
+
+static void forward_bf(const TinyMlp *m, const real *P, const real *in, int ldi, int n, real *act, real *out,
+                       int ldo) {
+    const int W = m->width, nl = m->nl;
+    bfp wb[BF_WMAX];
+    real bias[TINY_MAX_LAYERS][TINY_FAST_W];
+    size_t off[TINY_MAX_LAYERS], o = 0;
+    for (int l = 0; l < nl; l++) {
+        const Linear *L = &m->l[l];
+        const int Np = pad_cols(L->out);
+        off[l] = o;
+        bf_weights(P + L->w, L->out, L->in, 1, Np, wb + o);
+        for (int c = 0; c < Np; c++) bias[l][c] = c < L->out ? P[L->b + c] : 0;
+        o += (size_t)((L->in + 1) / 2) * Np;
+    }
+#pragma omp parallel for schedule(dynamic, 4) if (nblocks_of(n) >= 4)
+    for (int blk = 0; blk < nblocks_of(n); blk++) {
+        const int r0 = blk * TINY_RB, R = n - r0 < TINY_RB ? n - r0 : TINY_RB;
+        bfp xb[TINY_RB * BF_HALF];
+        /* the input rows come from memory: the conversion would wait for them,
+         * where the float kernels' broadcasts overlap the misses with their FMAs */
+        if (blk + 1 < nblocks_of(n)) {
+            const int rn = r0 + TINY_RB, Rn = n - rn < TINY_RB ? n - rn : TINY_RB;
+            prefetch_rows(in + (size_t)rn * ldi, (size_t)Rn * ldi);
+        }
+        bf_rows(in + (size_t)r0 * ldi, ldi, R, m->in, xb, BF_HALF);
+        for (int l = 0; l < nl; l++) {
+            const Linear *L = &m->l[l];
+            const int Np = pad_cols(L->out), last = l == nl - 1;
+            real *y = !last ? act + (size_t)l * n * W + (size_t)r0 * W : out + (size_t)r0 * ldo;
+            KArgsB a = {xb, BF_HALF, 1, wb + off[l], Np, y, !last ? W : ldo, bias[l], NULL, 0,
+                        (L->in + 1) / 2, K_BIAS | (last ? 0 : K_RELU), L->out};
+            kgemm_bf(&a, R, Np);
+            if (!last) bf_rows(y, W, R, W, xb, BF_HALF);
+        }
+    }
+}
+
+static void backward_bf(const TinyMlp *m, const real *P, real *G, const real *in, int ldi, int n, const real *act,
+                        const real *dout, int ldo, real *din, int lddin, real *scratch) {
+    const int W = m->width, nl = m->nl, nb = nblocks_of(n), np = nparts_of(n);
+    const int K0 = m->in, K0p = pad_cols(K0), No = m->out, Npo = pad_cols(No);
+    const size_t pf = part_floats(m);
+    real *part = scratch + (size_t)W * K0p;
+    /* d input's M per layer: pairs of W's rows (outputs), columns padded */
+    bfp wp[BF_WMAX];
+    size_t off[TINY_MAX_LAYERS], o = 0;
+    for (int l = 0; l < nl; l++) {
+        const Linear *L = &m->l[l];
+        const int cols = l == 0 ? K0p : W;
+        off[l] = o;
+        if (l > 0 || din) bf_weights(P + L->w, L->out, L->in, 0, cols, wp + o);
+        o += (size_t)((L->out + 1) / 2) * cols;
+    }
+#pragma omp parallel for schedule(dynamic, 1) if (np > 1 && nb >= 4)
+    for (int p = 0; p < np; p++) {
+        real dz[2][TINY_RB * TINY_FAST_W], dl[TINY_RB * TINY_FAST_W];
+        bfp gp[TINY_RB / 2 * TINY_FAST_W], xp[TINY_RB / 2 * TINY_FAST_W], gr[TINY_RB * BF_HALF];
+        real *acc = part + p * pf;
+        memset(acc, 0, sizeof(real) * pf);
+        const int b0 = (int)((long long)p * nb / np), b1 = (int)((long long)(p + 1) * nb / np);
+        for (int blk = b0; blk < b1; blk++) {
+            const int r0 = blk * TINY_RB, R = n - r0 < TINY_RB ? n - r0 : TINY_RB, R2 = (R + 1) / 2;
+            if (TINY_BWD_PREFETCH && blk + 1 < b1) {
+                const int rn = r0 + TINY_RB, Rn = n - rn < TINY_RB ? n - rn : TINY_RB;
+                prefetch_rows(in + (size_t)rn * ldi, (size_t)Rn * ldi);
+                prefetch_rows(dout + (size_t)rn * ldo, (size_t)Rn * ldo);
+                for (int h = 0; h < nl - 1; h++)
+                    prefetch_rows(act + (size_t)h * n * W + (size_t)rn * W, (size_t)Rn * W);
+            }
+            for (int r = 0; r < R; r++) {
+                const real *g = dout + (size_t)(r0 + r) * ldo;
+                for (int c = 0; c < Npo; c++) dl[(size_t)r * Npo + c] = c < No ? g[c] : 0;
+            }
+            const real *g = dl;
+            ptrdiff_t ldg = Npo;
+            int cur = 0;
+            size_t offp = pf;
+            for (int l = nl - 1; l >= 0; l--) {
+                const Linear *L = &m->l[l];
+                const int K = L->in, N = L->out, Np = pad_cols(N), Kp = pad_cols(K);
+                const real *x = l == 0 ? in + (size_t)r0 * ldi : act + (size_t)(l - 1) * n * W + (size_t)r0 * W;
+                const ptrdiff_t ldx = l == 0 ? ldi : W;
+                offp -= (size_t)(K + 1) * Np;
+                real *dwt = acc + offp, *db = dwt + (size_t)K * Np;
+                /* pairs of rows (the summed index of the weight products) */
+                bf_pair_rows(g, ldg, R, Np, gp, Np);
+                if (l == 0 && K % VL) { /* the input's rows are not whole vectors: copy them padded */
+                    for (int r = 0; r < R; r++)
+                        for (int c = 0; c < Kp; c++) dz[cur][(size_t)r * Kp + c] = c < K ? x[(size_t)r * ldx + c] : 0;
+                    bf_pair_rows(dz[cur], Kp, R, Kp, xp, Kp);
+                } else {
+                    bf_pair_rows(x, ldx, R, Kp, xp, Kp);
+                }
+                if (dw_rows(m, l, 1)) { /* dW (N x K) += dZ^T X */
+                    KArgsB aw = {gp, 1, Np, xp, Kp, dwt, K, NULL, NULL, 0, R2, K_LOAD, K};
+                    kgemm_bf(&aw, N, Kp);
+                } else { /* dW^T (K x Np) += X^T dZ */
+                    KArgsB aw = {xp, 1, Kp, gp, Np, dwt, Np, NULL, NULL, 0, R2, K_LOAD, Np};
+                    kgemm_bf(&aw, K, Np);
+                }
+                for (int c = 0; c < Np; c += VL) {
+                    vr sum = VLOAD(db + c);
+                    for (int r = 0; r < R; r++) sum = VADD(sum, VLOAD(g + (size_t)r * ldg + c));
+                    VSTORE(db + c, sum);
+                }
+                if (l > 0 || din) bf_rows(g, ldg, R, N, gr, BF_HALF); /* pairs along the outputs */
+                if (l > 0) {
+                    KArgsB ad = {gr, BF_HALF, 1, wp + off[l], W, dz[cur], W, NULL, x, W, (N + 1) / 2, K_ZERO | K_MASK, W};
+                    kgemm_bf(&ad, R, W);
+                    g = dz[cur], ldg = W, cur ^= 1;
+                } else if (din) {
+                    KArgsB ad = {gr, BF_HALF, 1, wp + off[0], K0p, din + (size_t)r0 * lddin, lddin, NULL, NULL, 0,
+                                 (N + 1) / 2, K_ZERO, K0};
+                    kgemm_bf(&ad, R, K0p);
+                }
+            }
+        }
+    }
+    reduce_parts(m, G, part, np, 1);
+}
+#endif /* TINY_BF16 */
 #endif /* TINY_VEC */
+
+int tiny_mlp_bf16_available(void) {
+#ifdef TINY_BF16
+    return 1;
+#else
+    return 0;
+#endif
+}
 
 void tiny_mlp_forward(const TinyMlp *m, const real *P, const real *in, int ldi, int n, real *act, real *out,
                       int ldo) {
     if (n <= 0) return;
 #ifdef TINY_VEC
     if (fast_ok(m)) {
+#ifdef TINY_BF16
+        if (m->bf16) {
+            forward_bf(m, P, in, ldi, n, act, out, ldo);
+            return;
+        }
+#endif
         forward_vec(m, P, in, ldi, n, act, out, ldo);
         return;
     }
@@ -474,6 +762,12 @@ void tiny_mlp_backward(const TinyMlp *m, const real *P, real *G, const real *in,
     if (n <= 0) return;
 #ifdef TINY_VEC
     if (fast_ok(m)) {
+#ifdef TINY_BF16
+        if (m->bf16) {
+            backward_bf(m, P, G, in, ldi, n, act, dout, ldo, din, lddin, scratch);
+            return;
+        }
+#endif
         backward_vec(m, P, G, in, ldi, n, act, dout, ldo, din, lddin, scratch);
         return;
     }

@@ -18,6 +18,7 @@
 typedef struct {
     int in, width, n_hidden, out;
     int nl;                       /* n_hidden + 1 */
+    int bf16;                     /* products on bf16 operands where the CPU has AVX512-BF16 (else ignored) */
     Linear l[TINY_MAX_LAYERS];
 } TinyMlp;
 
@@ -33,6 +34,8 @@ void tiny_mlp_forward(const TinyMlp *m, const real *P, const real *in, int ldi, 
  * for a given thread count); writes d in (stride lddin) when din is non-NULL. */
 void tiny_mlp_backward(const TinyMlp *m, const real *P, real *G, const real *in, int ldi, int n, const real *act,
                        const real *dout, int ldo, real *din, int lddin, real *scratch);
+/* Whether m->bf16 takes effect in this build (AVX512-BF16 compiled in). */
+int tiny_mlp_bf16_available(void);
 /* The scalar reference path, always compiled (for the equality test). */
 void tiny_mlp_forward_scalar(const TinyMlp *m, const real *P, const real *in, int ldi, int n, real *act, real *out,
                              int ldo);

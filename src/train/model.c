@@ -107,6 +107,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
             o.hi[k] = c->no_ndc ? c->box_max : 1.0;
         }
         hash_field_register(&m->field, &m->ps, &o);
+        m->field.density.bf16 = m->field.color.bf16 = c->hash_mlp_bf16;
         m->has_prop = c->prop_samples > 0;
         if (m->has_prop) {
             PropFieldOptions po = {c->prop_levels, c->prop_log2_size, c->prop_hidden, c->hash_base_res,
@@ -114,6 +115,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
             memcpy(po.lo, o.lo, sizeof po.lo);
             memcpy(po.hi, o.hi, sizeof po.hi);
             prop_field_register(&m->prop, &m->ps, &po);
+            m->prop.mlp.bf16 = c->hash_mlp_bf16;
             m->interlevel = c->interlevel_loss;
         }
         if (occgrid_alloc(&m->occ, c->occ_res, c->occ_threshold, c->occ_decay) != 0)

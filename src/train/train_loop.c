@@ -18,6 +18,7 @@
 #include "optim.h"
 #include "../core/clock.h"
 #include "resume.h"
+#include "../model/tiny_mlp.h"
 #include "signals.h"
 
 #define GIB (1024.0 * 1024.0 * 1024.0)
@@ -333,7 +334,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     const int tty = isatty(STDOUT_FILENO) && !o->quiet;
     int bar_shown = 0; /* the progress bar is the current line: end it before other output */
 
-    char net[160];
+    char net[224];
     if (m->has_hash && m->has_prop)
         snprintf(net, sizeof net, "hash backbone (%d levels x %d, 2^%d, proposal %d -> %d samples)", c->hash_levels,
                  c->hash_features, c->hash_log2_size, c->prop_samples, c->prop_fine);
@@ -342,6 +343,11 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
                  c->hash_log2_size, c->march_step);
     else
         snprintf(net, sizeof net, "mlp backbone (%d+%d samples, W %d)", c->N_samples, c->N_importance, c->netwidth);
+    if (m->has_hash && c->hash_mlp_bf16) {
+        const size_t len = strlen(net);
+        snprintf(net + len, sizeof net - len, "%s", tiny_mlp_bf16_available() ? ", bf16 MLP products"
+                                                                                : ", float MLP products (no AVX512-BF16 in this build)");
+    }
     char memtxt[96];
     if (avail >= 0)
         snprintf(memtxt, sizeof memtxt, "memory about %.2f GiB (%.1f GiB available)", me.total / GIB, avail / GIB);
