@@ -622,13 +622,14 @@ static void forward_bf(const TinyMlp *m, const real *P, const real *in, int ldi,
         for (int c = 0; c < Np; c++) bias[l][c] = c < L->out ? P[L->b + c] : 0;
         o += (size_t)((L->in + 1) / 2) * Np;
     }
-#pragma omp parallel for schedule(dynamic, 4) if (nblocks_of(n) >= 4)
-    for (int blk = 0; blk < nblocks_of(n); blk++) {
+    const int nb = nblocks_of(n);
+#pragma omp parallel for schedule(dynamic, 4) if (nb >= 4)
+    for (int blk = 0; blk < nb; blk++) {
         const int r0 = blk * TINY_RB, R = n - r0 < TINY_RB ? n - r0 : TINY_RB;
         bfp xb[TINY_RB * BF_HALF];
         /* the input rows come from memory: the conversion would wait for them,
          * where the float kernels' broadcasts overlap the misses with their FMAs */
-        if (blk + 1 < nblocks_of(n)) {
+        if (blk + 1 < nb) {
             const int rn = r0 + TINY_RB, Rn = n - rn < TINY_RB ? n - rn : TINY_RB;
             prefetch_rows(in + (size_t)rn * ldi, (size_t)Rn * ldi);
         }
