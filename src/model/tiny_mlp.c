@@ -251,22 +251,28 @@ typedef __m256 vr;
 enum { K_ZERO = 0, K_BIAS = 1, K_LOAD = 2, K_RELU = 4, K_MASK = 8 };
 
 typedef struct {
-    const real *A;
+    const void *A; /* real, or with bf bf16 pairs (bfp, below); strides in those elements */
     ptrdiff_t sai, saj;
-    const real *M;
+    const void *M;
     ptrdiff_t ldm;
     real *C;
     ptrdiff_t ldc;
     const real *bias;
     const real *mask;
     ptrdiff_t ldmask;
-    int J, mode;
+    int J, mode; /* J: terms of the sum (with bf: pairs of them) */
     int ncols; /* columns of C actually stored (the rest of the last vector is masked off) */
+    int bf;    /* A and M hold bf16 pairs: one VDPBF16PS per pair instead of one FMA per term */
 } KArgs;
 
+#if defined(__AVX512BF16__) && !defined(DN_REAL_IS_DOUBLE)
+#define TINY_BF16 1
+typedef uint32_t bfp; /* two bf16 of consecutive summed indices */
+#endif
+
 /* RI x NV register tile; the compiler unrolls the constant loops and keeps acc in registers. */
-static inline __attribute__((always_inline)) void ktile(const int RI, const int NV, const KArgs *a, const real *A,
-                                                        const real *M, real *C, const real *bias,
+static inline __attribute__((always_inline)) void ktile(const int RI, const int NV, const int BF, const KArgs *a,
+                                                        const void *Av, const void *Mv, real *C, const real *bias,
                                                         const real *mask, const int cvalid) {
     vr acc[12][NVT];
     const ptrdiff_t sai = a->sai, saj = a->saj, ldm = a->ldm;
@@ -277,18 +283,38 @@ static inline __attribute__((always_inline)) void ktile(const int RI, const int 
             acc[i][v] = (a->mode & K_LOAD)   ? VLOAD(C + i * a->ldc + v * VL)
                         : (a->mode & K_BIAS) ? VLOAD(bias + v * VL)
                                              : VZERO();
-    for (int j = 0; j < a->J; j++) {
-        vr mv[NVT];
-        const real *Mj = M + j * ldm, *Aj = A + j * saj;
+    if (!BF) {
+        const real *A = Av, *M = Mv;
+        for (int j = 0; j < a->J; j++) {
+            vr mv[NVT];
+            const real *Mj = M + j * ldm, *Aj = A + j * saj;
 #pragma GCC unroll 4
-        for (int v = 0; v < NV; v++) mv[v] = VLOAD(Mj + v * VL);
+            for (int v = 0; v < NV; v++) mv[v] = VLOAD(Mj + v * VL);
 #pragma GCC unroll 12
-        for (int i = 0; i < RI; i++) {
-            vr b = VSET1(Aj[i * sai]);
+            for (int i = 0; i < RI; i++) {
+                vr b = VSET1(Aj[i * sai]);
 #pragma GCC unroll 4
-            for (int v = 0; v < NV; v++) acc[i][v] = VFMA(b, mv[v], acc[i][v]);
+                for (int v = 0; v < NV; v++) acc[i][v] = VFMA(b, mv[v], acc[i][v]);
+            }
         }
     }
+#ifdef TINY_BF16
+    else {
+        const bfp *A = Av, *M = Mv;
+        for (int j = 0; j < a->J; j++) {
+            __m512bh mv[NVT];
+            const bfp *Mj = M + j * ldm, *Aj = A + j * saj;
+#pragma GCC unroll 4
+            for (int v = 0; v < NV; v++) mv[v] = (__m512bh)_mm512_loadu_si512(Mj + v * VL);
+#pragma GCC unroll 12
+            for (int i = 0; i < RI; i++) {
+                const __m512bh b = (__m512bh)_mm512_set1_epi32((int)Aj[i * sai]);
+#pragma GCC unroll 4
+                for (int v = 0; v < NV; v++) acc[i][v] = _mm512_dpbf16_ps(acc[i][v], b, mv[v]);
+            }
+        }
+    }
+#endif
 #pragma GCC unroll 12
     for (int i = 0; i < RI; i++)
 #pragma GCC unroll 4
@@ -304,11 +330,11 @@ static inline __attribute__((always_inline)) void ktile(const int RI, const int 
 }
 
 #define KT(RI, NV)                                                                                          \
-    static void kt_##RI##_##NV(const KArgs *a, const real *A, const real *M, real *C, const real *bias,   \
+    static void kt_##RI##_##NV(const KArgs *a, const void *A, const void *M, real *C, const real *bias,   \
                                const real *mask, int cvalid) {                                             \
-        ktile(RI, NV, a, A, M, C, bias, mask, cvalid);                                                     \
+        ktile(RI, NV, 0, a, A, M, C, bias, mask, cvalid);                                                  \
     }
-typedef void (*KtFn)(const KArgs *, const real *, const real *, real *, const real *, const real *, int);
+typedef void (*KtFn)(const KArgs *, const void *, const void *, real *, const real *, const real *, int);
 #if NVT == 4
 KT(12, 1) KT(8, 2) KT(6, 3) KT(6, 4)
 KT(4, 1) KT(4, 2) KT(4, 3) KT(4, 4) KT(2, 1) KT(2, 2) KT(2, 3) KT(2, 4) KT(1, 1) KT(1, 2) KT(1, 3) KT(1, 4)
@@ -316,6 +342,19 @@ static const KtFn kt_big[NVT + 1] = {0, kt_12_1, kt_8_2, kt_6_3, kt_6_4};
 static const KtFn kt_4[NVT + 1] = {0, kt_4_1, kt_4_2, kt_4_3, kt_4_4};
 static const KtFn kt_2[NVT + 1] = {0, kt_2_1, kt_2_2, kt_2_3, kt_2_4};
 static const KtFn kt_1[NVT + 1] = {0, kt_1_1, kt_1_2, kt_1_3, kt_1_4};
+#ifdef TINY_BF16
+#define KTB(RI, NV)                                                                                         \
+    static void ktb_##RI##_##NV(const KArgs *a, const void *A, const void *M, real *C, const real *bias,  \
+                                const real *mask, int cvalid) {                                            \
+        ktile(RI, NV, 1, a, A, M, C, bias, mask, cvalid);                                                  \
+    }
+KTB(12, 1) KTB(8, 2) KTB(6, 3) KTB(6, 4)
+KTB(4, 1) KTB(4, 2) KTB(4, 3) KTB(4, 4) KTB(2, 1) KTB(2, 2) KTB(2, 3) KTB(2, 4) KTB(1, 1) KTB(1, 2) KTB(1, 3) KTB(1, 4)
+static const KtFn ktb_big[NVT + 1] = {0, ktb_12_1, ktb_8_2, ktb_6_3, ktb_6_4};
+static const KtFn ktb_4[NVT + 1] = {0, ktb_4_1, ktb_4_2, ktb_4_3, ktb_4_4};
+static const KtFn ktb_2[NVT + 1] = {0, ktb_2_1, ktb_2_2, ktb_2_3, ktb_2_4};
+static const KtFn ktb_1[NVT + 1] = {0, ktb_1_1, ktb_1_2, ktb_1_3, ktb_1_4};
+#endif
 #else
 KT(6, 1) KT(4, 2) KT(4, 1) KT(2, 1) KT(2, 2) KT(1, 1) KT(1, 2)
 static const KtFn kt_big[NVT + 1] = {0, kt_6_1, kt_4_2};
@@ -327,13 +366,20 @@ static const KtFn kt_1[NVT + 1] = {0, kt_1_1, kt_1_2};
 /* C (I x N, N a multiple of VL; only a->ncols <= N columns stored) over all row tiles
  * and column chunks; leftover rows go through smaller tiles (4, 2, 1). */
 static void kgemm(const KArgs *a, int I, int N) {
+    const KtFn *tb = kt_big, *t4 = kt_4, *t2 = kt_2, *t1 = kt_1;
+    size_t es = sizeof(real); /* operand element size */
+#ifdef TINY_BF16
+    if (a->bf) tb = ktb_big, t4 = ktb_4, t2 = ktb_2, t1 = ktb_1, es = sizeof(bfp);
+#endif
+    const char *A = a->A, *M0 = a->M;
     for (int c0 = 0; c0 < N; c0 += NVT * VL) {
         const int nv = (N - c0) / VL < NVT ? (N - c0) / VL : NVT, big = RI_BIG(nv);
-        const real *M = a->M + c0, *bias = a->bias ? a->bias + c0 : NULL;
+        const char *M = M0 + c0 * es;
+        const real *bias = a->bias ? a->bias + c0 : NULL;
         for (int i = 0; i < I;) {
             const int left = I - i, ri = left >= big ? big : left >= 4 ? 4 : left >= 2 ? 2 : 1;
-            const KtFn f = ri == big ? kt_big[nv] : ri == 4 ? kt_4[nv] : ri == 2 ? kt_2[nv] : kt_1[nv];
-            f(a, a->A + i * a->sai, M, a->C + i * a->ldc + c0, bias, a->mask ? a->mask + i * a->ldmask + c0 : NULL,
+            const KtFn f = ri == big ? tb[nv] : ri == 4 ? t4[nv] : ri == 2 ? t2[nv] : t1[nv];
+            f(a, A + i * a->sai * es, M, a->C + i * a->ldc + c0, bias, a->mask ? a->mask + i * a->ldmask + c0 : NULL,
               a->ncols - c0);
             i += ri;
         }
@@ -381,7 +427,7 @@ static void forward_vec(const TinyMlp *m, const real *P, const real *in, int ldi
             const int Np = pad_cols(L->out), last = l == nl - 1;
             real *y = !last ? act + (size_t)l * n * W + (size_t)r0 * W : out + (size_t)r0 * ldo;
             KArgs a = {x,    ldx, 1, wt + off[l], Np, y, !last ? W : ldo, wt + off[l] + (size_t)L->in * Np, NULL, 0,
-                       L->in, K_BIAS | (last ? 0 : K_RELU), L->out};
+                       L->in, K_BIAS | (last ? 0 : K_RELU), L->out, 0};
             kgemm(&a, R, Np);
             x = y, ldx = W;
         }
@@ -431,10 +477,10 @@ static void backward_vec(const TinyMlp *m, const real *P, real *G, const real *i
                 off -= (size_t)(K + 1) * Np;
                 real *dwt = acc + off, *db = dwt + (size_t)K * Np;
                 if (dw_rows(m, l, 1)) { /* dW (N x K) += dZ^T X */
-                    KArgs aw = {g, 1, ldg, x, ldx, dwt, K, NULL, NULL, 0, R, K_LOAD, K};
+                    KArgs aw = {g, 1, ldg, x, ldx, dwt, K, NULL, NULL, 0, R, K_LOAD, K, 0};
                     kgemm(&aw, N, K);
                 } else { /* dW^T (K x Np) += X^T dZ */
-                    KArgs aw = {x, 1, ldx, g, ldg, dwt, Np, NULL, NULL, 0, R, K_LOAD, Np};
+                    KArgs aw = {x, 1, ldx, g, ldg, dwt, Np, NULL, NULL, 0, R, K_LOAD, Np, 0};
                     kgemm(&aw, K, Np);
                 }
                 for (int c = 0; c < Np; c += VL) { /* column sums in a register, rows in order */
@@ -443,11 +489,11 @@ static void backward_vec(const TinyMlp *m, const real *P, real *G, const real *i
                     VSTORE(db + c, sum);
                 }
                 if (l > 0) {
-                    KArgs ad = {g, ldg, 1, P + L->w, K, dz[cur], W, NULL, x, W, N, K_ZERO | K_MASK, W};
+                    KArgs ad = {g, ldg, 1, P + L->w, K, dz[cur], W, NULL, x, W, N, K_ZERO | K_MASK, W, 0};
                     kgemm(&ad, R, W);
                     g = dz[cur], ldg = W, cur ^= 1;
                 } else if (din) {
-                    KArgs ad = {g, ldg, 1, w0, K0p, din + (size_t)r0 * lddin, lddin, NULL, NULL, 0, N, K_ZERO, K0};
+                    KArgs ad = {g, ldg, 1, w0, K0p, din + (size_t)r0 * lddin, lddin, NULL, NULL, 0, N, K_ZERO, K0, 0};
                     kgemm(&ad, R, K0p);
                 }
             }
@@ -464,11 +510,9 @@ static void backward_vec(const TinyMlp *m, const real *P, real *G, const real *i
  * Activations, gradients, biases and the ReLU masks stay float; only the
  * operands of the products are rounded (to nearest even, 8 bits of mantissa).
  * Per block the float rows are converted once per layer: the conversions are
- * about 1% of the multiply-adds. The kernel tile is the float one's. */
-#if defined(__AVX512BF16__) && !defined(DN_REAL_IS_DOUBLE)
-#define TINY_BF16 1
-typedef uint32_t bfp; /* two bf16 of consecutive summed indices */
-
+ * about 1% of the multiply-adds. The register tiles and their driver are the
+ * float ones (ktile with BF = 1, kgemm with KArgs.bf). */
+#ifdef TINY_BF16
 static inline uint32_t bf16_bits(float f) {
     uint32_t u;
     memcpy(&u, &f, sizeof u);
@@ -525,86 +569,6 @@ static void bf_weights(const real *W, int N, int K, int transposed, int cols, bf
         }
 }
 
-typedef struct {
-    const bfp *A;
-    ptrdiff_t sai, saj; /* in pairs */
-    const bfp *M;
-    ptrdiff_t ldm; /* in pairs */
-    real *C;
-    ptrdiff_t ldc;
-    const real *bias;
-    const real *mask;
-    ptrdiff_t ldmask;
-    int J, mode; /* J: pairs of the summed index */
-    int ncols;
-} KArgsB;
-
-static inline __attribute__((always_inline)) void ktile_bf(const int RI, const int NV, const KArgsB *a, const bfp *A,
-                                                           const bfp *M, real *C, const real *bias,
-                                                           const real *mask, const int cvalid) {
-    vr acc[12][NVT];
-    const ptrdiff_t sai = a->sai, saj = a->saj, ldm = a->ldm;
-#pragma GCC unroll 12
-    for (int i = 0; i < RI; i++)
-#pragma GCC unroll 4
-        for (int v = 0; v < NV; v++)
-            acc[i][v] = (a->mode & K_LOAD)   ? VLOAD(C + i * a->ldc + v * VL)
-                        : (a->mode & K_BIAS) ? VLOAD(bias + v * VL)
-                                             : VZERO();
-    for (int j = 0; j < a->J; j++) {
-        __m512bh mv[NVT];
-        const bfp *Mj = M + j * ldm, *Aj = A + j * saj;
-#pragma GCC unroll 4
-        for (int v = 0; v < NV; v++) mv[v] = (__m512bh)_mm512_loadu_si512(Mj + v * VL);
-#pragma GCC unroll 12
-        for (int i = 0; i < RI; i++) {
-            const __m512bh b = (__m512bh)_mm512_set1_epi32((int)Aj[i * sai]);
-#pragma GCC unroll 4
-            for (int v = 0; v < NV; v++) acc[i][v] = _mm512_dpbf16_ps(acc[i][v], b, mv[v]);
-        }
-    }
-#pragma GCC unroll 12
-    for (int i = 0; i < RI; i++)
-#pragma GCC unroll 4
-        for (int v = 0; v < NV; v++) {
-            vr x = acc[i][v];
-            if (a->mode & K_RELU) x = VRELU(x);
-            if (a->mode & K_MASK) x = VMASKPOS(x, VLOAD(mask + i * a->ldmask + v * VL));
-            if (cvalid >= (v + 1) * VL)
-                VSTORE(C + i * a->ldc + v * VL, x);
-            else
-                VSTOREN(C + i * a->ldc + v * VL, x, cvalid - v * VL);
-        }
-}
-
-#define KTB(RI, NV)                                                                                           \
-    static void ktb_##RI##_##NV(const KArgsB *a, const bfp *A, const bfp *M, real *C, const real *bias,      \
-                                const real *mask, int cvalid) {                                              \
-        ktile_bf(RI, NV, a, A, M, C, bias, mask, cvalid);                                                    \
-    }
-typedef void (*KtbFn)(const KArgsB *, const bfp *, const bfp *, real *, const real *, const real *, int);
-KTB(12, 1) KTB(8, 2) KTB(6, 3) KTB(6, 4)
-KTB(4, 1) KTB(4, 2) KTB(4, 3) KTB(4, 4) KTB(2, 1) KTB(2, 2) KTB(2, 3) KTB(2, 4) KTB(1, 1) KTB(1, 2) KTB(1, 3) KTB(1, 4)
-static const KtbFn ktb_big[NVT + 1] = {0, ktb_12_1, ktb_8_2, ktb_6_3, ktb_6_4};
-static const KtbFn ktb_4[NVT + 1] = {0, ktb_4_1, ktb_4_2, ktb_4_3, ktb_4_4};
-static const KtbFn ktb_2[NVT + 1] = {0, ktb_2_1, ktb_2_2, ktb_2_3, ktb_2_4};
-static const KtbFn ktb_1[NVT + 1] = {0, ktb_1_1, ktb_1_2, ktb_1_3, ktb_1_4};
-
-static void kgemm_bf(const KArgsB *a, int I, int N) {
-    for (int c0 = 0; c0 < N; c0 += NVT * VL) {
-        const int nv = (N - c0) / VL < NVT ? (N - c0) / VL : NVT, big = RI_BIG(nv);
-        const bfp *M = a->M + c0;
-        const real *bias = a->bias ? a->bias + c0 : NULL;
-        for (int i = 0; i < I;) {
-            const int left = I - i, ri = left >= big ? big : left >= 4 ? 4 : left >= 2 ? 2 : 1;
-            const KtbFn f = ri == big ? ktb_big[nv] : ri == 4 ? ktb_4[nv] : ri == 2 ? ktb_2[nv] : ktb_1[nv];
-            f(a, a->A + i * a->sai, M, a->C + i * a->ldc + c0, bias, a->mask ? a->mask + i * a->ldmask + c0 : NULL,
-              a->ncols - c0);
-            i += ri;
-        }
-    }
-}
-
 #define BF_HALF (TINY_FAST_W / 2 + 1) /* pairs of a row of at most 64 (+1: odd widths) */
 #define BF_WMAX (TINY_FWD_MAX + TINY_MAX_LAYERS * TINY_FAST_W) /* pair matrices of all layers */
 
@@ -638,9 +602,9 @@ static void forward_bf(const TinyMlp *m, const real *P, const real *in, int ldi,
             const Linear *L = &m->l[l];
             const int Np = pad_cols(L->out), last = l == nl - 1;
             real *y = !last ? act + (size_t)l * n * W + (size_t)r0 * W : out + (size_t)r0 * ldo;
-            KArgsB a = {xb, BF_HALF, 1, wb + off[l], Np, y, !last ? W : ldo, bias[l], NULL, 0,
-                        (L->in + 1) / 2, K_BIAS | (last ? 0 : K_RELU), L->out};
-            kgemm_bf(&a, R, Np);
+            KArgs a = {xb, BF_HALF, 1, wb + off[l], Np, y, !last ? W : ldo, bias[l], NULL, 0,
+                        (L->in + 1) / 2, K_BIAS | (last ? 0 : K_RELU), L->out, 1};
+            kgemm(&a, R, Np);
             if (!last) bf_rows(y, W, R, W, xb, BF_HALF);
         }
     }
@@ -703,11 +667,11 @@ static void backward_bf(const TinyMlp *m, const real *P, real *G, const real *in
                     bf_pair_rows(x, ldx, R, Kp, xp, Kp);
                 }
                 if (dw_rows(m, l, 1)) { /* dW (N x K) += dZ^T X */
-                    KArgsB aw = {gp, 1, Np, xp, Kp, dwt, K, NULL, NULL, 0, R2, K_LOAD, K};
-                    kgemm_bf(&aw, N, Kp);
+                    KArgs aw = {gp, 1, Np, xp, Kp, dwt, K, NULL, NULL, 0, R2, K_LOAD, K, 1};
+                    kgemm(&aw, N, Kp);
                 } else { /* dW^T (K x Np) += X^T dZ */
-                    KArgsB aw = {xp, 1, Kp, gp, Np, dwt, Np, NULL, NULL, 0, R2, K_LOAD, Np};
-                    kgemm_bf(&aw, K, Np);
+                    KArgs aw = {xp, 1, Kp, gp, Np, dwt, Np, NULL, NULL, 0, R2, K_LOAD, Np, 1};
+                    kgemm(&aw, K, Np);
                 }
                 for (int c = 0; c < Np; c += VL) {
                     vr sum = VLOAD(db + c);
@@ -716,13 +680,13 @@ static void backward_bf(const TinyMlp *m, const real *P, real *G, const real *in
                 }
                 if (l > 0 || din) bf_rows(g, ldg, R, N, gr, BF_HALF); /* pairs along the outputs */
                 if (l > 0) {
-                    KArgsB ad = {gr, BF_HALF, 1, wp + off[l], W, dz[cur], W, NULL, x, W, (N + 1) / 2, K_ZERO | K_MASK, W};
-                    kgemm_bf(&ad, R, W);
+                    KArgs ad = {gr, BF_HALF, 1, wp + off[l], W, dz[cur], W, NULL, x, W, (N + 1) / 2, K_ZERO | K_MASK, W, 1};
+                    kgemm(&ad, R, W);
                     g = dz[cur], ldg = W, cur ^= 1;
                 } else if (din) {
-                    KArgsB ad = {gr, BF_HALF, 1, wp + off[0], K0p, din + (size_t)r0 * lddin, lddin, NULL, NULL, 0,
-                                 (N + 1) / 2, K_ZERO, K0};
-                    kgemm_bf(&ad, R, K0p);
+                    KArgs ad = {gr, BF_HALF, 1, wp + off[0], K0p, din + (size_t)r0 * lddin, lddin, NULL, NULL, 0,
+                                 (N + 1) / 2, K_ZERO, K0, 1};
+                    kgemm(&ad, R, K0p);
                 }
             }
         }
