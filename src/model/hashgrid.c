@@ -144,10 +144,10 @@ static inline void level_prep(const HashGrid *g, int l, const real *tab, const r
 /* Second pass. F is a literal at the call sites that matter so the feature
  * loops unroll. Interpolation by successive lerps: the value and the three
  * partial derivatives share the x- and y-lerps. */
-static inline void level_forward(const HashGrid *g, int l, const real *tab, int i0, int i1, const LevelBlock *lb,
-                                 real *out, int ldo, real *dfdx, const int F) {
+static inline void level_forward(const HashGrid *g, int l, const real *tab, int i0, int is, int i1,
+                                 const LevelBlock *lb, real *out, int ldo, real *dfdx, const int F) {
     const int od = g->out_dim;
-    for (int i = i0; i < i1; i++) {
+    for (int i = is; i < i1; i++) { /* the block starts at i0, this call at is */
         const int b = i - i0;
         const real f[3] = {lb->f[0][b], lb->f[1][b], lb->f[2][b]}, s[3] = {lb->s[0][b], lb->s[1][b], lb->s[2][b]};
         real *o = out + (size_t)i * ldo + l * F;
@@ -172,6 +172,60 @@ static inline void level_forward(const HashGrid *g, int l, const real *tab, int 
         }
     }
 }
+
+#if defined(__AVX512F__) && !defined(DN_REAL_IS_DOUBLE) && !defined(DN_SCALAR_KERNELS)
+#include <immintrin.h>
+#include <string.h>
+#define HG_VEC2 1
+/* level_forward for F = 2, eight points at a time: one 64-bit gather fetches
+ * both features of a corner for eight points (the scalar loop makes 16 loads
+ * and cannot vectorise the indexed reads). Lane 2p + k holds point p, feature
+ * k. The same multiplies and adds in the same order as level_forward (no FMA:
+ * the C code is not contracted either), so the bits are the same. Returns the
+ * points done (a multiple of 8); the caller finishes the rest. */
+static inline int level_forward2_vec(const HashGrid *g, int l, const real *tab, int i0, int i1,
+                                     const LevelBlock *lb, real *out, int ldo, real *dfdx) {
+    const int od = g->out_dim, cnt = i1 - i0;
+    const __m512i dup = _mm512_set_epi32(7, 7, 6, 6, 5, 5, 4, 4, 3, 3, 2, 2, 1, 1, 0, 0);
+    int b = 0;
+    for (; b + 8 <= cnt; b += 8) {
+        __m512 v[8];
+        for (int j = 0; j < 8; j++)
+            v[j] = _mm512_castsi512_ps(
+                _mm512_i32gather_epi64(_mm256_loadu_si256((const __m256i *)&lb->idx[j][b]), (const void *)tab, 8));
+        const __m512 f0 = _mm512_permutexvar_ps(dup, _mm512_castps256_ps512(_mm256_loadu_ps(&lb->f[0][b])));
+        const __m512 f1 = _mm512_permutexvar_ps(dup, _mm512_castps256_ps512(_mm256_loadu_ps(&lb->f[1][b])));
+        const __m512 f2 = _mm512_permutexvar_ps(dup, _mm512_castps256_ps512(_mm256_loadu_ps(&lb->f[2][b])));
+        const __m512 e0 = _mm512_sub_ps(v[1], v[0]), e1 = _mm512_sub_ps(v[3], v[2]);
+        const __m512 e2 = _mm512_sub_ps(v[5], v[4]), e3 = _mm512_sub_ps(v[7], v[6]);
+        const __m512 a0 = _mm512_add_ps(v[0], _mm512_mul_ps(f0, e0)), a1 = _mm512_add_ps(v[2], _mm512_mul_ps(f0, e1));
+        const __m512 a2 = _mm512_add_ps(v[4], _mm512_mul_ps(f0, e2)), a3 = _mm512_add_ps(v[6], _mm512_mul_ps(f0, e3));
+        const __m512 ey0 = _mm512_sub_ps(a1, a0), ey1 = _mm512_sub_ps(a3, a2);
+        const __m512 b0 = _mm512_add_ps(a0, _mm512_mul_ps(f1, ey0)), b1 = _mm512_add_ps(a2, _mm512_mul_ps(f1, ey1));
+        const __m512 ez = _mm512_sub_ps(b1, b0);
+        float o[16];
+        _mm512_storeu_ps(o, _mm512_add_ps(b0, _mm512_mul_ps(f2, ez)));
+        for (int p = 0; p < 8; p++) memcpy(out + (size_t)(i0 + b + p) * ldo + l * 2, o + 2 * p, 2 * sizeof(float));
+        if (dfdx) {
+            const __m512 s0 = _mm512_permutexvar_ps(dup, _mm512_castps256_ps512(_mm256_loadu_ps(&lb->s[0][b])));
+            const __m512 s1 = _mm512_permutexvar_ps(dup, _mm512_castps256_ps512(_mm256_loadu_ps(&lb->s[1][b])));
+            const __m512 s2 = _mm512_permutexvar_ps(dup, _mm512_castps256_ps512(_mm256_loadu_ps(&lb->s[2][b])));
+            const __m512 dx0 = _mm512_add_ps(e0, _mm512_mul_ps(f1, _mm512_sub_ps(e1, e0)));
+            const __m512 dx1 = _mm512_add_ps(e2, _mm512_mul_ps(f1, _mm512_sub_ps(e3, e2)));
+            float dx[16], dy[16], dz[16];
+            _mm512_storeu_ps(dx, _mm512_mul_ps(s0, _mm512_add_ps(dx0, _mm512_mul_ps(f2, _mm512_sub_ps(dx1, dx0)))));
+            _mm512_storeu_ps(dy, _mm512_mul_ps(s1, _mm512_add_ps(ey0, _mm512_mul_ps(f2, _mm512_sub_ps(ey1, ey0)))));
+            _mm512_storeu_ps(dz, _mm512_mul_ps(s2, ez));
+            for (int p = 0; p < 8; p++) {
+                real *d = dfdx + ((size_t)(i0 + b + p) * od + (size_t)l * 2) * 3;
+                d[0] = dx[2 * p], d[1] = dy[2 * p], d[2] = dz[2 * p];
+                d[3] = dx[2 * p + 1], d[4] = dy[2 * p + 1], d[5] = dz[2 * p + 1];
+            }
+        }
+    }
+    return b;
+}
+#endif
 
 static inline void level_backward(const HashGrid *g, int l, real *gt, int i0, int i1, const LevelBlock *lb,
                                   const real *dout, int ldo, const int F) {
@@ -203,10 +257,18 @@ static void forward_range(const HashGrid *g, const real *P, const real *x, int i
             const int b1 = b0 + HG_BLOCK < i1 ? b0 + HG_BLOCK : i1;
             level_prep(g, l, tab, x, b0, b1 - b0, &lb, 0);
             switch (g->F) {
-            case 1: level_forward(g, l, tab, b0, b1, &lb, out, ldo, dfdx, 1); break;
-            case 2: level_forward(g, l, tab, b0, b1, &lb, out, ldo, dfdx, 2); break;
-            case 4: level_forward(g, l, tab, b0, b1, &lb, out, ldo, dfdx, 4); break;
-            default: level_forward(g, l, tab, b0, b1, &lb, out, ldo, dfdx, g->F); break;
+            case 1: level_forward(g, l, tab, b0, b0, b1, &lb, out, ldo, dfdx, 1); break;
+            case 2: {
+#ifdef HG_VEC2
+                const int done = level_forward2_vec(g, l, tab, b0, b1, &lb, out, ldo, dfdx);
+                if (b0 + done < b1) level_forward(g, l, tab, b0, b0 + done, b1, &lb, out, ldo, dfdx, 2);
+#else
+                level_forward(g, l, tab, b0, b0, b1, &lb, out, ldo, dfdx, 2);
+#endif
+                break;
+            }
+            case 4: level_forward(g, l, tab, b0, b0, b1, &lb, out, ldo, dfdx, 4); break;
+            default: level_forward(g, l, tab, b0, b0, b1, &lb, out, ldo, dfdx, g->F); break;
             }
         }
     }
