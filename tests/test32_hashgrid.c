@@ -52,7 +52,8 @@ int main(void) {
     params_init(&ps);
     hashgrid_register(&g, &ps, "hash");
     if (params_alloc(&ps) != 0) return 1;
-    const int n = 3000, od = g.out_dim, F = g.F;
+    /* n not a multiple of 8: the AVX-512 forward's scalar tail runs too */
+    const int n = 3003, nb = 400, od = g.out_dim, F = g.F;
     real *tab = ps.data + g.table;
     for (size_t i = 0; i < g.table_floats; i++) tab[i] = (real)(2 * rng_uniform(9, 1, i) - 1);
     float *x = malloc(sizeof(float) * n * 3), *r = malloc(sizeof(float) * n * od);
@@ -60,6 +61,18 @@ int main(void) {
     float *dx = calloc((size_t)n * 3, sizeof(float));
     for (int i = 0; i < n * 3; i++) x[i] = (float)rng_uniform(9, 2, i);
     x[0] = 1.0f, x[4] = 0.0f, x[8] = 1.5f; /* boundaries and clamping */
+    /* The last nb points sit one or two floats either side of a cell boundary
+     * m / N_l of some level on every axis, where x N_l rounds onto the integer
+     * in float: the cell must still be the one of the exact product. */
+    for (int i = n - nb; i < n; i++) {
+        int l = i % g.L, N = g.res[l];
+        for (int a = 0; a < 3; a++) {
+            int m = (int)(rng_uniform(9, 4, (uint64_t)i * 3 + a) * (N + 1));
+            float v = (float)m / (float)N;
+            for (int t = 0; t < 1 + (i + a) % 2; t++) v = nextafterf(v, (i + a) % 4 < 2 ? 2.0f : -1.0f);
+            x[i * 3 + a] = v;
+        }
+    }
     for (int i = 0; i < n * od; i++) r[i] = (float)rng_normal(9, 3, i);
     hashgrid_forward(&g, ps.data, x, n, out, od, dfdx);
     hashgrid_backward(&g, ps.data, ps.grad, x, n, r, od, dfdx, dx);
@@ -93,6 +106,13 @@ int main(void) {
      * 8-term blends of O(1) values is ~1e-7. The position is mapped in double, so
      * the fine-level fractions carry no extra error. */
     tu_close_norm("forward (float vs double ref)", out, ro, (size_t)n * od, 1e-5);
+    /* Point by point: a wrong cell moves one point's outputs by O(1) (table values
+     * in [-1, 1]), which the norm over all points would hide; float round-off of
+     * the blend is ~1e-7. */
+    double worst = 0;
+    for (size_t k = 0; k < (size_t)n * od; k++) worst = fmax(worst, fabs(out[k] - ro[k]));
+    printf("largest output error of a single point: %.3g\n", worst);
+    CHECK(worst < 1e-5);
     tu_close_norm("dfdx", dfdx, rd, (size_t)n * od * 3, 1e-5);
     tu_close_norm("d table (sums of up to n terms)", ps.grad + g.table, rG, g.table_floats, 1e-5);
     tu_close_norm("d x", dx, rdx, (size_t)n * 3, 1e-5);

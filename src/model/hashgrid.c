@@ -88,6 +88,27 @@ __attribute__((optimize("no-trapping-math")))
 #endif
 static void axis_prep(const real *restrict xa, int cnt, double Nd, double top, uint32_t *restrict c,
                              real *restrict f, real *restrict s) {
+#if !defined(DN_REAL_IS_DOUBLE) && defined(__FMA__)
+    /* In float with the product's rounding error from an FMA: hi + lo = x N
+     * exactly, hi - floor(hi) is exact, so (hi - fl) + lo is the exact
+     * fraction rounded once, as the float of the double computation below:
+     * the same bits, in 16 lanes instead of 8. When hi rounded up onto an
+     * integer the fraction comes out negative and the cell is one lower. */
+    const float Nf = (float)Nd, tf = (float)top;
+    for (int b = 0; b < cnt; b++) {
+        float v = xa[b * 3];
+        int inside = (v >= 0.0f) & (v <= 1.0f);
+        v = v > 0.0f ? v : 0.0f; /* NaN -> 0 */
+        v = v < 1.0f ? v : 1.0f;
+        const float hi = v * Nf, lo = fmaf(v, Nf, -hi);
+        float fl = floorf(hi);
+        fl = (hi - fl) + lo < 0.0f ? fl - 1.0f : fl;
+        fl = fl < tf ? fl : tf; /* x = 1: last cell, fraction 1 */
+        c[b] = (uint32_t)(int32_t)fl;
+        f[b] = (hi - fl) + lo;
+        s[b] = Nf * (real)inside;
+    }
+#else
     for (int b = 0; b < cnt; b++) {
         double v = (double)xa[b * 3];
         int inside = (v >= 0.0) & (v <= 1.0);
@@ -99,6 +120,7 @@ static void axis_prep(const real *restrict xa, int cnt, double Nd, double top, u
         f[b] = (real)(p - fl);
         s[b] = (real)Nd * (real)inside;
     }
+#endif
 }
 
 /* First pass over a block: cells, fractions and corner indices; then the
