@@ -260,6 +260,19 @@ static inline void level_backward(const HashGrid *g, int l, real *gt, int i0, in
         w[0] = gx * w00, w[1] = f[0] * w00, w[2] = gx * w10, w[3] = f[0] * w10;
         w[4] = gx * w01, w[5] = f[0] * w01, w[6] = gx * w11, w[7] = f[0] * w11;
         const real *go = dout + (size_t)i * ldo + l * F;
+#ifdef HG_VEC2
+        if (F == 2) {
+            /* both features of a corner in one 64-bit load, multiply, add and store */
+            const __m128 gv = _mm_castsi128_ps(_mm_loadl_epi64((const __m128i *)go));
+            for (int j = 0; j < 8; j++) {
+                real *t = gt + (size_t)lb->idx[j][b] * 2;
+                __m128 v = _mm_castsi128_ps(_mm_loadl_epi64((const __m128i *)t));
+                v = _mm_add_ps(v, _mm_mul_ps(_mm_set1_ps(w[j]), gv));
+                _mm_storel_epi64((__m128i *)t, _mm_castps_si128(v));
+            }
+            continue;
+        }
+#endif
         for (int j = 0; j < 8; j++) {
             real *t = gt + (size_t)lb->idx[j][b] * F;
             for (int k = 0; k < F; k++) t[k] += w[j] * go[k];
