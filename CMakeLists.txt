@@ -42,6 +42,8 @@ set(DN_COMMON_SRC
   src/data/scene_folder.c src/data/llff_images.c src/data/poses_bounds_file.c src/data/colmap_scene.c
   src/data/colmap_pipeline.c src/data/colmap_video.c src/data/poses_compare.c src/io/video_frames.c src/io/find_program.c
   src/eval/metrics.c src/eval/shift.c src/eval/blur.c src/eval/image_list.c src/report/report.c)
+# Adam's loop vectorises only when sqrt need not set errno (src/train/adam.c).
+set_source_files_properties(src/train/adam.c PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 # Numeric sources: compiled as float (the program) and as double (tests).
 file(GLOB DN_REAL_SRC CONFIGURE_DEPENDS
   src/core/gemm.c src/core/params.c src/core/mem.c src/core/runtime.c

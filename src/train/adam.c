@@ -28,6 +28,25 @@ void adam_step(Adam *a, real *params, const real *grads, double lr) {
 
 void adam_tick(Adam *a) { a->t++; }
 
+/* One contiguous run of elements. Compiled with -fno-math-errno (CMakeLists:
+ * v >= 0, so sqrt never sets errno) and with restrict GCC vectorises it;
+ * before, each element went through scalar divides, square roots and sqrt's
+ * error check, and the optimizer, which should be bound by memory, was 9% of
+ * a hash step. The vector square root and divide are correctly rounded: the
+ * same bits. */
+static void adam_run(real *restrict params, const real *restrict grads, real *restrict m, real *restrict v, size_t n,
+                     real b1, real omb1, real b2, real omb2, real neg_step, real bc2_sqrt, real e, real wd) {
+    for (size_t i = 0; i < n; i++) {
+        const real g = grads[i] + wd * params[i]; /* L2 weight decay, as torch's Adam weight_decay */
+        const real mi = m[i] * b1 + g * omb1;
+        const real vi = v[i] * b2 + (g * g) * omb2;
+        m[i] = mi;
+        v[i] = vi;
+        const real denom = (real)sqrt(vi) / bc2_sqrt + e;
+        params[i] += neg_step * (mi / denom);
+    }
+}
+
 void adam_step_range(Adam *a, real *params, const real *grads, size_t begin, size_t end, double lr, double eps,
                      double weight_decay, long long t) {
     const double bc1 = 1.0 - pow(a->beta1, (double)t);
@@ -37,15 +56,12 @@ void adam_step_range(Adam *a, real *params, const real *grads, size_t begin, siz
     const real neg_step = (real)(-(lr / bc1));
     const real bc2_sqrt = (real)sqrt(bc2);
     const real e = (real)eps, wd = (real)weight_decay;
-    real *m = a->m, *v = a->v;
+    const size_t CH = 16384, n = end > begin ? end - begin : 0, nch = (n + CH - 1) / CH;
     /* elementwise; dynamic chunks so a preempted thread does not hold the step (busy machines) */
-#pragma omp parallel for simd schedule(dynamic, 16384) if (end - begin > 65536)
-    for (size_t i = begin; i < end; i++) {
-        const real g = grads[i] + wd * params[i]; /* L2 weight decay, as torch's Adam weight_decay */
-        m[i] = m[i] * b1 + g * omb1;
-        v[i] = v[i] * b2 + (g * g) * omb2;
-        const real denom = (real)sqrt(v[i]) / bc2_sqrt + e;
-        params[i] += neg_step * (m[i] / denom);
+#pragma omp parallel for schedule(dynamic, 1) if (n > 65536)
+    for (size_t c = 0; c < nch; c++) {
+        const size_t i0 = begin + c * CH, cnt = n - c * CH < CH ? n - c * CH : CH;
+        adam_run(params + i0, grads + i0, a->m + i0, a->v + i0, cnt, b1, omb1, b2, omb2, neg_step, bc2_sqrt, e, wd);
     }
 }
 
