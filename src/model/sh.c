@@ -124,47 +124,60 @@ static void sh_row(const ShConst *c, int D, real x, real y, real z, real *o) {
 
 static int sh_clamp_degree(int degree) { return degree < 1 ? 1 : degree > SH_MAX_DEGREE ? SH_MAX_DEGREE : degree; }
 
+static inline void sh_forward_one(const ShConst *c, int D, const real *di, real *o) {
+    if (D == 4)
+        sh4_row(c->A, di[0], di[1], di[2], o);
+    else
+        sh_row(c, D, di[0], di[1], di[2], o);
+}
+
+/* The renderer calls these per ray (n = 1) from inside its own parallel
+ * loops: small n runs without an OpenMP region, whose set-up, even with a
+ * false if clause, cost 5120 calls per training step (2% of it). */
 void sh_forward(const real *d, int n, int degree, real *out, int ldo) {
     const int D = sh_clamp_degree(degree);
     const ShConst *c = sh_consts_of(D);
-#pragma omp parallel for schedule(static) if (n >= 8192)
-    for (int i = 0; i < n; i++) {
-        const real *di = d + 3 * (size_t)i;
-        if (D == 4)
-            sh4_row(c->A, di[0], di[1], di[2], out + (size_t)i * ldo);
-        else
-            sh_row(c, D, di[0], di[1], di[2], out + (size_t)i * ldo);
+    if (n < 8192) {
+        for (int i = 0; i < n; i++) sh_forward_one(c, D, d + 3 * (size_t)i, out + (size_t)i * ldo);
+        return;
     }
+#pragma omp parallel for schedule(static)
+    for (int i = 0; i < n; i++) sh_forward_one(c, D, d + 3 * (size_t)i, out + (size_t)i * ldo);
+}
+
+static inline void sh_backward_one(const ShConst *c, int D, const real *di, const real *g, real *ddi) {
+    real Q[SH_MAX_DEGREE][SH_MAX_DEGREE + 1], Cm[SH_MAX_DEGREE], Sm[SH_MAX_DEGREE];
+    if (D == 4) {
+        real gx, gy, gz;
+        sh4_row_backward(c->A, di[0], di[1], di[2], g, &gx, &gy, &gz);
+        ddi[0] += gx, ddi[1] += gy, ddi[2] += gz;
+        return;
+    }
+    sh_q(c, D, di[2], Q);
+    sh_cs(D, di[0], di[1], Cm, Sm);
+    real gx = 0, gy = 0, gz = 0;
+    for (int l = 1; l < D; l++) {
+        const real *A = c->A + l * l + l, *gl = g + l * l + l;
+        gz += gl[0] * A[0] * Q[l][1];
+        for (int m = 1; m <= l; m++) {
+            real wc = gl[m] * A[m], ws = gl[-m] * A[-m];
+            real q = Q[l][m], mq = (real)m * q;
+            /* d/dx: C_m -> m C_{m-1}, S_m -> m S_{m-1}; d/dy: C_m -> -m S_{m-1}, S_m -> m C_{m-1} */
+            gx += mq * (wc * Cm[m - 1] + ws * Sm[m - 1]);
+            gy += mq * (ws * Cm[m - 1] - wc * Sm[m - 1]);
+            gz += Q[l][m + 1] * (wc * Cm[m] + ws * Sm[m]);
+        }
+    }
+    ddi[0] += gx, ddi[1] += gy, ddi[2] += gz;
 }
 
 void sh_backward(const real *d, int n, int degree, const real *dout, int ldo, real *dd) {
     const int D = sh_clamp_degree(degree);
     const ShConst *c = sh_consts_of(D);
-#pragma omp parallel for schedule(static) if (n >= 8192)
-    for (int i = 0; i < n; i++) {
-        real Q[SH_MAX_DEGREE][SH_MAX_DEGREE + 1], Cm[SH_MAX_DEGREE], Sm[SH_MAX_DEGREE];
-        const real *di = d + 3 * (size_t)i, *g = dout + (size_t)i * ldo;
-        if (D == 4) {
-            real gx, gy, gz;
-            sh4_row_backward(c->A, di[0], di[1], di[2], g, &gx, &gy, &gz);
-            dd[3 * (size_t)i] += gx, dd[3 * (size_t)i + 1] += gy, dd[3 * (size_t)i + 2] += gz;
-            continue;
-        }
-        sh_q(c, D, di[2], Q);
-        sh_cs(D, di[0], di[1], Cm, Sm);
-        real gx = 0, gy = 0, gz = 0;
-        for (int l = 1; l < D; l++) {
-            const real *A = c->A + l * l + l, *gl = g + l * l + l;
-            gz += gl[0] * A[0] * Q[l][1];
-            for (int m = 1; m <= l; m++) {
-                real wc = gl[m] * A[m], ws = gl[-m] * A[-m];
-                real q = Q[l][m], mq = (real)m * q;
-                /* d/dx: C_m -> m C_{m-1}, S_m -> m S_{m-1}; d/dy: C_m -> -m S_{m-1}, S_m -> m C_{m-1} */
-                gx += mq * (wc * Cm[m - 1] + ws * Sm[m - 1]);
-                gy += mq * (ws * Cm[m - 1] - wc * Sm[m - 1]);
-                gz += Q[l][m + 1] * (wc * Cm[m] + ws * Sm[m]);
-            }
-        }
-        dd[3 * (size_t)i] += gx, dd[3 * (size_t)i + 1] += gy, dd[3 * (size_t)i + 2] += gz;
+    if (n < 8192) {
+        for (int i = 0; i < n; i++) sh_backward_one(c, D, d + 3 * (size_t)i, dout + (size_t)i * ldo, dd + 3 * (size_t)i);
+        return;
     }
+#pragma omp parallel for schedule(static)
+    for (int i = 0; i < n; i++) sh_backward_one(c, D, d + 3 * (size_t)i, dout + (size_t)i * ldo, dd + 3 * (size_t)i);
 }
