@@ -81,8 +81,8 @@ typedef struct {
     real f[3][HG_BLOCK], s[3][HG_BLOCK];
 } LevelBlock;
 
-/* One axis of a block of points (x with row stride 3). The selects below only
- * vectorise when GCC may assume comparisons do not trap. */
+/* One axis of a block of points (contiguous: see soa_block). The selects
+ * below only vectorise when GCC may assume comparisons do not trap. */
 #if defined(__GNUC__) && !defined(__clang__)
 __attribute__((optimize("no-trapping-math")))
 #endif
@@ -96,7 +96,7 @@ static void axis_prep(const real *restrict xa, int cnt, double Nd, double top, u
      * integer the fraction comes out negative and the cell is one lower. */
     const float Nf = (float)Nd, tf = (float)top;
     for (int b = 0; b < cnt; b++) {
-        float v = xa[b * 3];
+        float v = xa[b];
         int inside = (v >= 0.0f) & (v <= 1.0f);
         v = v > 0.0f ? v : 0.0f; /* NaN -> 0 */
         v = v < 1.0f ? v : 1.0f;
@@ -110,7 +110,7 @@ static void axis_prep(const real *restrict xa, int cnt, double Nd, double top, u
     }
 #else
     for (int b = 0; b < cnt; b++) {
-        double v = (double)xa[b * 3];
+        double v = (double)xa[b];
         int inside = (v >= 0.0) & (v <= 1.0);
         v = v > 0.0 ? v : 0.0; /* NaN -> 0 */
         v = v < 1.0 ? v : 1.0;
@@ -123,19 +123,30 @@ static void axis_prep(const real *restrict xa, int cnt, double Nd, double top, u
 #endif
 }
 
+/* Points i0..i1 (rows of 3) as three contiguous rows of ld: read with
+ * stride 3, GCC peels the last 16 points of every axis into 8-wide and
+ * scalar code (the vector loop would read past the row's end), a third of
+ * axis_prep's time; transposed once per span, the levels read them in
+ * vectors. */
+static void soa_block(const real *x, int i0, int i1, real *xs, int ld) {
+    for (int i = i0; i < i1; i++) {
+        const real *p = x + (size_t)i * 3;
+        xs[i - i0] = p[0], xs[ld + i - i0] = p[1], xs[2 * ld + i - i0] = p[2];
+    }
+}
+
 /* First pass over a block: cells, fractions and corner indices; then the
  * corners' cache lines are prefetched so that the second pass finds them in
  * cache (the gathers are otherwise latency bound on hashed levels). */
-static inline void level_prep(const HashGrid *g, int l, const real *tab, const real *x, int i0, int cnt,
+static inline void level_prep(const HashGrid *g, int l, const real *tab, const real *xs, int ldx, int cnt,
                               LevelBlock *restrict lb, int write) {
     const int N = g->res[l], F = g->F;
     const double Nd = (double)N, top = (double)(N - 1);
     const uint32_t R = (uint32_t)N + 1, RR = R * R, mask = g->size[l] - 1;
-    const real *xb = x + (size_t)i0 * 3;
     uint32_t cx[HG_BLOCK], cy[HG_BLOCK], cz[HG_BLOCK];
-    axis_prep(xb + 0, cnt, Nd, top, cx, lb->f[0], lb->s[0]);
-    axis_prep(xb + 1, cnt, Nd, top, cy, lb->f[1], lb->s[1]);
-    axis_prep(xb + 2, cnt, Nd, top, cz, lb->f[2], lb->s[2]);
+    axis_prep(xs, cnt, Nd, top, cx, lb->f[0], lb->s[0]);
+    axis_prep(xs + ldx, cnt, Nd, top, cy, lb->f[1], lb->s[1]);
+    axis_prep(xs + 2 * ldx, cnt, Nd, top, cz, lb->f[2], lb->s[2]);
     if (g->dense[l]) {
         for (int b = 0; b < cnt; b++) {
             uint32_t i = cx[b] + R * cy[b] + RR * cz[b];
@@ -285,12 +296,15 @@ static inline void level_backward(const HashGrid *g, int l, real *gt, int i0, in
  * instead of all levels' tables passing through it for every block. */
 static void forward_range(const HashGrid *g, const real *P, const real *x, int i0, int i1, real *out, int ldo,
                           real *dfdx) {
+    enum { LD = HG_BLOCK * HG_SPAN };
     LevelBlock lb;
+    real xs[3 * LD];
+    soa_block(x, i0, i1, xs, LD);
     for (int l = 0; l < g->L; l++) {
         const real *tab = P + g->table + g->level_off[l];
         for (int b0 = i0; b0 < i1; b0 += HG_BLOCK) {
             const int b1 = b0 + HG_BLOCK < i1 ? b0 + HG_BLOCK : i1;
-            level_prep(g, l, tab, x, b0, b1 - b0, &lb, 0);
+            level_prep(g, l, tab, xs + (b0 - i0), LD, b1 - b0, &lb, 0);
             switch (g->F) {
             case 1: level_forward(g, l, tab, b0, b0, b1, &lb, out, ldo, dfdx, 1); break;
             case 2: {
@@ -336,11 +350,13 @@ void hashgrid_backward(const HashGrid *g, const real *P, real *G, const real *x,
         int T = 1, t = 0;
 #endif
         LevelBlock lb;
+        real xs[3 * HG_BLOCK];
         for (int i0 = 0; i0 < n; i0 += HG_BLOCK) {
             int i1 = i0 + HG_BLOCK < n ? i0 + HG_BLOCK : n;
+            soa_block(x, i0, i1, xs, HG_BLOCK);
             for (int l = t; l < g->L; l += T) {
                 real *gt = G + g->table + g->level_off[l];
-                level_prep(g, l, gt, x, i0, i1 - i0, &lb, 1);
+                level_prep(g, l, gt, xs, HG_BLOCK, i1 - i0, &lb, 1);
                 switch (g->F) {
                 case 1: level_backward(g, l, gt, i0, i1, &lb, dout, ldo, 1); break;
                 case 2: level_backward(g, l, gt, i0, i1, &lb, dout, ldo, 2); break;
