@@ -112,6 +112,9 @@ BAD_BACKBONE=$MLP bad "prop_samples needs backbone = hash" --prop_samples 64
 bad prop_samples --prop_samples 2
 bad prop_fine --prop_samples 64 --prop_fine 1
 bad interlevel_loss --prop_samples 64 --interlevel_loss 0
+bad render_prop_samples --prop_samples 64 --render_prop_samples 3
+bad render_prop_fine --prop_samples 64 --render_prop_fine 1
+bad "render_prop_samples / render_prop_fine need the proposal sampler" --render_prop_fine 16
 # motion_init: the control poses a run starts from (tools/blender/true_paths.py writes a scene's
 # true paths so). npy_f32 FILE SHAPE BYTE4: a float32 .npy of SHAPE ("a, b, c"), every value the
 # little-endian 4 bytes BYTE4 (printf escapes)

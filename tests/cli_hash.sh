@@ -37,5 +37,25 @@ grep -q "Resuming from" "$TMP/a2.out" && [ -f "$TMP/a/$E/ckpt_000010.bin" ] && o
 "$BIN" render --config "$SRC/configs/demo_room1_motion.txt" --datadir "$SRC/demo/room1_motion" --basedir "$TMP/a" \
     $TINY --test >"$TMP/r.out" 2>"$TMP/r.err" && [ -f "$TMP/a/$E/renderonly_test_000010/000.png" ] &&
     ok "render --test from the checkpoint" || fail "render: $(cat "$TMP/r.err")"
+# The proposal sampler's test-time counts (render_prop_samples / render_prop_fine):
+# fewer samples give another image, the same counts as training the same one.
+PROP="--prop_samples 16 --prop_fine 8 --prop_levels 2 --prop_log2_size 10 --prop_finest_res 32"
+run "$TMP/p" p --N_iters 4 $PROP
+rp() { # rp NAME ARGS...: render --test into $TMP/p_NAME
+    local name=$1
+    shift
+    rm -rf "$TMP/p/$E/renderonly_test_000004"
+    "$BIN" render --config "$SRC/configs/demo_room1_motion.txt" --datadir "$SRC/demo/room1_motion" --basedir "$TMP/p" \
+        $TINY $PROP --test "$@" >"$TMP/rp_$name.out" 2>"$TMP/rp_$name.err" &&
+        cp "$TMP/p/$E/renderonly_test_000004/000.png" "$TMP/p_$name.png" ||
+        fail "render $name: $(cat "$TMP/rp_$name.err")"
+}
+rp default
+rp same --render_prop_samples 16 --render_prop_fine 8
+rp fewer --render_prop_samples 8 --render_prop_fine 4
+cmp -s "$TMP/p_default.png" "$TMP/p_same.png" && ok "render_prop_* at the training counts: the same image" ||
+    fail "render_prop_* at the training counts changed the image"
+[ -f "$TMP/p_fewer.png" ] && ! cmp -s "$TMP/p_default.png" "$TMP/p_fewer.png" &&
+    ok "render_prop_samples 8, render_prop_fine 4: another image" || fail "fewer test-time samples did not change the image"
 [ $FAILS -eq 0 ] && echo "cli_hash: PASS" || echo "cli_hash: $FAILS failure(s)"
 exit $((FAILS > 0))

@@ -161,6 +161,8 @@ static const Key KEYS[] = {
     /* The proposal sampler (nerfacto): 0 bins = march instead. */
     {"prop_samples", K_INT, F(prop_samples), "0", NULL, NULL},
     {"prop_fine", K_INT, F(prop_fine), "48", NULL, NULL},
+    {"render_prop_samples", K_INT, F(render_prop_samples), "0", NULL, NULL},
+    {"render_prop_fine", K_INT, F(render_prop_fine), "0", NULL, NULL},
     {"prop_levels", K_INT, F(prop_levels), "5", NULL, NULL},
     {"prop_log2_size", K_INT, F(prop_log2_size), "16", NULL, NULL},
     {"prop_finest_res", K_DBL, F(prop_finest_res), "128", NULL, NULL},
@@ -577,6 +579,11 @@ int config_validate(const Config *c, DnErr *err) {
         if (c->prop_samples > 0) {
             NEED(c->prop_fine >= 2 && c->prop_fine <= 1024, "%s: prop_fine must be in [2, 1024] (got %d)", src,
                  c->prop_fine);
+            NEED(c->render_prop_samples == 0 || (c->render_prop_samples >= 4 && c->render_prop_samples <= 1024),
+                 "%s: render_prop_samples must be 0 (prop_samples) or in [4, 1024] (got %d)", src,
+                 c->render_prop_samples);
+            NEED(c->render_prop_fine == 0 || (c->render_prop_fine >= 2 && c->render_prop_fine <= 1024),
+                 "%s: render_prop_fine must be 0 (prop_fine) or in [2, 1024] (got %d)", src, c->render_prop_fine);
             NEED(c->prop_levels >= 1 && c->prop_levels <= 16, "%s: prop_levels must be in [1, 16] (got %d)", src,
                  c->prop_levels);
             NEED(c->prop_log2_size >= 8 && c->prop_log2_size <= 24, "%s: prop_log2_size must be in [8, 24] (got %d)",
@@ -594,6 +601,11 @@ int config_validate(const Config *c, DnErr *err) {
     } else {
         NEED(c->distortion_loss == 0, "%s: distortion_loss needs backbone = hash (got %g)", src, c->distortion_loss);
         NEED(c->prop_samples == 0, "%s: prop_samples needs backbone = hash (got %d)", src, c->prop_samples);
+    }
+    if (c->prop_samples == 0) {
+        NEED(c->render_prop_samples == 0 && c->render_prop_fine == 0,
+             "%s: render_prop_samples / render_prop_fine need the proposal sampler (prop_samples > 0; got %d, %d)", src,
+             c->render_prop_samples, c->render_prop_fine);
     }
     if (strcmp(c->kernel_type, "motion") == 0) {
         NEED(c->motion_samples >= 1, "%s: motion_samples must be >= 1 (got %d)", src, c->motion_samples);

@@ -62,6 +62,9 @@ typedef struct {
     /* hash: the proposal sampler (prop_samples bins of a small density field
      * place prop_fine samples; 0: march at march_step) */
     int prop_samples, prop_fine, prop_levels, prop_log2_size, prop_hidden;
+    /* test-time renders (held-out views, paths, evaluations): bins and field
+     * samples of the proposal sampler, 0: prop_samples / prop_fine */
+    int render_prop_samples, render_prop_fine;
     double prop_finest_res, prop_padding, interlevel_loss;
     int occ_res, occ_update_every, occ_warmup;
     double occ_threshold, occ_decay;

@@ -173,6 +173,8 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
     m->anneal_iters = m->has_hash ? c->hash_anneal_iters : 0;
     m->distortion = m->has_hash ? c->distortion_loss : 0;
     m->render_rmnearplane = c->render_rmnearplane;
+    m->render_prop_samples = c->render_prop_samples;
+    m->render_prop_fine = c->render_prop_fine;
     return 0;
 }
 
@@ -317,6 +319,9 @@ RenderSetup model_test_setup(const Model *m) {
     r.perturb = 0;
     r.raw_noise_std = 0;
     r.vol.rmnear = m->render_rmnearplane > 0 ? (real)(m->render_rmnearplane / 128.0) : 0;
+    /* fewer samples at test time trade a little PSNR for speed (README) */
+    if (r.prop && m->render_prop_samples > 0) r.prop_samples = m->render_prop_samples;
+    if (r.prop && m->render_prop_fine > 0) r.prop_fine = m->render_prop_fine;
     return r;
 }
 

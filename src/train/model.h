@@ -42,6 +42,7 @@ typedef struct {
     int anneal_iters;      /* hash: coarse-to-fine levels over this many iterations (0: off) */
     double distortion;     /* hash: weight of the distortion loss (mean over the step's rays; 0: off) */
     int render_rmnearplane;
+    int render_prop_samples, render_prop_fine; /* 0: as in training */
 } Model;
 
 /* Scene facts the model needs: views, image size, focal, sampling bounds. */
