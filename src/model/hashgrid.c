@@ -5,6 +5,12 @@
 #include <omp.h>
 #endif
 #include "../core/rng.h"
+#if defined(__AVX512F__) && !defined(DN_REAL_IS_DOUBLE) && !defined(DN_SCALAR_KERNELS)
+/* AVX-512 forms of the F = 2 forward and backward (the production layout) */
+#include <immintrin.h>
+#include <string.h>
+#define HG_VEC2 1
+#endif
 
 /* Conventions (documented for the integrator and the tests):
  * - Level l has resolution N_l = floor(base * b^l + 1e-6) (the epsilon keeps the
@@ -125,7 +131,7 @@ static void axis_prep(const real *restrict xa, int cnt, double Nd, double top, u
 
 /* Points i0..i1 (rows of 3) as three contiguous rows of ld: read with
  * stride 3, GCC peels the last 16 points of every axis into 8-wide and
- * scalar code (the vector loop would read past the row's end), a third of
+ * scalar code (the vector loop would read past the row's end), about half of
  * axis_prep's time; transposed once per span, the levels read them in
  * vectors. */
 static void soa_block(const real *x, int i0, int i1, real *xs, int ld) {
@@ -206,10 +212,7 @@ static inline void level_forward(const HashGrid *g, int l, const real *tab, int 
     }
 }
 
-#if defined(__AVX512F__) && !defined(DN_REAL_IS_DOUBLE) && !defined(DN_SCALAR_KERNELS)
-#include <immintrin.h>
-#include <string.h>
-#define HG_VEC2 1
+#ifdef HG_VEC2
 /* level_forward for F = 2, eight points at a time: one 64-bit gather fetches
  * both features of a corner for eight points (the scalar loop makes 16 loads
  * and cannot vectorise the indexed reads). Lane 2p + k holds point p, feature
