@@ -103,8 +103,9 @@ int main(int argc, char **argv) {
     printf("  composited before early termination: %.0f samples/ray (%.0f%% of those evaluated)\n",
            (double)used / rays, 100.0 * used / (samples ? samples : 1));
     if (c.prop_samples > 0)
-        printf("  proposal sampler: %d density-only samples/ray of the proposal field -> %d of the field\n",
-               c.prop_samples, c.prop_fine);
+        printf("  proposal sampler: %d density-only samples/ray of the proposal field -> %d of the field"
+               " (%.2f M proposal samples/s besides)\n",
+               c.prop_samples, c.prop_fine, rays * c.prop_samples / t_steps * 1e-6);
     printf("  density-only probe (train_early_stop %d): %.0f samples/ray\n", c.train_early_stop, (double)probe / rays);
     printf("  occupancy grid upkeep: %.1f ms/step on average (%.1f%% occupied)\n", 1e3 * t_occ / steps,
            100 * occgrid_occupancy(&m->occ));

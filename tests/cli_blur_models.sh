@@ -113,6 +113,9 @@ bad prop_samples --prop_samples 2
 bad prop_fine --prop_samples 64 --prop_fine 1
 bad interlevel_loss --prop_samples 64 --interlevel_loss 0
 bad render_prop_samples --prop_samples 64 --render_prop_samples 3
+bad diff_loss --diff_loss -1
+bad "diff_loss needs N_rand >= 2" --diff_loss 1 --N_rand 1
+bad "diff_loss cannot be combined with jitter_loss paired" --kernel_type motion --motion_jitter --jitter_loss paired --diff_loss 1
 bad render_prop_fine --prop_samples 64 --render_prop_fine 1
 bad "render_prop_samples / render_prop_fine need the proposal sampler" --render_prop_fine 16
 # motion_init: the control poses a run starts from (tools/blender/true_paths.py writes a scene's

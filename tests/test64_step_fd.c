@@ -62,6 +62,7 @@ static const char *g_dparam = "lens"; /* defocus_param for the next case */
 static const char *g_anchor = "learn"; /* motion_anchor for the next case */
 static const char *g_gauge = "anchor"; /* motion_gauge for the next case */
 static double g_gprior; /* motion_gauge_prior for the next case */
+static double g_diff; /* diff_loss for the next case (pixels 2j, 2j + 1 are the pairs) */
 
 static void run_case(int NI, const char *tm, int check_all, const char *kernel, int ctrl, const char *jloss);
 
@@ -89,6 +90,7 @@ static void run_case(int NI, const char *tm, int check_all, const char *kernel, 
     snprintf(c.motion_anchor, sizeof c.motion_anchor, "%s", g_anchor);
     snprintf(c.motion_gauge, sizeof c.motion_gauge, "%s", g_gauge);
     c.motion_gauge_prior = g_gprior;
+    c.diff_loss = g_diff;
     snprintf(c.kernel_type, sizeof c.kernel_type, "%s", kernel);
     c.motion_ctrl = ctrl;
     c.motion_jitter = ctrl >= 4; /* random exposure times (fixed by seed and step) */
@@ -128,6 +130,9 @@ static void run_case(int NI, const char *tm, int check_all, const char *kernel, 
     train_step_grad(&m, &cam, &pb, 3, 7, 1, &w, &st0);
     /* the paired cases use the error product (the loss is not the mse then), the others the mse */
     if (!strcmp(jloss, "paired")) CHECK(fabs(st0.loss - (st0.mse + st0.mse0)) > 1e-9);
+    else if (g_diff > 0)
+        CHECK(st0.diff > 0 && (strcmp(kernel, "deformablesparsekernel") == 0 ||
+                               fabs(st0.loss - (st0.mse + st0.mse0 + g_diff * st0.diff)) < 1e-12));
     else if (g_gprior > 0) CHECK(st0.align > 0 && fabs(st0.loss - (st0.mse + st0.mse0 + st0.align)) < 1e-12);
     else if (strcmp(kernel, "deformablesparsekernel")) CHECK(st0.loss == st0.mse + st0.mse0);
     real *g = malloc(sizeof(real) * m.ps.total);
@@ -202,5 +207,12 @@ int main(void) {
     run_case(0, "gamma", 1, "motion", 4, "paired");
     run_case(8, "learn", 0, "motion", 4, "paired");
     run_case(0, "learn", 1, "defocus", 2, "paired");
+    /* diff_loss: the squared error of the neighbours' colour differences, with the
+     * DSK (and the coarse network), the motion model and the learned tone curve */
+    g_diff = 0.7;
+    run_case(0, "gamma", 1, "deformablesparsekernel", 2, "single");
+    run_case(8, "learn", 0, "deformablesparsekernel", 2, "single");
+    run_case(0, "learn", 1, "motion", 4, "single");
+    g_diff = 0;
     return tu_finish("test64_step_fd");
 }

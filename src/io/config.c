@@ -200,6 +200,7 @@ static const Key KEYS[] = {
     {"blur_samples_late_at", K_DBL, F(blur_samples_late_at), "0.5", NULL, NULL},
     {"hash_anneal_iters", K_INT, F(hash_anneal_iters), "0", NULL, NULL},
     {"distortion_loss", K_DBL, F(distortion_loss), "0", NULL, NULL},
+    {"diff_loss", K_DBL, F(diff_loss), "0", NULL, NULL},
     {"box_min", K_DBL, F(box_min), "-1.5", NULL, NULL},
     {"box_max", K_DBL, F(box_max), "1.5", NULL, NULL},
     /* Sampling bounds when not in NDC; -1: the dataset's (blender 2, 6 as
@@ -602,6 +603,11 @@ int config_validate(const Config *c, DnErr *err) {
         NEED(c->distortion_loss == 0, "%s: distortion_loss needs backbone = hash (got %g)", src, c->distortion_loss);
         NEED(c->prop_samples == 0, "%s: prop_samples needs backbone = hash (got %d)", src, c->prop_samples);
     }
+    NEED(c->diff_loss >= 0 && c->diff_loss <= 100, "%s: diff_loss must be in [0, 100] (got %g)", src, c->diff_loss);
+    NEED(c->diff_loss == 0 || c->N_rand >= 2, "%s: diff_loss needs N_rand >= 2 (pairs of pixels; got %d)", src,
+         c->N_rand);
+    NEED(c->diff_loss == 0 || strcmp(c->jitter_loss, "paired") != 0,
+         "%s: diff_loss cannot be combined with jitter_loss paired", src);
     if (c->prop_samples == 0) {
         NEED(c->render_prop_samples == 0 && c->render_prop_fine == 0,
              "%s: render_prop_samples / render_prop_fine need the proposal sampler (prop_samples > 0; got %d, %d)", src,

@@ -80,6 +80,9 @@ typedef struct {
     double blur_samples_late_at; /* the share of the run (as lrate_final's progress) */
     int hash_anneal_iters; /* hash: coarse-to-fine over this many iterations (0: off) */
     double distortion_loss; /* hash: weight of mip-NeRF 360's distortion loss per ray (0: off) */
+    /* weight of the loss on the colour differences of neighbouring pixels (the
+     * batch is drawn as pairs; 0: off, the published independent pixels) */
+    double diff_loss;
     double box_min, box_max;              /* scene box for no_ndc scenes (a cube) */
     /* blender / instant-ngp scenes (issue 4) */
     int half_res, testskip;

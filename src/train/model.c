@@ -172,6 +172,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
     m->kernel_start_iter = c->kernel_start_iter;
     m->anneal_iters = m->has_hash ? c->hash_anneal_iters : 0;
     m->distortion = m->has_hash ? c->distortion_loss : 0;
+    m->diff_loss = c->diff_loss;
     m->render_rmnearplane = c->render_rmnearplane;
     m->render_prop_samples = c->render_prop_samples;
     m->render_prop_fine = c->render_prop_fine;

@@ -41,6 +41,7 @@ typedef struct {
     int kernel_start_iter; /* iteration (1-based, as published) from which the DSK is used */
     int anneal_iters;      /* hash: coarse-to-fine levels over this many iterations (0: off) */
     double distortion;     /* hash: weight of the distortion loss (mean over the step's rays; 0: off) */
+    double diff_loss;      /* weight of the neighbour-difference loss (pixel pairs 2j, 2j + 1; 0: off) */
     int render_rmnearplane;
     int render_prop_samples, render_prop_fine; /* 0: as in training */
 } Model;

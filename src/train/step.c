@@ -178,7 +178,12 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
     const double gscale = 2.0 / (3.0 * B);
     double sse = 0, sse0 = 0, lpair = 0, lpair0 = 0, dist = 0, interlevel = 0;
     const int na = blur_pair_split(bm, w->blur_act);
-    const int chunk = w->R / Pk < w->px_chunk ? w->R / Pk : w->px_chunk; /* pixels per chunk */
+    int chunk = w->R / Pk < w->px_chunk ? w->R / Pk : w->px_chunk; /* pixels per chunk */
+    /* diff_loss: the pairs (2j, 2j + 1) stay within a chunk */
+    const int use_diff = m->diff_loss > 0 && !na && B >= 2;
+    if (use_diff && chunk >= 2) chunk &= ~1;
+    const double dscale = use_diff ? 2.0 * m->diff_loss / (3.0 * (B / 2)) : 0;
+    double sdiff = 0;
     for (int p0 = 0; p0 < B; p0 += chunk) {
         const int np = B - p0 < chunk ? B - p0 : chunk;
         const int nr = np * Pk;
@@ -236,6 +241,25 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
                     w->rgb0[(size_t)p0 * 3 + i] = w->y0[i];
                 }
             }
+            /* neighbour differences: lambda mean over pairs and channels of
+             * ((y_a - y_b) - (t_a - t_b))^2, a high-pass of the error that
+             * weighs the fine detail a long blur leaves faint */
+            if (use_diff)
+                for (int q = 0; q + 1 < np; q += 2)
+                    for (int c = 0; c < 3; c++) {
+                        const int a = 3 * q + c, bq = 3 * (q + 1) + c;
+                        const double ta = b->target[(size_t)p0 * 3 + a], tb = b->target[(size_t)p0 * 3 + bq];
+                        double e = ((double)w->y[a] - w->y[bq]) - (ta - tb);
+                        sdiff += e * e;
+                        w->dy[a] += (real)(dscale * e);
+                        w->dy[bq] -= (real)(dscale * e);
+                        if (has_fine) {
+                            e = ((double)w->y0[a] - w->y0[bq]) - (ta - tb);
+                            sdiff += e * e;
+                            w->dy0[a] += (real)(dscale * e);
+                            w->dy0[bq] -= (real)(dscale * e);
+                        }
+                    }
             tonemap_backward(&m->tm, P, G, w->lin, np * 3, w->tm_act, w->dy, w->dlin);
             if (has_fine) tonemap_backward(&m->tm, P, G, w->lin0, np * 3, w->tm_act0, w->dy0, w->dlin0);
 
@@ -283,6 +307,8 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
     const double data = na ? (lpair + lpair0) / (3.0 * B) : st->mse + st->mse0;
     st->dist = dist / ((double)B * Pk);
     st->interlevel = interlevel / ((double)B * Pk);
-    st->loss = data + (use_align ? aux_w * align : 0) + m->distortion * st->dist + m->interlevel * st->interlevel;
+    st->diff = use_diff ? sdiff / (3.0 * (B / 2)) : 0;
+    st->loss = data + (use_align ? aux_w * align : 0) + m->distortion * st->dist + m->interlevel * st->interlevel +
+               m->diff_loss * st->diff;
     st->psnr = -10.0 * log10(st->mse);
 }

@@ -28,6 +28,7 @@ typedef struct {
     double loss, mse, mse0, align, psnr;
     double dist; /* distortion loss, mean over the step's rays (0 when off) */
     double interlevel; /* proposal sampler: interlevel loss, mean over the step's rays (0 without) */
+    double diff;       /* diff_loss: mean over pairs and channels of the squared difference error (0: off) */
     int used_kernel, used_align;
     long long rays, samples; /* rendered in the step (samples: field evaluations) */
     long long samples_used; /* hash backbone: samples before early termination */

@@ -31,6 +31,20 @@ typedef struct {
     long long *base;  /* unshuffled */
 } PixelPool;
 
+/* diff_loss: pool pixel g's partner, one of its four neighbours in the same
+ * view (drawn per step and pair; at an edge the opposite one). */
+static long long neighbour_pixel(long long g, int W, int H, uint64_t seed, long long step, int pair) {
+    const long long HW = (long long)W * H, v = g / HW, p = g % HW;
+    const int x = (int)(p % W), y = (int)(p / W);
+    const int dir = (int)(rng_bits(seed, RNG_STREAM_NEIGHBOUR + (uint64_t)step, (uint64_t)pair) & 3);
+    int dx = dir == 0 ? 1 : dir == 1 ? -1 : 0, dy = dir == 2 ? 1 : dir == 3 ? -1 : 0;
+    if (x + dx < 0 || x + dx >= W) dx = -dx;
+    if (y + dy < 0 || y + dy >= H) dy = -dy;
+    if (x + dx < 0 || x + dx >= W) dx = 0; /* a one-pixel-wide image: itself */
+    if (y + dy < 0 || y + dy >= H) dy = 0;
+    return v * HW + (long long)(y + dy) * W + (x + dx);
+}
+
 static void pool_shuffle(PixelPool *p, uint64_t seed, uint64_t epoch) {
     memcpy(p->idx, p->base, sizeof(long long) * p->n);
     for (long long i = p->n - 1; i > 0; i--) {
@@ -411,9 +425,13 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     } while (0)
     for (it = start; it < c->N_iters; it++) {
         /* published: iter_data = pool[i_batch : i_batch + N_rand]; reshuffle after an epoch */
-        int nb = (int)((pool.n - ibatch) < B ? (pool.n - ibatch) : B);
+        /* with diff_loss, B / 2 pixels of the pool, each followed by a neighbour */
+        const int take = c->diff_loss > 0 ? B / 2 : B;
+        const int ntake = (int)((pool.n - ibatch) < take ? (pool.n - ibatch) : take);
+        const int nb = c->diff_loss > 0 ? 2 * ntake : ntake;
         for (int q = 0; q < nb; q++) {
-            long long g = pool.idx[ibatch + q];
+            long long g = c->diff_loss > 0 ? pool.idx[ibatch + q / 2] : pool.idx[ibatch + q];
+            if (c->diff_loss > 0 && (q & 1)) g = neighbour_pixel(g, s->W, s->H, seed, it, q / 2);
             int v = (int)(g / HW);
             long long p = g % HW;
             img[q] = v;
@@ -422,7 +440,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             const float *src = s->images + (size_t)g * 3;
             for (int ch = 0; ch < 3; ch++) tg[3 * q + ch] = (real)src[ch];
         }
-        ibatch += B;
+        ibatch += take;
         if (ibatch >= pool.n) {
             epoch++;
             pool_shuffle(&pool, seed, epoch);
