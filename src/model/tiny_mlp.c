@@ -329,31 +329,29 @@ static inline __attribute__((always_inline)) void ktile(const int RI, const int 
         }
 }
 
-#define KT(RI, NV)                                                                                          \
-    static void kt_##RI##_##NV(const KArgs *a, const void *A, const void *M, real *C, const real *bias,   \
-                               const real *mask, int cvalid) {                                             \
-        ktile(RI, NV, 0, a, A, M, C, bias, mask, cvalid);                                                  \
+/* One function per register tile: P_RI_NV calls ktile with BF a constant (0:
+ * float operands, 1: bf16 pairs), so the inner loop does not branch. */
+#define KTILE_FN(P, RI, NV, BF)                                                                             \
+    static void P##_##RI##_##NV(const KArgs *a, const void *A, const void *M, real *C, const real *bias,  \
+                                const real *mask, int cvalid) {                                            \
+        ktile(RI, NV, BF, a, A, M, C, bias, mask, cvalid);                                                 \
     }
+#define KT(RI, NV) KTILE_FN(kt, RI, NV, 0)
 typedef void (*KtFn)(const KArgs *, const void *, const void *, real *, const real *, const real *, int);
 #if NVT == 4
-KT(12, 1) KT(8, 2) KT(6, 3) KT(6, 4)
-KT(4, 1) KT(4, 2) KT(4, 3) KT(4, 4) KT(2, 1) KT(2, 2) KT(2, 3) KT(2, 4) KT(1, 1) KT(1, 2) KT(1, 3) KT(1, 4)
-static const KtFn kt_big[NVT + 1] = {0, kt_12_1, kt_8_2, kt_6_3, kt_6_4};
-static const KtFn kt_4[NVT + 1] = {0, kt_4_1, kt_4_2, kt_4_3, kt_4_4};
-static const KtFn kt_2[NVT + 1] = {0, kt_2_1, kt_2_2, kt_2_3, kt_2_4};
-static const KtFn kt_1[NVT + 1] = {0, kt_1_1, kt_1_2, kt_1_3, kt_1_4};
+/* the tiles and the tables kgemm picks them from, for prefix P */
+#define KTILES4(P, BF)                                                                       \
+    KTILE_FN(P, 12, 1, BF) KTILE_FN(P, 8, 2, BF) KTILE_FN(P, 6, 3, BF) KTILE_FN(P, 6, 4, BF) \
+    KTILE_FN(P, 4, 1, BF) KTILE_FN(P, 4, 2, BF) KTILE_FN(P, 4, 3, BF) KTILE_FN(P, 4, 4, BF)  \
+    KTILE_FN(P, 2, 1, BF) KTILE_FN(P, 2, 2, BF) KTILE_FN(P, 2, 3, BF) KTILE_FN(P, 2, 4, BF)  \
+    KTILE_FN(P, 1, 1, BF) KTILE_FN(P, 1, 2, BF) KTILE_FN(P, 1, 3, BF) KTILE_FN(P, 1, 4, BF)  \
+    static const KtFn P##_big[NVT + 1] = {0, P##_12_1, P##_8_2, P##_6_3, P##_6_4};           \
+    static const KtFn P##_4[NVT + 1] = {0, P##_4_1, P##_4_2, P##_4_3, P##_4_4};              \
+    static const KtFn P##_2[NVT + 1] = {0, P##_2_1, P##_2_2, P##_2_3, P##_2_4};              \
+    static const KtFn P##_1[NVT + 1] = {0, P##_1_1, P##_1_2, P##_1_3, P##_1_4};
+KTILES4(kt, 0)
 #ifdef TINY_BF16
-#define KTB(RI, NV)                                                                                         \
-    static void ktb_##RI##_##NV(const KArgs *a, const void *A, const void *M, real *C, const real *bias,  \
-                                const real *mask, int cvalid) {                                            \
-        ktile(RI, NV, 1, a, A, M, C, bias, mask, cvalid);                                                  \
-    }
-KTB(12, 1) KTB(8, 2) KTB(6, 3) KTB(6, 4)
-KTB(4, 1) KTB(4, 2) KTB(4, 3) KTB(4, 4) KTB(2, 1) KTB(2, 2) KTB(2, 3) KTB(2, 4) KTB(1, 1) KTB(1, 2) KTB(1, 3) KTB(1, 4)
-static const KtFn ktb_big[NVT + 1] = {0, ktb_12_1, ktb_8_2, ktb_6_3, ktb_6_4};
-static const KtFn ktb_4[NVT + 1] = {0, ktb_4_1, ktb_4_2, ktb_4_3, ktb_4_4};
-static const KtFn ktb_2[NVT + 1] = {0, ktb_2_1, ktb_2_2, ktb_2_3, ktb_2_4};
-static const KtFn ktb_1[NVT + 1] = {0, ktb_1_1, ktb_1_2, ktb_1_3, ktb_1_4};
+KTILES4(ktb, 1)
 #endif
 #else
 KT(6, 1) KT(4, 2) KT(4, 1) KT(2, 1) KT(2, 2) KT(1, 1) KT(1, 2)
