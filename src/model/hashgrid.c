@@ -213,6 +213,12 @@ static inline void level_forward(const HashGrid *g, int l, const real *tab, int 
 }
 
 #ifdef HG_VEC2
+/* v[0..7] of eight points, each twice: the lane pair (2p, 2p + 1) of point p */
+static inline __m512 pair_lanes(const real *v) {
+    const __m512i dup = _mm512_set_epi32(7, 7, 6, 6, 5, 5, 4, 4, 3, 3, 2, 2, 1, 1, 0, 0);
+    return _mm512_permutexvar_ps(dup, _mm512_castps256_ps512(_mm256_loadu_ps(v)));
+}
+
 /* level_forward for F = 2, eight points at a time: one 64-bit gather fetches
  * both features of a corner for eight points (the scalar loop makes 16 loads
  * and cannot vectorise the indexed reads). Lane 2p + k holds point p, feature
@@ -222,16 +228,15 @@ static inline void level_forward(const HashGrid *g, int l, const real *tab, int 
 static inline int level_forward2_vec(const HashGrid *g, int l, const real *tab, int i0, int i1,
                                      const LevelBlock *lb, real *out, int ldo, real *dfdx) {
     const int od = g->out_dim, cnt = i1 - i0;
-    const __m512i dup = _mm512_set_epi32(7, 7, 6, 6, 5, 5, 4, 4, 3, 3, 2, 2, 1, 1, 0, 0);
     int b = 0;
     for (; b + 8 <= cnt; b += 8) {
         __m512 v[8];
         for (int j = 0; j < 8; j++)
             v[j] = _mm512_castsi512_ps(
                 _mm512_i32gather_epi64(_mm256_loadu_si256((const __m256i *)&lb->idx[j][b]), (const void *)tab, 8));
-        const __m512 f0 = _mm512_permutexvar_ps(dup, _mm512_castps256_ps512(_mm256_loadu_ps(&lb->f[0][b])));
-        const __m512 f1 = _mm512_permutexvar_ps(dup, _mm512_castps256_ps512(_mm256_loadu_ps(&lb->f[1][b])));
-        const __m512 f2 = _mm512_permutexvar_ps(dup, _mm512_castps256_ps512(_mm256_loadu_ps(&lb->f[2][b])));
+        const __m512 f0 = pair_lanes(&lb->f[0][b]);
+        const __m512 f1 = pair_lanes(&lb->f[1][b]);
+        const __m512 f2 = pair_lanes(&lb->f[2][b]);
         const __m512 e0 = _mm512_sub_ps(v[1], v[0]), e1 = _mm512_sub_ps(v[3], v[2]);
         const __m512 e2 = _mm512_sub_ps(v[5], v[4]), e3 = _mm512_sub_ps(v[7], v[6]);
         const __m512 a0 = _mm512_add_ps(v[0], _mm512_mul_ps(f0, e0)), a1 = _mm512_add_ps(v[2], _mm512_mul_ps(f0, e1));
@@ -243,9 +248,9 @@ static inline int level_forward2_vec(const HashGrid *g, int l, const real *tab, 
         _mm512_storeu_ps(o, _mm512_add_ps(b0, _mm512_mul_ps(f2, ez)));
         for (int p = 0; p < 8; p++) memcpy(out + (size_t)(i0 + b + p) * ldo + l * 2, o + 2 * p, 2 * sizeof(float));
         if (dfdx) {
-            const __m512 s0 = _mm512_permutexvar_ps(dup, _mm512_castps256_ps512(_mm256_loadu_ps(&lb->s[0][b])));
-            const __m512 s1 = _mm512_permutexvar_ps(dup, _mm512_castps256_ps512(_mm256_loadu_ps(&lb->s[1][b])));
-            const __m512 s2 = _mm512_permutexvar_ps(dup, _mm512_castps256_ps512(_mm256_loadu_ps(&lb->s[2][b])));
+            const __m512 s0 = pair_lanes(&lb->s[0][b]);
+            const __m512 s1 = pair_lanes(&lb->s[1][b]);
+            const __m512 s2 = pair_lanes(&lb->s[2][b]);
             const __m512 dx0 = _mm512_add_ps(e0, _mm512_mul_ps(f1, _mm512_sub_ps(e1, e0)));
             const __m512 dx1 = _mm512_add_ps(e2, _mm512_mul_ps(f1, _mm512_sub_ps(e3, e2)));
             float dx[16], dy[16], dz[16];

@@ -148,6 +148,22 @@ static void paired_chunk(Model *m, real *G, StepWork *w, const real *target, int
         }
 }
 
+/* diff_loss over the pairs (2j, 2j + 1) of np pixels: the sum of squared
+ * errors of their colour differences, ((y_a - y_b) - (t_a - t_b))^2; adds
+ * dscale x its gradient into dy. */
+static double diff_pairs(const real *y, const real *t, int np, double dscale, real *dy) {
+    double s = 0;
+    for (int q = 0; q + 1 < np; q += 2)
+        for (int c = 0; c < 3; c++) {
+            const int a = 3 * q + c, bq = 3 * (q + 1) + c;
+            const double e = ((double)y[a] - y[bq]) - ((double)t[a] - t[bq]);
+            s += e * e;
+            dy[a] += (real)(dscale * e);
+            dy[bq] -= (real)(dscale * e);
+        }
+    return s;
+}
+
 void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long long step, uint64_t seed, int rng_on,
                      StepWork *w, StepStats *st) {
     const real *P = m->ps.data;
@@ -244,22 +260,10 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
             /* neighbour differences: lambda mean over pairs and channels of
              * ((y_a - y_b) - (t_a - t_b))^2, a high-pass of the error that
              * weighs the fine detail a long blur leaves faint */
-            if (use_diff)
-                for (int q = 0; q + 1 < np; q += 2)
-                    for (int c = 0; c < 3; c++) {
-                        const int a = 3 * q + c, bq = 3 * (q + 1) + c;
-                        const double ta = b->target[(size_t)p0 * 3 + a], tb = b->target[(size_t)p0 * 3 + bq];
-                        double e = ((double)w->y[a] - w->y[bq]) - (ta - tb);
-                        sdiff += e * e;
-                        w->dy[a] += (real)(dscale * e);
-                        w->dy[bq] -= (real)(dscale * e);
-                        if (has_fine) {
-                            e = ((double)w->y0[a] - w->y0[bq]) - (ta - tb);
-                            sdiff += e * e;
-                            w->dy0[a] += (real)(dscale * e);
-                            w->dy0[bq] -= (real)(dscale * e);
-                        }
-                    }
+            if (use_diff) {
+                sdiff += diff_pairs(w->y, b->target + (size_t)p0 * 3, np, dscale, w->dy);
+                if (has_fine) sdiff += diff_pairs(w->y0, b->target + (size_t)p0 * 3, np, dscale, w->dy0);
+            }
             tonemap_backward(&m->tm, P, G, w->lin, np * 3, w->tm_act, w->dy, w->dlin);
             if (has_fine) tonemap_backward(&m->tm, P, G, w->lin0, np * 3, w->tm_act0, w->dy0, w->dlin0);
 

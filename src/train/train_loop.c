@@ -426,12 +426,13 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     for (it = start; it < c->N_iters; it++) {
         /* published: iter_data = pool[i_batch : i_batch + N_rand]; reshuffle after an epoch */
         /* with diff_loss, B / 2 pixels of the pool, each followed by a neighbour */
-        const int take = c->diff_loss > 0 ? B / 2 : B;
+        const int pairs = c->diff_loss > 0;
+        const int take = pairs ? B / 2 : B;
         const int ntake = (int)((pool.n - ibatch) < take ? (pool.n - ibatch) : take);
-        const int nb = c->diff_loss > 0 ? 2 * ntake : ntake;
+        const int nb = pairs ? 2 * ntake : ntake;
         for (int q = 0; q < nb; q++) {
-            long long g = c->diff_loss > 0 ? pool.idx[ibatch + q / 2] : pool.idx[ibatch + q];
-            if (c->diff_loss > 0 && (q & 1)) g = neighbour_pixel(g, s->W, s->H, seed, it, q / 2);
+            long long g = pool.idx[ibatch + (pairs ? q / 2 : q)];
+            if (pairs && (q & 1)) g = neighbour_pixel(g, s->W, s->H, seed, it, q / 2);
             int v = (int)(g / HW);
             long long p = g % HW;
             img[q] = v;
