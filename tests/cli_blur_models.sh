@@ -12,7 +12,7 @@ trap 'rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 # bit-identity holds for a fixed thread count
 . "$SRC/tests/lib/cli_common.sh"
 HASH="--config $SRC/configs/demo_room1_motion.txt --hash_levels 4 --hash_log2_size 12 --hash_finest_res 64
-      --density_hidden 16 --color_hidden 16 --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16
+      --density_hidden 16 --color_hidden 16 --prop_samples 0 --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16
       --hash_anneal_iters 12"
 MLP="--config $SRC/configs/demo_room1_motion_mlp.txt --N_samples 4 --N_importance 4 --netdepth 2 --netdepth_fine 2
      --netwidth 16 --netwidth_fine 16"

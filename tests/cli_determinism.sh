@@ -15,7 +15,7 @@ export OMP_WAIT_POLICY=PASSIVE
 . "$SRC/tests/lib/cli_common.sh"
 
 SCENE=$SRC/demo/room1_motion
-HASH="--config $SRC/configs/demo_room1_motion.txt --N_rand 64 --hash_log2_size 12 --hash_levels 8 --march_step 0.015625
+HASH="--config $SRC/configs/demo_room1_motion.txt --N_rand 64 --hash_log2_size 12 --hash_levels 8 --prop_samples 0 --march_step 0.015625
       --kernel_num_hidden 1 --kernel_num_wide 32 --occ_res 32 --occ_warmup 4 --occ_update_every 2 --kernel_start_iter 4"
 MLP="--config $SRC/configs/demo_room1_motion_mlp.txt --N_rand 64 --N_samples 8 --N_importance 8 --netdepth 3
      --netdepth_fine 3 --netwidth 32 --netwidth_fine 32 --kernel_num_hidden 2 --kernel_num_wide 32 --kernel_start_iter 4"

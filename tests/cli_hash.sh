@@ -11,7 +11,7 @@ FAILS=0
 fail() { echo "FAIL: $*"; FAILS=$((FAILS + 1)); }
 ok() { echo "ok   $*"; }
 TINY="--hash_levels 4 --hash_log2_size 12 --hash_finest_res 64 --density_hidden 16 --color_hidden 16
-      --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16 --N_rand 32
+      --prop_samples 0 --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16 --N_rand 32
       --kernel_start_iter 4 --llffhold 100 --i_print 2 --i_weights 4 --i_testset 1000"
 run() { # run BASEDIR LOG ARGS...
     local base=$1 log=$2

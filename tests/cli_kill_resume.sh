@@ -19,7 +19,7 @@ export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 CFG=$SRC/configs/demo_room1_motion.txt
 SCENE=$SRC/demo/room1_motion
 E=demo_room1_motion
-SMALL="--N_rand 64 --hash_log2_size 10 --hash_levels 4 --march_step 0.03125 --density_hidden 16 --color_hidden 16
+SMALL="--N_rand 64 --hash_log2_size 10 --hash_levels 4 --prop_samples 0 --march_step 0.03125 --density_hidden 16 --color_hidden 16
        --kernel_num_hidden 1 --kernel_num_wide 16 --kernel_img_embed 8 --occ_res 16 --occ_warmup 8 --occ_update_every 4
        --llffhold 100 --i_print 1 --i_testset 1000"
 RUN="--N_iters 60 --kernel_start_iter 20 --i_weights 10"

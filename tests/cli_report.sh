@@ -25,7 +25,7 @@ rc=$?
 
 "$BIN" train --config "$SRC/configs/demo_room1_motion.txt" --datadir "$SRC/demo/room1_motion" --basedir "$TMP/logs" \
     --expname demo --N_iters 30 --i_testset 30 --i_print 10 --kernel_start_iter 10 --i_weights 30 --threads 1 \
-    --N_rand 128 --hash_log2_size 14 --march_step 0.03125 \
+    --N_rand 128 --hash_log2_size 14 --prop_samples 0 --march_step 0.03125 \
     >"$TMP/train.out" 2>"$TMP/train.err" || { fail "train: status $?"; tail -3 "$TMP/train.err"; exit 1; }
 
 "$BIN" report "$EXP" >"$TMP/r.out" 2>"$TMP/r.err"

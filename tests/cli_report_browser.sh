@@ -19,7 +19,7 @@ export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 EXP=$TMP/logs/demo
 "$BIN" train --config "$SRC/configs/demo_room1_motion.txt" --datadir "$SRC/demo/room1_motion" --basedir "$TMP/logs" \
     --expname demo --N_iters 30 --i_testset 30 --i_print 10 --kernel_start_iter 10 --i_weights 30 --threads 1 \
-    --N_rand 128 --hash_log2_size 14 --march_step 0.03125 \
+    --N_rand 128 --hash_log2_size 14 --prop_samples 0 --march_step 0.03125 \
     --eval_minutes 10 >"$TMP/train.out" 2>"$TMP/train.err" || { fail "train: status $?"; tail -3 "$TMP/train.err"; exit 1; }
 "$BIN" report "$EXP" >"$TMP/r.out" 2>"$TMP/r.err" || { fail "report: status $?: $(head -c 300 "$TMP/r.err")"; exit 1; }
 want=$(grep -o 'data-images="[0-9]*" data-curves="[0-9]*"' "$EXP/report.html" | sed 's/data-images="\([0-9]*\)" data-curves="\([0-9]*\)"/OK images=\1 curves=\2/')

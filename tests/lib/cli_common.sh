@@ -39,7 +39,7 @@ tiny_hash() {
     CFG=$SRC/configs/demo_room1_motion.txt
     SCENE=$SRC/demo/room1_motion
     TINY="--hash_levels 4 --hash_log2_size 12 --hash_finest_res 64 --density_hidden 16 --color_hidden 16
-          --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16 --N_rand 32
+          --prop_samples 0 --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16 --N_rand 32
           --kernel_num_hidden 1 --kernel_num_wide 16 --kernel_start_iter 2 --i_print 100 --i_testset 1000"
     ARGS="--config $CFG --datadir $SCENE --basedir $1 $TINY"
     EXP=$1/demo_room1_motion
