@@ -46,7 +46,7 @@ set(DN_COMMON_SRC
 set_source_files_properties(src/train/adam.c PROPERTIES COMPILE_OPTIONS -fno-math-errno)
 # Numeric sources: compiled as float (the program) and as double (tests).
 file(GLOB DN_REAL_SRC CONFIGURE_DEPENDS
-  src/core/gemm.c src/core/params.c src/core/mem.c src/core/runtime.c
+  src/core/gemm.c src/core/params.c src/core/mem.c src/core/runtime.c src/core/vexp.c
   src/model/*.c src/render/*.c src/train/*.c)
 
 add_library(dn_common STATIC ${DN_COMMON_SRC})
@@ -56,6 +56,12 @@ target_link_libraries(dn_common PUBLIC ${STB_LIB} ${CJSON_LIB} OpenMP::OpenMP_C 
 add_library(dn32 STATIC ${DN_REAL_SRC})
 target_compile_definitions(dn32 PUBLIC DN_REAL=float)
 target_link_libraries(dn32 PUBLIC dn_common ${OPENBLAS_LIB})
+# glibc's vector exp (libmvec, part of libc6) for src/core/vexp.c
+find_library(MVEC_LIB mvec)
+if(MVEC_LIB)
+  target_compile_definitions(dn32 PRIVATE DN_HAVE_MVEC=1)
+  target_link_libraries(dn32 PUBLIC ${MVEC_LIB})
+endif()
 
 add_library(dn64 STATIC ${DN_REAL_SRC})
 target_compile_definitions(dn64 PUBLIC DN_REAL=double DN_REAL_IS_DOUBLE=1)

@@ -6,6 +6,7 @@
 #include <string.h>
 #include "sh.h"
 #include "trunc_exp.h"
+#include "../core/vexp.h"
 
 
 void hash_field_register(HashField *f, ParamSet *ps, const HashFieldOptions *o) {
@@ -105,10 +106,13 @@ static void density_half(const HashField *f, const real *P, HashFieldWork *w, co
     hashgrid_forward(&f->grid, P, p01, n, w->enc, E, dfdx);
     scale_levels(f, w->enc, n, E); /* dfdx stays unscaled: the backward scales d enc instead */
     tiny_mlp_forward(&f->density, P, w->enc, E, n, w->act_d, w->geo, G);
-#pragma omp parallel for schedule(static)
-    for (int i = 0; i < n; i++) {
-        if (noise) w->geo[(size_t)i * G] += noise[i]; /* kept: the backward's trunc_exp sees it */
-        sigma[i] = (real)exp((double)w->geo[(size_t)i * G]);
+    const int nb = (n + 4095) / 4096;
+#pragma omp parallel for schedule(static) if (nb > 1)
+    for (int b = 0; b < nb; b++) {
+        const int i0 = b * 4096, m = n - i0 < 4096 ? n - i0 : 4096;
+        if (noise) /* kept: the backward's trunc_exp sees it */
+            for (int i = i0; i < i0 + m; i++) w->geo[(size_t)i * G] += noise[i];
+        dn_exp_real(w->geo + (size_t)i0 * G, m, G, sigma + i0);
     }
 }
 
@@ -138,10 +142,16 @@ void hash_field_forward_color(const HashField *f, const real *P, HashFieldWork *
     }
     tiny_mlp_forward(&f->color, P, w->cin, C, n, w->act_c, w->craw, 3);
     const HashRgbAct act = f->rgb_act;
-#pragma omp parallel for schedule(static)
-    for (int i = 0; i < 3 * n; i++) {
-        const double x = w->craw[i];
-        rgb[i] = (real)(act == HASH_RGB_SIGMOID ? 1.0 / (1.0 + exp(-x)) : act == HASH_RGB_EXP ? exp(x) : x);
+    const long n3 = 3 * (long)n, nb = (n3 + 4095) / 4096;
+#pragma omp parallel for schedule(static) if (nb > 1)
+    for (long b = 0; b < nb; b++) {
+        const long i0 = b * 4096, m = n3 - i0 < 4096 ? n3 - i0 : 4096;
+        if (act == HASH_RGB_SIGMOID)
+            dn_sigmoid_real(w->craw + i0, m, rgb + i0);
+        else if (act == HASH_RGB_EXP)
+            dn_exp_real(w->craw + i0, m, 1, rgb + i0);
+        else
+            for (long i = i0; i < i0 + m; i++) rgb[i] = w->craw[i];
     }
 }
 

@@ -1,12 +1,15 @@
 #include "proposal.h"
 #include <math.h>
+#include "../core/vexp.h"
 
 #define IL_EPS 1.1920929e-7 /* mip-NeRF 360: float32 epsilon */
 
 void prop_weights(const real *sigma, int P, real x, real *w) {
+    double e[PROP_MAX_BINS];
+    dn_exp_scaled(sigma, P, -(double)x, e);
     double T = 1;
     for (int i = 0; i < P; i++) {
-        const double a = 1.0 - exp(-(double)sigma[i] * x);
+        const double a = 1.0 - e[i];
         w[i] = (real)(T * a);
         T *= 1 - a;
     }
@@ -74,14 +77,16 @@ void prop_weights_backward(const real *sigma, int P, real x, const real *dw, rea
     /* d w_j / d alpha_i: T_i for j = i, -w_j / (1 - alpha_i) for j > i; without
      * the division: d/d alpha_i = T_i (g_i - G_i), G_i = sum_{j>i} g_j alpha_j
      * prod_{i<l<j} (1 - alpha_l), built from the back */
+    double ex[PROP_MAX_BINS];
+    dn_exp_scaled(sigma, P, -(double)x, ex);
     double T = 1;
     for (int i = 0; i < P; i++) {
         dsigma[i] = (real)T; /* T_i, kept here until the reverse sweep */
-        T *= exp(-(double)sigma[i] * x);
+        T *= ex[i];
     }
     double G = 0;
     for (int i = P - 1; i >= 0; i--) {
-        const double e = exp(-(double)sigma[i] * x), a = 1 - e, Ti = dsigma[i];
+        const double e = ex[i], a = 1 - e, Ti = dsigma[i];
         const double da = Ti * ((double)dw[i] - G);
         G = a * dw[i] + e * G;
         dsigma[i] = (real)(da * e * x);

@@ -1,0 +1,60 @@
+#include "vexp.h"
+#include <math.h>
+#if defined(__AVX512F__) && !defined(DN_REAL_IS_DOUBLE) && !defined(DN_SCALAR_KERNELS) && defined(__AVX512VL__) && defined(DN_HAVE_MVEC)
+#include <immintrin.h>
+#define DN_VEXP 1
+__m512d _ZGVeN8v_exp(__m512d x); /* glibc libmvec */
+
+static inline __mmask8 tail_mask(long left) { return (__mmask8)(left >= 8 ? 0xff : (1u << left) - 1); }
+#endif
+
+void dn_exp_real(const real *in, long n, long ldi, real *out) {
+    long i = 0;
+#ifdef DN_VEXP
+    if (ldi == 1) {
+        for (; i < n; i += 8) {
+            const __mmask8 m = tail_mask(n - i);
+            const __m512d x = _mm512_cvtps_pd(_mm256_maskz_loadu_ps(m, in + i));
+            _mm256_mask_storeu_ps(out + i, m, _mm512_cvtpd_ps(_ZGVeN8v_exp(x)));
+        }
+        return;
+    }
+    if (ldi <= (1L << 27)) { /* strided (a column of rows): gathered, 8 at a time */
+        const __m256i idx = _mm256_mullo_epi32(_mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), _mm256_set1_epi32((int)ldi));
+        for (; i + 8 <= n; i += 8) {
+            const __m256 v = _mm256_i32gather_ps(in + i * ldi, idx, 4);
+            _mm256_storeu_ps(out + i, _mm512_cvtpd_ps(_ZGVeN8v_exp(_mm512_cvtps_pd(v))));
+        }
+    }
+#endif
+    for (; i < n; i++) out[i] = (real)exp((double)in[i * ldi]);
+}
+
+void dn_exp_scaled(const real *in, int n, double scale, double *out) {
+    int i = 0;
+#ifdef DN_VEXP
+    const __m512d s = _mm512_set1_pd(scale);
+    for (; i < n; i += 8) {
+        const __mmask8 m = tail_mask(n - i);
+        const __m512d x = _mm512_mul_pd(s, _mm512_cvtps_pd(_mm256_maskz_loadu_ps(m, in + i)));
+        _mm512_mask_storeu_pd(out + i, m, _ZGVeN8v_exp(x));
+    }
+    return;
+#endif
+    for (; i < n; i++) out[i] = exp(scale * (double)in[i]);
+}
+
+void dn_sigmoid_real(const real *in, long n, real *out) {
+    long i = 0;
+#ifdef DN_VEXP
+    const __m512d one = _mm512_set1_pd(1.0), mone = _mm512_set1_pd(-1.0);
+    for (; i < n; i += 8) {
+        const __mmask8 m = tail_mask(n - i);
+        const __m512d x = _mm512_mul_pd(mone, _mm512_cvtps_pd(_mm256_maskz_loadu_ps(m, in + i)));
+        const __m512d y = _mm512_div_pd(one, _mm512_add_pd(one, _ZGVeN8v_exp(x)));
+        _mm256_mask_storeu_ps(out + i, m, _mm512_cvtpd_ps(y));
+    }
+    return;
+#endif
+    for (; i < n; i++) out[i] = (real)(1.0 / (1.0 + exp(-(double)in[i])));
+}

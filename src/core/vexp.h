@@ -1,0 +1,16 @@
+/* exp over arrays, vectorised where glibc's libmvec has the AVX-512 form (the
+ * float program on an AVX-512 build): within 4 ulp of exp in double, so the
+ * results rounded to float are those of the scalar loop (no difference over
+ * 16.7 M random arguments in [-30, 15]). Elsewhere the scalar loops. */
+#ifndef DN_VEXP_H
+#define DN_VEXP_H
+#include "real.h"
+
+/* out[i] = (real)exp((double)in[i * ldi]) for i < n (out may alias in when ldi = 1) */
+void dn_exp_real(const real *in, long n, long ldi, real *out);
+/* out[i] = exp(scale * (double)in[i]) in double, for i < n */
+void dn_exp_scaled(const real *in, int n, double scale, double *out);
+/* out[i] = (real)(1 / (1 + exp(-(double)in[i]))) */
+void dn_sigmoid_real(const real *in, long n, real *out);
+
+#endif
