@@ -70,8 +70,7 @@ int hash_field_work_alloc(HashFieldWork *w, const HashField *f, int cap, int for
     if (for_training) {
         A(dfdx, n * E * 3);
         A(denc, n * E); A(dgeo, n * f->geo_dim); A(dcin, n * cin); A(dx01, n * 3);
-        size_t s1 = tiny_mlp_scratch_floats(&f->density, cap), s2 = tiny_mlp_scratch_floats(&f->color, cap);
-        A(scratch, s1 > s2 ? s1 : s2);
+        A(scratch, tiny_mlp_scratch_floats(&f->density, cap)); A(scratch_c, tiny_mlp_scratch_floats(&f->color, cap));
     }
 #undef A
     return 0;
@@ -82,7 +81,7 @@ fail:
 
 void hash_field_work_free(HashFieldWork *w) {
     real **p[] = {&w->x01, &w->enc, &w->dfdx, &w->act_d, &w->geo, &w->cin, &w->act_c, &w->craw,
-                  &w->denc, &w->dgeo, &w->dcin, &w->scratch, &w->dx01};
+                  &w->denc, &w->dgeo, &w->dcin, &w->scratch, &w->scratch_c, &w->dx01};
     dn_free_reals(p, sizeof p / sizeof p[0]);
 }
 
@@ -161,9 +160,8 @@ void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, con
     hash_field_forward_color(f, P, w, NULL, n, sh, ldsh, rgb);
 }
 
-void hash_field_backward(const HashField *f, const real *P, real *Gr, HashFieldWork *w, const real *pts, int n,
-                         const real *sh, int ldsh, const real *sigma, const real *rgb, const real *dsigma,
-                         const real *drgb, real *dpts, real *dsh, int lddsh) {
+void hash_field_backward_local(const HashField *f, const real *P, HashFieldWork *w, int n, const real *rgb,
+                               const real *dsigma, const real *drgb, real *dsh, int lddsh) {
     const int E = f->grid.out_dim, G = f->geo_dim, C = f->color.in, S = f->sh_dim;
     /* d craw = d rgb * act'(craw) from the outputs (sigmoid s (1 - s), exp e,
      * none 1), kept in craw's buffer (forward values no longer needed) */
@@ -172,7 +170,7 @@ void hash_field_backward(const HashField *f, const real *P, real *Gr, HashFieldW
     for (int i = 0; i < 3 * n; i++)
         w->craw[i] = act == HASH_RGB_SIGMOID ? drgb[i] * rgb[i] * (1 - rgb[i]) : act == HASH_RGB_EXP ? drgb[i] * rgb[i]
                                                                                                       : drgb[i];
-    tiny_mlp_backward(&f->color, P, Gr, w->cin, C, n, w->act_c, w->craw, 3, w->dcin, C, w->scratch);
+    tiny_mlp_backward(&f->color, P, NULL, w->cin, C, n, w->act_c, w->craw, 3, w->dcin, C, w->scratch_c);
 #pragma omp parallel for schedule(static)
     for (int i = 0; i < n; i++) {
         const real *dci = w->dcin + (size_t)i * C;
@@ -182,9 +180,15 @@ void hash_field_backward(const HashField *f, const real *P, real *Gr, HashFieldW
         memcpy(dg + 1, dci + S, sizeof(real) * (G - 1));
         if (dsh) memcpy(dsh + (size_t)i * lddsh, dci, sizeof(real) * S);
     }
-    tiny_mlp_backward(&f->density, P, Gr, w->enc, E, n, w->act_d, w->dgeo, G, w->denc, E, w->scratch);
-    if (dpts) memset(w->dx01, 0, sizeof(real) * 3 * (size_t)n);
+    tiny_mlp_backward(&f->density, P, NULL, w->enc, E, n, w->act_d, w->dgeo, G, w->denc, E, w->scratch);
     scale_levels(f, w->denc, n, E); /* d enc = w * d (w enc) */
+}
+
+void hash_field_backward_finish(const HashField *f, const real *P, real *Gr, HashFieldWork *w, int n, real *dpts) {
+    const int E = f->grid.out_dim;
+    tiny_mlp_backward_reduce(&f->color, Gr, n, w->scratch_c);
+    tiny_mlp_backward_reduce(&f->density, Gr, n, w->scratch);
+    if (dpts) memset(w->dx01, 0, sizeof(real) * 3 * (size_t)n);
     hashgrid_backward(&f->grid, P, Gr, w->x01, n, w->denc, E, dpts ? w->dfdx : NULL, dpts ? w->dx01 : NULL);
     if (dpts) {
         real scale[3];
@@ -193,7 +197,15 @@ void hash_field_backward(const HashField *f, const real *P, real *Gr, HashFieldW
         for (int i = 0; i < n; i++)
             for (int c = 0; c < 3; c++) dpts[3 * i + c] = w->dx01[3 * i + c] * scale[c];
     }
+}
+
+void hash_field_backward(const HashField *f, const real *P, real *Gr, HashFieldWork *w, const real *pts, int n,
+                         const real *sh, int ldsh, const real *sigma, const real *rgb, const real *dsigma,
+                         const real *drgb, real *dpts, real *dsh, int lddsh) {
+    hash_field_backward_local(f, P, w, n, rgb, dsigma, drgb, dsh, lddsh);
+    hash_field_backward_finish(f, P, Gr, w, n, dpts);
     (void)pts;
     (void)sh;
     (void)ldsh;
+    (void)sigma;
 }

@@ -45,7 +45,7 @@ void hash_field_init(const HashField *f, real *P, uint64_t seed, uint64_t stream
 typedef struct {
     int cap;
     real *x01, *enc, *dfdx, *act_d, *geo, *cin, *act_c, *craw;
-    real *denc, *dgeo, *dcin, *scratch, *dx01;
+    real *denc, *dgeo, *dcin, *scratch, *scratch_c, *dx01; /* scratch: the density MLP's, scratch_c the colour's */
 } HashFieldWork;
 int hash_field_work_alloc(HashFieldWork *w, const HashField *f, int cap, int for_training);
 void hash_field_work_free(HashFieldWork *w);
@@ -75,5 +75,13 @@ void hash_field_density(const HashField *f, const real *P, HashFieldWork *w, con
 void hash_field_backward(const HashField *f, const real *P, real *G, HashFieldWork *w, const real *pts, int n,
                          const real *sh, int ldsh, const real *sigma, const real *rgb, const real *dsigma,
                          const real *drgb, real *dpts, real *dsh, int lddsh);
+/* hash_field_backward in two halves: _local writes only w (the MLPs' products,
+ * d sh, d enc; nothing into G), so chunks of samples in works of their own may
+ * run it concurrently; _finish then adds the chunk's gradients into G (the MLPs',
+ * then the tables') and writes d pts (if non-NULL). Called in the same order as
+ * hash_field_backward's steps they give its bits. */
+void hash_field_backward_local(const HashField *f, const real *P, HashFieldWork *w, int n, const real *rgb,
+                               const real *dsigma, const real *drgb, real *dsh, int lddsh);
+void hash_field_backward_finish(const HashField *f, const real *P, real *G, HashFieldWork *w, int n, real *dpts);
 
 #endif

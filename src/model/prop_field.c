@@ -66,10 +66,20 @@ void prop_field_forward(const PropField *f, const real *P, PropFieldWork *w, con
     }
 }
 
-void prop_field_backward(const PropField *f, const real *P, real *G, PropFieldWork *w, int n, const real *dsigma) {
+void prop_field_backward_local(const PropField *f, const real *P, PropFieldWork *w, int n, const real *dsigma) {
     const int E = f->grid.out_dim;
 #pragma omp parallel for schedule(static)
     for (int i = 0; i < n; i++) w->draw[i] = dsigma[i] * (real)trunc_exp_grad(w->raw[i]);
-    tiny_mlp_backward(&f->mlp, P, G, w->enc, E, n, w->act, w->draw, 1, w->denc, E, w->scratch);
+    tiny_mlp_backward(&f->mlp, P, NULL, w->enc, E, n, w->act, w->draw, 1, w->denc, E, w->scratch);
+}
+
+void prop_field_backward_finish(const PropField *f, const real *P, real *G, PropFieldWork *w, int n) {
+    const int E = f->grid.out_dim;
+    tiny_mlp_backward_reduce(&f->mlp, G, n, w->scratch);
     hashgrid_backward(&f->grid, P, G, w->x01, n, w->denc, E, NULL, NULL);
+}
+
+void prop_field_backward(const PropField *f, const real *P, real *G, PropFieldWork *w, int n, const real *dsigma) {
+    prop_field_backward_local(f, P, w, n, dsigma);
+    prop_field_backward_finish(f, P, G, w, n);
 }

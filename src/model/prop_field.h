@@ -35,5 +35,9 @@ void prop_field_work_free(PropFieldWork *w);
 void prop_field_forward(const PropField *f, const real *P, PropFieldWork *w, const real *pts, int n, real *sigma);
 /* Accumulates parameter gradients into G from d sigma (n) of the last forward. */
 void prop_field_backward(const PropField *f, const real *P, real *G, PropFieldWork *w, int n, const real *dsigma);
+/* The same in two halves, as hash_field_backward_local / _finish: _local writes
+ * only w, _finish adds into G (the MLP's gradients, then the table's). */
+void prop_field_backward_local(const PropField *f, const real *P, PropFieldWork *w, int n, const real *dsigma);
+void prop_field_backward_finish(const PropField *f, const real *P, real *G, PropFieldWork *w, int n);
 
 #endif

@@ -182,7 +182,7 @@ void tiny_mlp_backward_scalar(const TinyMlp *m, const real *P, real *G, const re
             }
         }
     }
-    reduce_parts(m, G, part, np, 0);
+    if (G) reduce_parts(m, G, part, np, 0);
 }
 
 /* ------------------------------------------------------------------ vector path */
@@ -497,7 +497,7 @@ static void backward_vec(const TinyMlp *m, const real *P, real *G, const real *i
             }
         }
     }
-    reduce_parts(m, G, part, np, 1);
+    if (G) reduce_parts(m, G, part, np, 1);
 }
 
 /* ------------------------------------------------------------ bf16 products */
@@ -689,7 +689,7 @@ static void backward_bf(const TinyMlp *m, const real *P, real *G, const real *in
             }
         }
     }
-    reduce_parts(m, G, part, np, 1);
+    if (G) reduce_parts(m, G, part, np, 1);
 }
 #endif /* TINY_BF16 */
 #endif /* TINY_VEC */
@@ -736,4 +736,13 @@ void tiny_mlp_backward(const TinyMlp *m, const real *P, real *G, const real *in,
     }
 #endif
     tiny_mlp_backward_scalar(m, P, G, in, ldi, n, act, dout, ldo, din, lddin, scratch);
+}
+
+void tiny_mlp_backward_reduce(const TinyMlp *m, real *G, int n, real *scratch) {
+    if (n <= 0) return;
+    int vec = 0;
+#ifdef TINY_VEC
+    vec = fast_ok(m);
+#endif
+    reduce_parts(m, G, scratch + (size_t)m->width * pad_cols(m->in), nparts_of(n), vec);
 }

@@ -34,6 +34,11 @@ void tiny_mlp_forward(const TinyMlp *m, const real *P, const real *in, int ldi, 
  * for a given thread count); writes d in (stride lddin) when din is non-NULL. */
 void tiny_mlp_backward(const TinyMlp *m, const real *P, real *G, const real *in, int ldi, int n, const real *act,
                        const real *dout, int ldo, real *din, int lddin, real *scratch);
+/* G NULL: tiny_mlp_backward leaves the parameter gradients in scratch, and this
+ * adds them into G later, bit for bit as the call with G would have (same n and
+ * scratch, nothing else written to scratch in between): lets independent row
+ * chunks run their backward concurrently and add into G in a fixed order. */
+void tiny_mlp_backward_reduce(const TinyMlp *m, real *G, int n, real *scratch);
 /* Whether m->bf16 takes effect in this build (AVX512-BF16 compiled in). */
 int tiny_mlp_bf16_available(void);
 /* The scalar reference path, always compiled (for the equality test). */

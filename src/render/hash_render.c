@@ -442,7 +442,7 @@ void hash_render_distortion(const RenderSetup *s, const RenderWork *w, int nr, r
 /* The interlevel loss of each ray of the last forward into the proposal
  * field: the field's weights of the composited samples (held constant; NDC's
  * far-end sample has no interval and is left out) against the proposal's. */
-static void prop_backward(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr) {
+static void prop_backward_local(const RenderSetup *s, const real *P, RenderWork *w, int nr) {
     HashRenderWork *h = w->hw;
     const int P0 = h->P0;
     const double t0 = s->near, t1 = s->far;
@@ -468,15 +468,15 @@ static void prop_backward(const RenderSetup *s, const real *P, real *G, RenderWo
         /* the bin length x |d| exactly as the forward's prop_weights had it */
         prop_weights_backward(h->p_sigma + (size_t)r * P0, P0, (real)(D * len), dw, h->p_ds + (size_t)r * P0);
     }
-    prop_field_backward(s->prop, P, G, &h->pw, nr * P0, h->p_ds);
+    prop_field_backward_local(s->prop, P, &h->pw, nr * P0, h->p_ds);
 }
 
-void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
-                          const real *d, const real *drgb, real *d_o, real *d_d) {
+void hash_render_backward_local(const RenderSetup *s, const real *P, RenderWork *w, int nr, const real *drgb,
+                                int ray_grad) {
     HashRenderWork *h = w->hw;
     const HashField *f = s->hash;
     const int SD = f->sh_dim, n = h->total;
-    if (s->prop && w->prop_scale > 0) prop_backward(s, P, G, w, nr);
+    if (s->prop && w->prop_scale > 0) prop_backward_local(s, P, w, nr);
     /* 1: compositing backward per ray, without divisions:
      * rgb = sum_k T_k a_k c_k; d rgb / d a_k = T_k (c_k - A_k), A_k = colour of the
      * samples after k as seen with unit transmittance (A_k = a_{k+1} c_{k+1} + (1 - a_{k+1}) A_{k+1}). */
@@ -548,10 +548,20 @@ void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWo
         real *ddn = w->ddn + 3 * r;
         for (int c = 0; c < 3; c++) ddn[c] = len > 0 ? dlen * dn[c] / len : 0;
     }
-    /* 2: the field */
-    const int rays = (d_o || d_d) && w->need_ray_grad; /* the forward kept d features / d x only then */
-    hash_field_backward(f, P, G, &h->fw, h->pts, n, h->sh_s, SD, h->sigma, h->rgb, h->dsigma, h->drgb,
-                        rays ? h->dpts : NULL, rays ? h->dsh_s : NULL, SD);
+    /* 2: the field's MLPs */
+    const int rays = ray_grad && w->need_ray_grad; /* the forward kept d features / d x only then */
+    hash_field_backward_local(f, P, &h->fw, n, h->rgb, h->dsigma, h->drgb, rays ? h->dsh_s : NULL, SD);
+}
+
+void hash_render_backward_finish(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
+                                 const real *d, real *d_o, real *d_d) {
+    HashRenderWork *h = w->hw;
+    const HashField *f = s->hash;
+    const int SD = f->sh_dim, n = h->total;
+    if (s->prop && w->prop_scale > 0) prop_field_backward_finish(s->prop, P, G, &h->pw, nr * h->P0);
+    /* 2b: the field's gradients into G, d positions */
+    const int rays = (d_o || d_d) && w->need_ray_grad;
+    hash_field_backward_finish(f, P, G, &h->fw, n, rays ? h->dpts : NULL);
     if (!rays) {
         if (d_o) memset(d_o, 0, sizeof(real) * 3 * (size_t)nr);
         if (d_d) memset(d_d, 0, sizeof(real) * 3 * (size_t)nr);
@@ -588,4 +598,10 @@ void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWo
             if (d_d) d_d[3 * r + c] = gd[c];
         }
     }
+}
+
+void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
+                          const real *d, const real *drgb, real *d_o, real *d_d) {
+    hash_render_backward_local(s, P, w, nr, drgb, d_o || d_d);
+    hash_render_backward_finish(s, P, G, w, nr, o, d, d_o, d_d);
 }

@@ -59,5 +59,13 @@ void hash_render_distortion(const RenderSetup *s, const RenderWork *w, int nr, r
  * proposal field's parameters (each ray's loss in hw->il). */
 void hash_render_backward(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
                           const real *d, const real *drgb, real *d_o, real *d_d);
+/* hash_render_backward in two halves (the same bits in sequence): _local writes
+ * only w (ray_grad: d o / d d will be wanted), so chunks of rays in works of their
+ * own may run it concurrently; _finish adds the chunk's gradients into G and writes
+ * d o, d d. */
+void hash_render_backward_local(const RenderSetup *s, const real *P, RenderWork *w, int nr, const real *drgb,
+                                int ray_grad);
+void hash_render_backward_finish(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
+                                 const real *d, real *d_o, real *d_d);
 
 #endif

@@ -219,6 +219,21 @@ static void pass_backward(const RenderSetup *s, const NerfMlp *mlp, const real *
     }
 }
 
+int render_concurrent_chunks(const RenderSetup *s) { return s->hash != NULL; }
+
+void render_backward_local(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
+                           const real *d, const real *drgb_final, const real *drgb_c, real *d_o, real *d_d) {
+    if (s->hash)
+        hash_render_backward_local(s, P, w, nr, drgb_final, d_o || d_d);
+    else
+        render_backward(s, P, G, w, nr, o, d, drgb_final, drgb_c, d_o, d_d);
+}
+
+void render_backward_finish(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
+                            const real *d, real *d_o, real *d_d) {
+    if (s->hash) hash_render_backward_finish(s, P, G, w, nr, o, d, d_o, d_d);
+}
+
 void render_backward(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
                      const real *d, const real *drgb_final, const real *drgb_c, real *d_o, real *d_d) {
     const int S = s->N_samples, Nf = w->Nf;

@@ -92,5 +92,15 @@ const real *render_final_depth(const RenderSetup *s, const RenderWork *w);
  * may be NULL when not needed). */
 void render_backward(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
                      const real *d, const real *drgb_final, const real *drgb_c, real *d_o, real *d_d);
+/* render_backward in two calls. Where render_concurrent_chunks(s) is 1 (the hash
+ * backbone), _local writes only w and so may run for chunks of rays in works of
+ * their own at the same time; _finish then adds a chunk's gradients into G and
+ * writes d o, d d, chunk after chunk in a fixed order (the bits of render_backward
+ * chunk after chunk). Elsewhere _local is the whole backward and _finish nothing. */
+int render_concurrent_chunks(const RenderSetup *s);
+void render_backward_local(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
+                           const real *d, const real *drgb_final, const real *drgb_c, real *d_o, real *d_d);
+void render_backward_finish(const RenderSetup *s, const real *P, real *G, RenderWork *w, int nr, const real *o,
+                            const real *d, real *d_o, real *d_d);
 
 #endif

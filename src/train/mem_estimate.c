@@ -41,7 +41,7 @@ static double hash_render_floats(const RenderSetup *s, double R) {
           (double)tiny_mlp_act_floats(&f->color, 1) * N;                               /* field forward */
     fl += N * (3 * E + E + G + cin + 3);                                               /* field backward */
     double s1 = (double)tiny_mlp_scratch_floats(&f->density, 1), s2 = (double)tiny_mlp_scratch_floats(&f->color, 1);
-    return fl + (s1 > s2 ? s1 : s2);
+    return fl + s1 + s2; /* one scratch each: the backward's two halves (hash_field_backward_local) */
 }
 
 void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk, int threads, MemEstimate *e) {
@@ -58,9 +58,11 @@ void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk
     const double R = Ri, px = pxi, BP = B * P, C3 = px * 3;
     double f = 0;
     f += (double)blur_act_floats(&m->blur, (int)B) + BP * 14; /* activations; rays, weights and their gradients */
-    f += R * 18 + C3 * 8 + 2.0 * tonemap_act_floats(&m->tm, 3) * px + B * 6;
+    f += C3 * 8 + 2.0 * tonemap_act_floats(&m->tm, 3) * px + B * 6;
     f += C3 * 16 + px * 2 + 4.0 * tonemap_act_floats(&m->tm, 3) * px; /* the paired estimates' buffers */
-    f += m->has_hash ? hash_render_floats(&m->rs, R) : mlp_render_floats(&m->rs, R);
+    /* the chunks rendered at once, each with its rays' buffers and render work */
+    const int nw = step_chunk_works(m, N_rand, netchunk > 0 ? netchunk : 65536, threads);
+    f += nw * (R * 18 + (m->has_hash ? hash_render_floats(&m->rs, R) : mlp_render_floats(&m->rs, R)));
     e->step = f * rs;
 
     double x = 64 * MIB + (threads > 0 ? threads : 1) * 16 * MIB; /* program, OpenBLAS buffers, thread stacks */

@@ -5,6 +5,9 @@
 #include <string.h>
 #include "../core/rng.h"
 #include "../render/hash_render.h"
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 void step_chunk_size(const Model *m, int Bmax, int netchunk, int *R, int *px_chunk) {
     /* a chunk holds at most R rays: px_chunk pixels of the model's first count
@@ -17,6 +20,17 @@ void step_chunk_size(const Model *m, int Bmax, int netchunk, int *R, int *px_chu
     *px_chunk = *R / P0 < Bmax ? *R / P0 : Bmax;
 }
 
+int step_chunk_works(const Model *m, int Bmax, int netchunk, int threads) {
+    if (!render_concurrent_chunks(&m->rs) || threads < 2) return 1;
+    int R, px;
+    step_chunk_size(m, Bmax, netchunk, &R, &px);
+    const int P = blur_rays_per_pixel_max(&m->blur);
+    int c = R / P < px ? R / P : px;
+    if (c < 1) c = 1;
+    const int most = (Bmax + c - 1) / c; /* chunks of a batch at most */
+    return threads < most ? threads : most;
+}
+
 int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
     memset(w, 0, sizeof *w);
     const int P = blur_rays_per_pixel_max(&m->blur);
@@ -24,12 +38,23 @@ int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
     w->P = P;
     step_chunk_size(m, Bmax, netchunk, &w->R, &w->px_chunk);
     const int R = w->R;
-    if (render_work_alloc(&w->rw, &m->rs, R, 1) != 0) return -1;
+#ifdef _OPENMP
+    const int threads = omp_get_max_threads();
+#else
+    const int threads = 1;
+#endif
+    w->nw = step_chunk_works(m, Bmax, netchunk, threads);
+    if (!(w->ch = calloc((size_t)w->nw, sizeof *w->ch))) return -1;
     size_t BP = (size_t)Bmax * P, C3 = (size_t)w->px_chunk * 3;
 #define A(f, n) if (!(w->f = dn_alloc_real(n))) goto fail
+    for (int j = 0; j < w->nw; j++) {
+        StepChunk *c = &w->ch[j];
+        if (render_work_alloc(&c->rw, &m->rs, R, 1) != 0) goto fail;
+        A(ch[j].o, (size_t)R * 3); A(ch[j].d, (size_t)R * 3); A(ch[j].drgb_f, (size_t)R * 3);
+        A(ch[j].drgb_c, (size_t)R * 3); A(ch[j].d_o, (size_t)R * 3); A(ch[j].d_d, (size_t)R * 3);
+    }
     A(blur_act, blur_act_floats(&m->blur, Bmax)); /* >= the plain model's 1, used before kernel_start_iter */
     A(rays, BP * 6); A(kw, BP); A(drays, BP * 6); A(dkw, BP);
-    A(o, (size_t)R * 3); A(d, (size_t)R * 3); A(drgb_f, (size_t)R * 3); A(drgb_c, (size_t)R * 3); A(d_o, (size_t)R * 3); A(d_d, (size_t)R * 3);
     A(lin, C3); A(lin0, C3); A(y, C3); A(y0, C3); A(dy, C3); A(dy0, C3); A(dlin, C3); A(dlin0, C3);
     A(tm_act, tonemap_act_floats(&m->tm, (int)C3)); A(tm_act0, tonemap_act_floats(&m->tm, (int)C3));
     A(rgb, (size_t)Bmax * 3); A(rgb0, (size_t)Bmax * 3);
@@ -46,8 +71,15 @@ fail:
 }
 
 void step_work_free(StepWork *w) {
-    render_work_free(&w->rw);
-    real **f[] = {&w->blur_act, &w->rays, &w->kw, &w->drays, &w->dkw, &w->o, &w->d, &w->drgb_f, &w->drgb_c, &w->d_o, &w->d_d,
+    for (int j = 0; w->ch && j < w->nw; j++) {
+        StepChunk *c = &w->ch[j];
+        render_work_free(&c->rw);
+        real **f[] = {&c->o, &c->d, &c->drgb_f, &c->drgb_c, &c->d_o, &c->d_d};
+        dn_free_reals(f, sizeof f / sizeof f[0]);
+    }
+    free(w->ch);
+    w->ch = NULL;
+    real **f[] = {&w->blur_act, &w->rays, &w->kw, &w->drays, &w->dkw,
                   &w->lin, &w->lin0, &w->y, &w->y0, &w->dy, &w->dy0, &w->dlin, &w->dlin0, &w->tm_act,
                   &w->tm_act0, &w->rgb, &w->rgb0};
     dn_free_reals(f, sizeof f / sizeof f[0]);
@@ -77,11 +109,11 @@ static BlurBatch blur_batch(const Cameras *cam, const PixelBatch *b) {
  * (y_a - t)(y_b - t) is unbiased for the error of the exact blur, where
  * (y - t)^2 of one random estimate adds its variance. The blend of all rays
  * gives the step's outputs and its reported mse. */
-static void paired_chunk(Model *m, real *G, StepWork *w, const real *target, int p0, int np, int Pk, int na,
-                         double gscale, double *sse, double *sse0, double *lpair, double *lpair0, int ray_grad) {
+static void paired_chunk(Model *m, real *G, StepWork *w, StepChunk *ck, const real *target, int p0, int np, int Pk,
+                         int na, double gscale, double *sse, double *sse0, double *lpair, double *lpair0, int ray_grad) {
     const real *P = m->ps.data;
     const int has_fine = m->has_fine;
-    const real *rgb_f = render_final_rgb(&m->rs, &w->rw), *rgb_c = w->rw.rgb_c;
+    const real *rgb_f = render_final_rgb(&m->rs, &ck->rw), *rgb_c = ck->rw.rgb_c;
     const real *kw = w->kw + (size_t)p0 * Pk;
     for (int q = 0; q < np; q++) {
         for (int h = 0; h < 2; h++) {
@@ -140,8 +172,8 @@ static void paired_chunk(Model *m, real *G, StepWork *w, const real *target, int
             const int r = q * Pk + k, h = k >= na;
             const real a = kw[r] * w->pw_inv[h][q];
             for (int c = 0; c < 3; c++) {
-                w->drgb_f[3 * r + c] = a * w->p_dlin[h][3 * q + c];
-                w->drgb_c[3 * r + c] = has_fine ? a * w->p_dlin0[h][3 * q + c] : 0;
+                ck->drgb_f[3 * r + c] = a * w->p_dlin[h][3 * q + c];
+                ck->drgb_c[3 * r + c] = has_fine ? a * w->p_dlin0[h][3 * q + c] : 0;
             }
             /* paired models' weights are fixed: no gradient to them */
             if (ray_grad) w->dkw[(size_t)p0 * Pk + r] = 0;
@@ -199,107 +231,148 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
     const int use_diff = m->diff_loss > 0 && !na && B >= 2;
     if (use_diff && chunk >= 2) chunk &= ~1;
     const double dscale = use_diff ? 2.0 * m->diff_loss / (3.0 * (B / 2)) : 0;
+    /* Chunks rendered at once (w->nw > 1: each in its own work, its forward and
+     * the local half of its backward on one thread, concurrently): as many
+     * chunks as a multiple of nw, of equal size, so no thread waits for a short
+     * last one. Their gradients go into G chunk after chunk, in order. */
+    const int nw = w->nw;
+    if (nw > 1) {
+        int nch = (B + chunk - 1) / chunk;
+        nch = (nch + nw - 1) / nw * nw;
+        int c2 = (B + nch - 1) / nch;
+        if (use_diff && c2 >= 2) c2 = (c2 + 1) & ~1; /* even, and still <= chunk (even) */
+        chunk = c2 < chunk ? c2 : chunk;
+    }
     double sdiff = 0;
-    for (int p0 = 0; p0 < B; p0 += chunk) {
-        const int np = B - p0 < chunk ? B - p0 : chunk;
-        const int nr = np * Pk;
-        for (int q = 0; q < np; q++) {
-            int bi = p0 + q;
-            for (int k = 0; k < Pk; k++) {
-                real *o = w->o + 3 * (q * Pk + k), *d = w->d + 3 * (q * Pk + k);
-                const real *ry = w->rays + ((size_t)bi * Pk + k) * 6;
-                for (int c = 0; c < 3; c++) {
-                    o[c] = ry[2 * c];
-                    d[c] = ry[2 * c + 1];
-                }
-            }
+    for (int g0 = 0; g0 < B; g0 += chunk * nw) {
+        int gn = 0;
+        for (int j = 0; j < nw && g0 + j * chunk < B; j++) {
+            StepChunk *ck = &w->ch[j];
+            ck->p0 = g0 + j * chunk;
+            ck->np = B - ck->p0 < chunk ? B - ck->p0 : chunk;
+            ck->nr = ck->np * Pk;
+            gn++;
         }
-        RenderRng rr = {seed, (uint64_t)step, (int64_t)p0 * Pk};
-        w->rw.need_ray_grad = ray_grad;
-        render_forward(&m->rs, P, &w->rw, nr, w->o, w->d, rng_on ? &rr : NULL);
-        st->rays += nr;
-        st->samples += m->rs.hash ? (long long)w->rw.hw->total
-                                  : (long long)nr * (m->rs.N_samples + m->rs.N_importance);
-        if (m->rs.hash) {
-            for (int r = 0; r < nr; r++) st->samples_used += w->rw.hw->used[r];
-            st->samples_probe += w->rw.hw->probe_total;
-        }
-        const real *rgb_f = render_final_rgb(&m->rs, &w->rw);
-        real *drgb_f = w->drgb_f, *drgb_c = w->drgb_c;
-        if (na) {
-            paired_chunk(m, G, w, b->target, p0, np, Pk, na, gscale, &sse, &sse0, &lpair, &lpair0, ray_grad);
-        } else {
-            const real *rgb_c = w->rw.rgb_c;
-            /* blend the kernel rays in linear space */
-            for (int q = 0; q < np; q++)
-                for (int c = 0; c < 3; c++) {
-                    real s = 0, s0 = 0;
-                    for (int k = 0; k < Pk; k++) {
-                        real wk = w->kw[(size_t)(p0 + q) * Pk + k];
-                        s += wk * rgb_f[3 * (q * Pk + k) + c];
-                        if (has_fine) s0 += wk * rgb_c[3 * (q * Pk + k) + c];
+        /* 1: the chunks' renders */
+#pragma omp parallel for schedule(dynamic, 1) if (gn > 1)
+        for (int j = 0; j < gn; j++) {
+            StepChunk *ck = &w->ch[j];
+            const int p0 = ck->p0, np = ck->np;
+            for (int q = 0; q < np; q++) {
+                int bi = p0 + q;
+                for (int k = 0; k < Pk; k++) {
+                    real *o = ck->o + 3 * (q * Pk + k), *d = ck->d + 3 * (q * Pk + k);
+                    const real *ry = w->rays + ((size_t)bi * Pk + k) * 6;
+                    for (int c = 0; c < 3; c++) {
+                        o[c] = ry[2 * c];
+                        d[c] = ry[2 * c + 1];
                     }
-                    w->lin[3 * q + c] = s;
-                    w->lin0[3 * q + c] = s0;
-                }
-            tonemap_forward(&m->tm, P, w->lin, np * 3, w->tm_act, w->y);
-            if (has_fine) tonemap_forward(&m->tm, P, w->lin0, np * 3, w->tm_act0, w->y0);
-            for (int i = 0; i < np * 3; i++) {
-                double t = b->target[(size_t)p0 * 3 + i];
-                double e = w->y[i] - t;
-                sse += e * e;
-                w->dy[i] = (real)(gscale * e);
-                w->rgb[(size_t)p0 * 3 + i] = w->y[i];
-                if (has_fine) {
-                    double e0 = w->y0[i] - t;
-                    sse0 += e0 * e0;
-                    w->dy0[i] = (real)(gscale * e0);
-                    w->rgb0[(size_t)p0 * 3 + i] = w->y0[i];
                 }
             }
-            /* neighbour differences: lambda mean over pairs and channels of
-             * ((y_a - y_b) - (t_a - t_b))^2, a high-pass of the error that
-             * weighs the fine detail a long blur leaves faint */
-            if (use_diff) {
-                sdiff += diff_pairs(w->y, b->target + (size_t)p0 * 3, np, dscale, w->dy);
-                if (has_fine) sdiff += diff_pairs(w->y0, b->target + (size_t)p0 * 3, np, dscale, w->dy0);
+            RenderRng rr = {seed, (uint64_t)step, (int64_t)p0 * Pk};
+            ck->rw.need_ray_grad = ray_grad;
+            render_forward(&m->rs, P, &ck->rw, ck->nr, ck->o, ck->d, rng_on ? &rr : NULL);
+        }
+        /* 2: blend, tone map, loss and their backward, chunk after chunk */
+        for (int j = 0; j < gn; j++) {
+            StepChunk *ck = &w->ch[j];
+            const int p0 = ck->p0, np = ck->np, nr = ck->nr;
+            st->rays += nr;
+            st->samples += m->rs.hash ? (long long)ck->rw.hw->total
+                                      : (long long)nr * (m->rs.N_samples + m->rs.N_importance);
+            if (m->rs.hash) {
+                for (int r = 0; r < nr; r++) st->samples_used += ck->rw.hw->used[r];
+                st->samples_probe += ck->rw.hw->probe_total;
             }
-            tonemap_backward(&m->tm, P, G, w->lin, np * 3, w->tm_act, w->dy, w->dlin);
-            if (has_fine) tonemap_backward(&m->tm, P, G, w->lin0, np * 3, w->tm_act0, w->dy0, w->dlin0);
+            const real *rgb_f = render_final_rgb(&m->rs, &ck->rw);
+            real *drgb_f = ck->drgb_f, *drgb_c = ck->drgb_c;
+            if (na) {
+                paired_chunk(m, G, w, ck, b->target, p0, np, Pk, na, gscale, &sse, &sse0, &lpair, &lpair0, ray_grad);
+            } else {
+                const real *rgb_c = ck->rw.rgb_c;
+                /* blend the kernel rays in linear space */
+                for (int q = 0; q < np; q++)
+                    for (int c = 0; c < 3; c++) {
+                        real s = 0, s0 = 0;
+                        for (int k = 0; k < Pk; k++) {
+                            real wk = w->kw[(size_t)(p0 + q) * Pk + k];
+                            s += wk * rgb_f[3 * (q * Pk + k) + c];
+                            if (has_fine) s0 += wk * rgb_c[3 * (q * Pk + k) + c];
+                        }
+                        w->lin[3 * q + c] = s;
+                        w->lin0[3 * q + c] = s0;
+                    }
+                tonemap_forward(&m->tm, P, w->lin, np * 3, w->tm_act, w->y);
+                if (has_fine) tonemap_forward(&m->tm, P, w->lin0, np * 3, w->tm_act0, w->y0);
+                for (int i = 0; i < np * 3; i++) {
+                    double t = b->target[(size_t)p0 * 3 + i];
+                    double e = w->y[i] - t;
+                    sse += e * e;
+                    w->dy[i] = (real)(gscale * e);
+                    w->rgb[(size_t)p0 * 3 + i] = w->y[i];
+                    if (has_fine) {
+                        double e0 = w->y0[i] - t;
+                        sse0 += e0 * e0;
+                        w->dy0[i] = (real)(gscale * e0);
+                        w->rgb0[(size_t)p0 * 3 + i] = w->y0[i];
+                    }
+                }
+                /* neighbour differences: lambda mean over pairs and channels of
+                 * ((y_a - y_b) - (t_a - t_b))^2, a high-pass of the error that
+                 * weighs the fine detail a long blur leaves faint */
+                if (use_diff) {
+                    sdiff += diff_pairs(w->y, b->target + (size_t)p0 * 3, np, dscale, w->dy);
+                    if (has_fine) sdiff += diff_pairs(w->y0, b->target + (size_t)p0 * 3, np, dscale, w->dy0);
+                }
+                tonemap_backward(&m->tm, P, G, w->lin, np * 3, w->tm_act, w->dy, w->dlin);
+                if (has_fine) tonemap_backward(&m->tm, P, G, w->lin0, np * 3, w->tm_act0, w->dy0, w->dlin0);
 
-            /* d(ray colour) = kernel weight * d(blend); d(kernel weight) = <d blend, ray colour> */
-            for (int q = 0; q < np; q++)
-                for (int k = 0; k < Pk; k++) {
-                    int r = q * Pk + k;
-                    real wk = w->kw[(size_t)(p0 + q) * Pk + k];
-                    real gw = 0;
-                    for (int c = 0; c < 3; c++) {
-                        drgb_f[3 * r + c] = wk * w->dlin[3 * q + c];
-                        drgb_c[3 * r + c] = has_fine ? wk * w->dlin0[3 * q + c] : 0;
-                        gw += w->dlin[3 * q + c] * rgb_f[3 * r + c];
-                        if (has_fine) gw += w->dlin0[3 * q + c] * rgb_c[3 * r + c];
+                /* d(ray colour) = kernel weight * d(blend); d(kernel weight) = <d blend, ray colour> */
+                for (int q = 0; q < np; q++)
+                    for (int k = 0; k < Pk; k++) {
+                        int r = q * Pk + k;
+                        real wk = w->kw[(size_t)(p0 + q) * Pk + k];
+                        real gw = 0;
+                        for (int c = 0; c < 3; c++) {
+                            drgb_f[3 * r + c] = wk * w->dlin[3 * q + c];
+                            drgb_c[3 * r + c] = has_fine ? wk * w->dlin0[3 * q + c] : 0;
+                            gw += w->dlin[3 * q + c] * rgb_f[3 * r + c];
+                            if (has_fine) gw += w->dlin0[3 * q + c] * rgb_c[3 * r + c];
+                        }
+                        if (ray_grad) w->dkw[(size_t)(p0 + q) * Pk + k] = gw;
                     }
-                    if (ray_grad) w->dkw[(size_t)(p0 + q) * Pk + k] = gw;
-                }
+            }
+            ck->rw.dist_scale = (real)(m->distortion / ((double)B * Pk));
+            ck->rw.prop_scale = (real)(m->interlevel / ((double)B * Pk));
         }
-        w->rw.dist_scale = (real)(m->distortion / ((double)B * Pk));
-        w->rw.prop_scale = (real)(m->interlevel / ((double)B * Pk));
-        render_backward(&m->rs, P, G, &w->rw, nr, w->o, w->d, drgb_f, drgb_c, ray_grad ? w->d_o : NULL,
-                        ray_grad ? w->d_d : NULL);
-        if (m->distortion > 0)
-            for (int r = 0; r < nr; r++) dist += w->rw.hw->dist[r];
-        if (m->has_prop)
-            for (int r = 0; r < nr; r++) interlevel += w->rw.hw->il[r];
-        if (ray_grad)
-            for (int q = 0; q < np; q++)
-                for (int k = 0; k < Pk; k++) {
-                    int r = q * Pk + k;
-                    real *dr = w->drays + ((size_t)(p0 + q) * Pk + k) * 6;
-                    for (int c = 0; c < 3; c++) {
-                        dr[2 * c] = w->d_o[3 * r + c];
-                        dr[2 * c + 1] = w->d_d[3 * r + c];
+        /* 3: the renders' backward, the half that writes only the chunk's work */
+#pragma omp parallel for schedule(dynamic, 1) if (gn > 1)
+        for (int j = 0; j < gn; j++) {
+            StepChunk *ck = &w->ch[j];
+            render_backward_local(&m->rs, P, G, &ck->rw, ck->nr, ck->o, ck->d, ck->drgb_f, ck->drgb_c,
+                                  ray_grad ? ck->d_o : NULL, ray_grad ? ck->d_d : NULL);
+        }
+        /* 4: their gradients into G and the rays' gradients, chunk after chunk */
+        for (int j = 0; j < gn; j++) {
+            StepChunk *ck = &w->ch[j];
+            const int p0 = ck->p0, np = ck->np, nr = ck->nr;
+            render_backward_finish(&m->rs, P, G, &ck->rw, nr, ck->o, ck->d, ray_grad ? ck->d_o : NULL,
+                                   ray_grad ? ck->d_d : NULL);
+            if (m->distortion > 0)
+                for (int r = 0; r < nr; r++) dist += ck->rw.hw->dist[r];
+            if (m->has_prop)
+                for (int r = 0; r < nr; r++) interlevel += ck->rw.hw->il[r];
+            if (ray_grad)
+                for (int q = 0; q < np; q++)
+                    for (int k = 0; k < Pk; k++) {
+                        int r = q * Pk + k;
+                        real *dr = w->drays + ((size_t)(p0 + q) * Pk + k) * 6;
+                        for (int c = 0; c < 3; c++) {
+                            dr[2 * c] = ck->d_o[3 * r + c];
+                            dr[2 * c + 1] = ck->d_d[3 * r + c];
+                        }
                     }
-                }
+        }
     }
     if (ray_grad) blur_backward(bm, P, G, &db, w->blur_act, w->drays, w->dkw, (real)aux_w);
 

@@ -35,12 +35,21 @@ typedef struct {
     long long samples_probe; /* hash backbone: density-only samples of train_early_stop's probe */
 } StepStats;
 
+/* One chunk of pixels in flight: its rays' render work and buffers. */
+typedef struct {
+    RenderWork rw;
+    real *o, *d, *d_o, *d_d, *drgb_f, *drgb_c;        /* R x 3 */
+    int p0, np, nr;                                   /* first pixel, pixels, rays */
+} StepChunk;
+
 typedef struct {
     int Bmax, P, px_chunk; /* P: the most rays per pixel; px_chunk: the most pixels per chunk */
     int R;                 /* rays per chunk */
-    RenderWork rw;
+    /* chunks rendered at once: the thread count where the renderer lets chunks
+     * run concurrently (render_concurrent_chunks), else 1 */
+    int nw;
+    StepChunk *ch;
     real *blur_act, *rays, *kw, *drays, *dkw;          /* B x P x ...: the blur model's */
-    real *o, *d, *d_o, *d_d, *drgb_f, *drgb_c;        /* px_chunk x P x 3 */
     real *lin, *lin0, *y, *y0, *dy, *dy0, *dlin, *dlin0, *tm_act, *tm_act0; /* px_chunk x 3 */
     real *rgb, *rgb0;                                 /* B x 3: the step's tone-mapped outputs */
     /* the two estimates of paired blur models (blur_pair_split): px_chunk x 3, pw_inv px_chunk */
@@ -52,6 +61,8 @@ typedef struct {
 /* The rays per chunk R and the most pixels per chunk (step_work_alloc's sizes). */
 void step_chunk_size(const Model *m, int Bmax, int netchunk, int *R, int *px_chunk);
 int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk);
+/* Chunks step_work_alloc renders at once with this many threads (StepWork.nw). */
+int step_chunk_works(const Model *m, int Bmax, int netchunk, int threads);
 void step_work_free(StepWork *w);
 
 /* Zeroes the gradients, computes loss and gradients into m->ps.grad.
