@@ -1,7 +1,11 @@
 # Determinism: the same seed, config and thread count give bit-identical
 # checkpoints (and occupancy grids), for both backbones at 1 and at 2 threads.
-# (1 vs 2 threads may differ: per-thread partial sums are added in thread
-# order, so the thread count is part of the result; printed, not asserted.)
+# On the hash backbone 1 and 2 threads agree too (chunks of rays in works of
+# their own, added in a fixed order; the DSK's GEMMs in fixed row blocks, one
+# thread each), which lets the program change its thread count with the
+# machine's load (adapt_threads): asserted, with the marcher and with the
+# proposal sampler. The mlp backbone's per-thread partial sums are added in
+# thread order, so there the thread count is part of the result (printed).
 # usage: bash cli_determinism.sh PATH/TO/deblur-nerf SOURCE_DIR
 set -u
 BIN=$1
@@ -35,9 +39,23 @@ for bb in hash mlp; do
         [ $same = 1 ] && ok "$bb backbone, --threads $th: two runs give identical checkpoints" ||
             fail "$bb backbone, --threads $th: two runs give different checkpoints"
     done
-    cmp -s "$TMP/${bb}1a/$E/ckpt_000008.bin" "$TMP/${bb}2a/$E/ckpt_000008.bin" &&
-        echo "     $bb backbone: --threads 1 and 2 agree too" ||
-        echo "     $bb backbone: --threads 1 and 2 differ (expected: per-thread partial sums)"
+    if [ $bb = hash ]; then
+        cmp -s "$TMP/${bb}1a/$E/ckpt_000008.bin" "$TMP/${bb}2a/$E/ckpt_000008.bin" &&
+            ok "hash backbone: --threads 1 and 2 give identical checkpoints" ||
+            fail "hash backbone: --threads 1 and 2 give different checkpoints"
+    else
+        cmp -s "$TMP/${bb}1a/$E/ckpt_000008.bin" "$TMP/${bb}2a/$E/ckpt_000008.bin" &&
+            echo "     $bb backbone: --threads 1 and 2 agree too" ||
+            echo "     $bb backbone: --threads 1 and 2 differ (expected: per-thread partial sums)"
+    fi
 done
+# the proposal sampler with the DSK from iteration 4, 1 against 2 threads
+for th in 1 2; do
+    "$BIN" train $HASH $COMMON --prop_samples 16 --prop_fine 8 --threads $th --basedir "$TMP/prop$th" >/dev/null \
+        2>"$TMP/prop$th.err" || fail "proposal --threads $th: exit status $?: $(head -c 300 "$TMP/prop$th.err")"
+done
+cmp -s "$TMP/prop1/demo_room1_motion/ckpt_000008.bin" "$TMP/prop2/demo_room1_motion/ckpt_000008.bin" &&
+    ok "hash backbone, proposal sampler: --threads 1 and 2 give identical checkpoints" ||
+    fail "hash backbone, proposal sampler: --threads 1 and 2 give different checkpoints"
 
 cli_finish

@@ -1,5 +1,8 @@
 #include "gemm.h"
 #include <cblas.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 void dn_gemm(int transA, int transB, int M, int N, int K, real alpha,
              const real *A, int lda, const real *B, int ldb, real beta, real *C, int ldc) {
@@ -11,4 +14,30 @@ void dn_gemm(int transA, int transB, int M, int N, int K, real alpha,
 #else
     cblas_sgemm(CblasRowMajor, ta, tb, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
 #endif
+}
+
+void openblas_set_num_threads(int n); /* OpenBLAS's own API (not in every cblas.h) */
+
+void dn_gemm_one_thread(void) {
+#ifdef _OPENMP
+    const int t = omp_get_max_threads();
+    openblas_set_num_threads(1);
+    omp_set_num_threads(t); /* OpenBLAS's OpenMP build sets the program's count too */
+#else
+    openblas_set_num_threads(1);
+#endif
+}
+
+void dn_gemm_serial(int transA, int transB, int M, int N, int K, real alpha, const real *A, int lda, const real *B,
+                    int ldb, real beta, real *C, int ldc) {
+#ifdef _OPENMP
+    if (!omp_in_parallel()) { /* OpenBLAS's OpenMP build takes the caller's thread count */
+        const int t = omp_get_max_threads();
+        omp_set_num_threads(1);
+        dn_gemm(transA, transB, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
+        omp_set_num_threads(t);
+        return;
+    }
+#endif
+    dn_gemm(transA, transB, M, N, K, alpha, A, lda, B, ldb, beta, C, ldc);
 }

@@ -143,6 +143,7 @@ static const Key KEYS[] = {
     {"seed", K_LL, F(seed), "0", NULL, NULL},
     {"backbone", K_STR, F(backbone), "mlp", E_BACKBONE, NULL},
     {"threads", K_INT, F(threads), "0", NULL, NULL},
+    {"adapt_threads", K_INT, F(adapt_threads), "1", NULL, NULL},
     /* The hash backbone (instant-ngp defaults). */
     {"hash_levels", K_INT, F(hash_levels), "16", NULL, NULL},
     {"hash_features", K_INT, F(hash_features), "2", NULL, NULL},
@@ -541,6 +542,8 @@ int config_validate(const Config *c, DnErr *err) {
          "%s: i_print, i_weights, i_testset and i_video must be positive", src);
     NEED(c->seed >= 0, "%s: seed must be >= 0 (got %lld)", src, c->seed);
     NEED(c->threads >= 0, "%s: threads must be >= 0 (0 = all cores) (got %d)", src, c->threads);
+    NEED(c->adapt_threads == 0 || c->adapt_threads == 1, "%s: adapt_threads must be 0 or 1 (got %d)", src,
+         c->adapt_threads);
     NEED(c->testskip >= 0, "%s: testskip must be >= 0 (got %d)", src, c->testskip);
     NEED(isfinite(c->near) && isfinite(c->far), "%s: near and far must be finite", src);
     NEED(c->near < 0 || c->far < 0 || c->far > c->near, "%s: far must exceed near (got near %g, far %g)", src, c->near,

@@ -52,6 +52,7 @@ typedef struct {
     /* ours */
     char backbone[CFG_STR];               /* mlp (published) | hash (fast) */
     int threads;                          /* 0 = all cores */
+    int adapt_threads;                    /* hash backbone: fewer threads while other processes run */
     /* hash backbone (issue 3) */
     int hash_levels, hash_features, hash_log2_size;
     double hash_base_res, hash_finest_res;

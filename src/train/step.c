@@ -20,6 +20,11 @@ void step_chunk_size(const Model *m, int Bmax, int netchunk, int *R, int *px_chu
     *px_chunk = *R / P0 < Bmax ? *R / P0 : Bmax;
 }
 
+/* Where chunks run concurrently the batch is cut into a multiple of this many
+ * chunks of equal size, whatever the thread count: the chunks, and so the order
+ * in which their gradients are added, and so the bits, do not depend on it. */
+#define STEP_CHUNK_MULT 4
+
 int step_chunk_works(const Model *m, int Bmax, int netchunk, int threads) {
     if (!render_concurrent_chunks(&m->rs) || threads < 2) return 1;
     int R, px;
@@ -27,8 +32,11 @@ int step_chunk_works(const Model *m, int Bmax, int netchunk, int threads) {
     const int P = blur_rays_per_pixel_max(&m->blur);
     int c = R / P < px ? R / P : px;
     if (c < 1) c = 1;
-    const int most = (Bmax + c - 1) / c; /* chunks of a batch at most */
-    return threads < most ? threads : most;
+    int most = (Bmax + c - 1) / c; /* chunks of a batch at most, */
+    most = (most + STEP_CHUNK_MULT - 1) / STEP_CHUNK_MULT * STEP_CHUNK_MULT; /* rounded up as train_step_grad does */
+    /* up to two per thread at once: a thread that has its core takes the next
+     * chunk of one that was preempted instead of waiting for it */
+    return most < 2 * threads ? most : 2 * threads;
 }
 
 int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
@@ -44,6 +52,7 @@ int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
     const int threads = 1;
 #endif
     w->nw = step_chunk_works(m, Bmax, netchunk, threads);
+    w->threads = threads;
     if (!(w->ch = calloc((size_t)w->nw, sizeof *w->ch))) return -1;
     size_t BP = (size_t)Bmax * P, C3 = (size_t)w->px_chunk * 3;
 #define A(f, n) if (!(w->f = dn_alloc_real(n))) goto fail
@@ -231,14 +240,15 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
     const int use_diff = m->diff_loss > 0 && !na && B >= 2;
     if (use_diff && chunk >= 2) chunk &= ~1;
     const double dscale = use_diff ? 2.0 * m->diff_loss / (3.0 * (B / 2)) : 0;
-    /* Chunks rendered at once (w->nw > 1: each in its own work, its forward and
-     * the local half of its backward on one thread, concurrently): as many
-     * chunks as a multiple of nw, of equal size, so no thread waits for a short
-     * last one. Their gradients go into G chunk after chunk, in order. */
+    /* Where the renderer lets chunks run concurrently: a multiple of
+     * STEP_CHUNK_MULT chunks of equal size (no thread waits for a short last
+     * one), nw at a time, each in its own work, its forward and the local half
+     * of its backward on one thread. Their gradients go into G chunk after
+     * chunk, in order. */
     const int nw = w->nw;
-    if (nw > 1) {
+    if (render_concurrent_chunks(&m->rs)) {
         int nch = (B + chunk - 1) / chunk;
-        nch = (nch + nw - 1) / nw * nw;
+        nch = (nch + STEP_CHUNK_MULT - 1) / STEP_CHUNK_MULT * STEP_CHUNK_MULT;
         int c2 = (B + nch - 1) / nch;
         if (use_diff && c2 >= 2) c2 = (c2 + 1) & ~1; /* even, and still <= chunk (even) */
         chunk = c2 < chunk ? c2 : chunk;

@@ -45,9 +45,9 @@ typedef struct {
 typedef struct {
     int Bmax, P, px_chunk; /* P: the most rays per pixel; px_chunk: the most pixels per chunk */
     int R;                 /* rays per chunk */
-    /* chunks rendered at once: the thread count where the renderer lets chunks
-     * run concurrently (render_concurrent_chunks), else 1 */
-    int nw;
+    /* chunks rendered at once where the renderer lets chunks run concurrently
+     * (render_concurrent_chunks; up to 2 per thread), else 1 */
+    int nw, threads;
     StepChunk *ch;
     real *blur_act, *rays, *kw, *drays, *dkw;          /* B x P x ...: the blur model's */
     real *lin, *lin0, *y, *y0, *dy, *dy0, *dlin, *dlin0, *tm_act, *tm_act0; /* px_chunk x 3 */

@@ -1,4 +1,6 @@
 #include "train_loop.h"
+#include "thread_adapt.h"
+#include "../core/gemm.h"
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
@@ -257,6 +259,14 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         goto done;
     }
 
+    /* Where the renderer's numbers do not depend on the thread count (chunks in
+     * works of their own, added in a fixed order; the DSK's rows in fixed blocks
+     * with OpenBLAS on one thread per call), the count may follow the machine's load. */
+    const int thread_free = render_concurrent_chunks(&m->rs);
+    if (thread_free) dn_gemm_one_thread();
+    ThreadAdapt tadapt;
+    thread_adapt_init(&tadapt, omp_get_max_threads(), thread_free && c->adapt_threads);
+
     if (adam_init(&opt, m->ps.total) != 0) {
         dn_fail(err, "out of memory for the optimiser");
         rc = 1;
@@ -455,6 +465,12 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             end_bar(&bar_shown);
             printf("Iteration %lld: %d rays per pixel (was %d; blur_samples_late)\n", it + 1,
                    blur_rays_per_pixel(&m->blur), was);
+        }
+        const int threads_was = tadapt.cur;
+        if (thread_adapt_step(&tadapt, dn_wall_s()) != threads_was && c->i_print > 0) {
+            end_bar(&bar_shown);
+            printf("Iteration %lld: %d threads (was %d; other processes keep %d of %d cores busy)\n", it + 1,
+                   tadapt.cur, threads_was, (int)(tadapt.ema + 0.5), tadapt.cores);
         }
         double (*clk)(void) = o->cpu_clock ? dn_cpu_s : dn_wall_s;
         const double t_step = clk();
