@@ -263,6 +263,10 @@ typedef struct {
     int J, mode; /* J: terms of the sum (with bf: pairs of them) */
     int ncols; /* columns of C actually stored (the rest of the last vector is masked off) */
     int bf;    /* A and M hold bf16 pairs: one VDPBF16PS per pair instead of one FMA per term */
+    /* with bf: C's rows also as bf16 pairs (row stride ldcb pairs), the next layer's
+     * operand, converted in registers instead of read back from C (bf_rows) */
+    void *cb;
+    ptrdiff_t ldcb;
 } KArgs;
 
 #if defined(__AVX512BF16__) && !defined(DN_REAL_IS_DOUBLE)
@@ -315,6 +319,13 @@ static inline __attribute__((always_inline)) void ktile(const int RI, const int 
         }
     }
 #endif
+#ifdef TINY_BF16
+    bfp *cb = NULL;
+    if (BF && a->cb) { /* this tile's place in cb, from its place in C */
+        const ptrdiff_t off = C - a->C, r = off / a->ldc, c = off % a->ldc;
+        cb = (bfp *)a->cb + r * a->ldcb + c / 2;
+    }
+#endif
 #pragma GCC unroll 12
     for (int i = 0; i < RI; i++)
 #pragma GCC unroll 4
@@ -326,6 +337,10 @@ static inline __attribute__((always_inline)) void ktile(const int RI, const int 
                 VSTORE(C + i * a->ldc + v * VL, x);
             else
                 VSTOREN(C + i * a->ldc + v * VL, x, cvalid - v * VL);
+#ifdef TINY_BF16
+            if (BF && cb) /* whole vectors only (the callers' widths are multiples of VL) */
+                _mm256_storeu_si256((__m256i *)(cb + i * a->ldcb + v * (VL / 2)), (__m256i)_mm512_cvtneps_pbh(x));
+#endif
         }
 }
 
@@ -425,7 +440,7 @@ static void forward_vec(const TinyMlp *m, const real *P, const real *in, int ldi
             const int Np = pad_cols(L->out), last = l == nl - 1;
             real *y = !last ? act + (size_t)l * n * W + (size_t)r0 * W : out + (size_t)r0 * ldo;
             KArgs a = {x,    ldx, 1, wt + off[l], Np, y, !last ? W : ldo, wt + off[l] + (size_t)L->in * Np, NULL, 0,
-                       L->in, K_BIAS | (last ? 0 : K_RELU), L->out, 0};
+                       L->in, K_BIAS | (last ? 0 : K_RELU), L->out, 0, NULL, 0};
             kgemm(&a, R, Np);
             x = y, ldx = W;
         }
@@ -475,10 +490,10 @@ static void backward_vec(const TinyMlp *m, const real *P, real *G, const real *i
                 off -= (size_t)(K + 1) * Np;
                 real *dwt = acc + off, *db = dwt + (size_t)K * Np;
                 if (dw_rows(m, l, 1)) { /* dW (N x K) += dZ^T X */
-                    KArgs aw = {g, 1, ldg, x, ldx, dwt, K, NULL, NULL, 0, R, K_LOAD, K, 0};
+                    KArgs aw = {g, 1, ldg, x, ldx, dwt, K, NULL, NULL, 0, R, K_LOAD, K, 0, NULL, 0};
                     kgemm(&aw, N, K);
                 } else { /* dW^T (K x Np) += X^T dZ */
-                    KArgs aw = {x, 1, ldx, g, ldg, dwt, Np, NULL, NULL, 0, R, K_LOAD, Np, 0};
+                    KArgs aw = {x, 1, ldx, g, ldg, dwt, Np, NULL, NULL, 0, R, K_LOAD, Np, 0, NULL, 0};
                     kgemm(&aw, K, Np);
                 }
                 for (int c = 0; c < Np; c += VL) { /* column sums in a register, rows in order */
@@ -487,11 +502,11 @@ static void backward_vec(const TinyMlp *m, const real *P, real *G, const real *i
                     VSTORE(db + c, sum);
                 }
                 if (l > 0) {
-                    KArgs ad = {g, ldg, 1, P + L->w, K, dz[cur], W, NULL, x, W, N, K_ZERO | K_MASK, W, 0};
+                    KArgs ad = {g, ldg, 1, P + L->w, K, dz[cur], W, NULL, x, W, N, K_ZERO | K_MASK, W, 0, NULL, 0};
                     kgemm(&ad, R, W);
                     g = dz[cur], ldg = W, cur ^= 1;
                 } else if (din) {
-                    KArgs ad = {g, ldg, 1, w0, K0p, din + (size_t)r0 * lddin, lddin, NULL, NULL, 0, N, K_ZERO, K0, 0};
+                    KArgs ad = {g, ldg, 1, w0, K0p, din + (size_t)r0 * lddin, lddin, NULL, NULL, 0, N, K_ZERO, K0, 0, NULL, 0};
                     kgemm(&ad, R, K0p);
                 }
             }
@@ -588,7 +603,7 @@ static void forward_bf(const TinyMlp *m, const real *P, const real *in, int ldi,
 #pragma omp parallel for schedule(dynamic, 4) if (nb >= 4)
     for (int blk = 0; blk < nb; blk++) {
         const int r0 = blk * TINY_RB, R = n - r0 < TINY_RB ? n - r0 : TINY_RB;
-        bfp xb[TINY_RB * BF_HALF];
+        bfp xbuf[2][TINY_RB * BF_HALF], *xb = xbuf[0];
         /* the input rows come from memory: the conversion would wait for them,
          * where the float kernels' broadcasts overlap the misses with their FMAs */
         if (blk + 1 < nb) {
@@ -600,10 +615,12 @@ static void forward_bf(const TinyMlp *m, const real *P, const real *in, int ldi,
             const Linear *L = &m->l[l];
             const int Np = pad_cols(L->out), last = l == nl - 1;
             real *y = !last ? act + (size_t)l * n * W + (size_t)r0 * W : out + (size_t)r0 * ldo;
+            bfp *next = xb == xbuf[0] ? xbuf[1] : xbuf[0];
+            /* a hidden layer's output (W columns) also goes to the next layer's pairs */
             KArgs a = {xb, BF_HALF, 1, wb + off[l], Np, y, !last ? W : ldo, bias[l], NULL, 0,
-                        (L->in + 1) / 2, K_BIAS | (last ? 0 : K_RELU), L->out, 1};
+                        (L->in + 1) / 2, K_BIAS | (last ? 0 : K_RELU), L->out, 1, last ? NULL : next, BF_HALF};
             kgemm(&a, R, Np);
-            if (!last) bf_rows(y, W, R, W, xb, BF_HALF);
+            if (!last) xb = next;
         }
     }
 }
@@ -665,10 +682,10 @@ static void backward_bf(const TinyMlp *m, const real *P, real *G, const real *in
                     bf_pair_rows(x, ldx, R, Kp, xp, Kp);
                 }
                 if (dw_rows(m, l, 1)) { /* dW (N x K) += dZ^T X */
-                    KArgs aw = {gp, 1, Np, xp, Kp, dwt, K, NULL, NULL, 0, R2, K_LOAD, K, 1};
+                    KArgs aw = {gp, 1, Np, xp, Kp, dwt, K, NULL, NULL, 0, R2, K_LOAD, K, 1, NULL, 0};
                     kgemm(&aw, N, Kp);
                 } else { /* dW^T (K x Np) += X^T dZ */
-                    KArgs aw = {xp, 1, Kp, gp, Np, dwt, Np, NULL, NULL, 0, R2, K_LOAD, Np, 1};
+                    KArgs aw = {xp, 1, Kp, gp, Np, dwt, Np, NULL, NULL, 0, R2, K_LOAD, Np, 1, NULL, 0};
                     kgemm(&aw, K, Np);
                 }
                 for (int c = 0; c < Np; c += VL) {
@@ -678,12 +695,12 @@ static void backward_bf(const TinyMlp *m, const real *P, real *G, const real *in
                 }
                 if (l > 0 || din) bf_rows(g, ldg, R, N, gr, BF_HALF); /* pairs along the outputs */
                 if (l > 0) {
-                    KArgs ad = {gr, BF_HALF, 1, wp + off[l], W, dz[cur], W, NULL, x, W, (N + 1) / 2, K_ZERO | K_MASK, W, 1};
+                    KArgs ad = {gr, BF_HALF, 1, wp + off[l], W, dz[cur], W, NULL, x, W, (N + 1) / 2, K_ZERO | K_MASK, W, 1, NULL, 0};
                     kgemm(&ad, R, W);
                     g = dz[cur], ldg = W, cur ^= 1;
                 } else if (din) {
                     KArgs ad = {gr, BF_HALF, 1, wp + off[0], K0p, din + (size_t)r0 * lddin, lddin, NULL, NULL, 0,
-                                 (N + 1) / 2, K_ZERO, K0, 1};
+                                 (N + 1) / 2, K_ZERO, K0, 1, NULL, 0};
                     kgemm(&ad, R, K0p);
                 }
             }
