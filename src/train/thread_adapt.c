@@ -9,7 +9,7 @@
 #endif
 
 #define SAMPLE_S 0.1 /* seconds between samples */
-#define HOLD 10      /* samples a new count must hold before it is used (1 s) */
+#define HOLD THREAD_ADAPT_HOLD /* samples a new count must hold before it is used (1 s) */
 
 static int affinity_cores(void) {
     cpu_set_t set;
@@ -66,18 +66,20 @@ int thread_adapt_step(ThreadAdapt *a, double now) {
     a->next_t = now + SAMPLE_S;
     const int all = machine_running();
     if (all < 0) return a->cur;
-    int others = all - own_running();
+    const int was = a->cur;
+    thread_adapt_sample(a, all - own_running());
+#ifdef _OPENMP
+    if (a->cur != was) omp_set_num_threads(a->cur);
+#endif
+    return a->cur;
+}
+
+void thread_adapt_sample(ThreadAdapt *a, int others) {
     if (others < 0) others = 0;
     a->ema = a->ema < 0 ? others : 0.7 * a->ema + 0.3 * others;
     int want = a->cores - (int)(a->ema + 0.5);
     want = want < 1 ? 1 : want > a->max ? a->max : want;
     a->held = want == a->want ? a->held + 1 : 1;
     a->want = want;
-    if (want != a->cur && a->held >= HOLD) {
-        a->cur = want;
-#ifdef _OPENMP
-        omp_set_num_threads(want);
-#endif
-    }
-    return a->cur;
+    if (want != a->cur && a->held >= HOLD) a->cur = want;
 }

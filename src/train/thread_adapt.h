@@ -24,5 +24,10 @@ void thread_adapt_init(ThreadAdapt *a, int max_threads, int on);
 /* Call between steps with the wall clock; returns the thread count to use from
  * now on (changes it with omp_set_num_threads when it changes). */
 int thread_adapt_step(ThreadAdapt *a, double now);
+/* One sample of the other runnable tasks: the decision (a->cur) without reading
+ * /proc or touching OpenMP (thread_adapt_step's core; for the tests). A new
+ * count takes effect on the THREAD_ADAPT_HOLD-th sample in a row that asks for it. */
+void thread_adapt_sample(ThreadAdapt *a, int others);
+#define THREAD_ADAPT_HOLD 10
 
 #endif
