@@ -63,7 +63,7 @@ int main(int argc, char **argv) {
     }
     const int B = c.N_rand;
     StepWork w;
-    if (render_concurrent_chunks(&m->rs)) dn_gemm_one_thread(); /* as train_run */
+    dn_gemm_set_thread_free(render_concurrent_chunks(&m->rs)); /* as train_run */
     if (step_work_alloc(&w, m, B, c.netchunk) != 0) return 1;
     int *img = malloc(sizeof(int) * B);
     real *px = malloc(sizeof(real) * B), *py = malloc(sizeof(real) * B), *tg = malloc(sizeof(real) * 3 * B);

@@ -7,7 +7,8 @@
  * 4. the others gone: back to the configured count after the smoothing settles
  *    and the hold (within 2 x HOLD samples);
  * 5. 8 cores, 8 threads, 3 others: 5 threads; the count never exceeds the configured one;
- * 6. off (on = 0): never changes. */
+ * 6. more threads than cores: kept on an idle machine, cores - others beside one other;
+ * 7. off (on = 0): never changes. */
 #include <stdio.h>
 #include "../src/train/thread_adapt.h"
 #include "testutil.h"
@@ -16,6 +17,7 @@ static ThreadAdapt make(int cores, int max, int on) {
     ThreadAdapt a;
     thread_adapt_init(&a, max, on);
     a.cores = cores; /* the machine's, fixed for the test */
+    a.elsewhere = 0;
     return a;
 }
 
@@ -46,6 +48,12 @@ int main(void) {
     ThreadAdapt d = make(8, 2, 1);
     for (int i = 0; i < 40; i++) thread_adapt_sample(&d, 0);
     CHECK(d.cur == 2);
+
+    ThreadAdapt f = make(2, 4, 1); /* more threads than cores: kept while nothing else runs */
+    for (int i = 0; i < 40; i++) thread_adapt_sample(&f, 0);
+    CHECK(f.cur == 4);
+    for (int i = 0; i < 40; i++) thread_adapt_sample(&f, 1);
+    CHECK(f.cur == 1);
 
     ThreadAdapt e = make(2, 2, 0);
     for (int i = 0; i < 40; i++) thread_adapt_step(&e, (double)i);

@@ -18,7 +18,11 @@ void dn_gemm(int transA, int transB, int M, int N, int K, real alpha,
 
 void openblas_set_num_threads(int n); /* OpenBLAS's own API (not in every cblas.h) */
 
-void dn_gemm_one_thread(void) {
+static int gemm_thread_free;
+
+void dn_gemm_set_thread_free(int on) {
+    gemm_thread_free = on;
+    if (!on) return;
 #ifdef _OPENMP
     const int t = omp_get_max_threads();
     openblas_set_num_threads(1);
@@ -27,6 +31,8 @@ void dn_gemm_one_thread(void) {
     openblas_set_num_threads(1);
 #endif
 }
+
+int dn_gemm_thread_free(void) { return gemm_thread_free; }
 
 void dn_gemm_serial(int transA, int transB, int M, int N, int K, real alpha, const real *A, int lda, const real *B,
                     int ldb, real beta, real *C, int ldc) {

@@ -12,8 +12,12 @@ void dn_gemm(int transA, int transB, int M, int N, int K, real alpha,
  * whatever the thread count. Callers that want threads split rows themselves. */
 void dn_gemm_serial(int transA, int transB, int M, int N, int K, real alpha, const real *A, int lda, const real *B,
                     int ldb, real beta, real *C, int ldc);
-/* OpenBLAS on one thread from now on (its pthread build keeps a pool of its own;
- * the OpenMP build ignores this and is what dn_gemm_serial is for). */
-void dn_gemm_one_thread(void);
+/* On: callers that can (linear.c) compute results that do not depend on the
+ * thread count, in row blocks through dn_gemm_serial, and OpenBLAS runs on one
+ * thread (its pthread build keeps a pool of its own; the OpenMP build ignores
+ * that, which is what dn_gemm_serial is for). The trainer sets it for the hash
+ * backbone; off (the published path, the tests), every GEMM is as before. */
+void dn_gemm_set_thread_free(int on);
+int dn_gemm_thread_free(void);
 
 #endif

@@ -21,10 +21,12 @@ void dn_exp_real(const real *in, long n, long ldi, real *out) {
     }
     if (ldi <= (1L << 27)) { /* strided (a column of rows): gathered, 8 at a time */
         const __m256i idx = _mm256_mullo_epi32(_mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7), _mm256_set1_epi32((int)ldi));
-        for (; i + 8 <= n; i += 8) {
-            const __m256 v = _mm256_i32gather_ps(in + i * ldi, idx, 4);
-            _mm256_storeu_ps(out + i, _mm512_cvtpd_ps(_ZGVeN8v_exp(_mm512_cvtps_pd(v))));
+        for (; i < n; i += 8) { /* the last ones masked: every value takes the same path */
+            const __mmask8 m = tail_mask(n - i);
+            const __m256 v = _mm256_mmask_i32gather_ps(_mm256_setzero_ps(), m, idx, in + i * ldi, 4);
+            _mm256_mask_storeu_ps(out + i, m, _mm512_cvtpd_ps(_ZGVeN8v_exp(_mm512_cvtps_pd(v))));
         }
+        return;
     }
 #endif
     for (; i < n; i++) out[i] = (real)exp((double)in[i * ldi]);

@@ -1,7 +1,10 @@
 /* exp over arrays, vectorised where glibc's libmvec has the AVX-512 form (the
- * float program on an AVX-512 build): within 4 ulp of exp in double, so the
- * results rounded to float are those of the scalar loop (no difference over
- * 16.7 M random arguments in [-30, 15]). Elsewhere the scalar loops. */
+ * float program on an AVX-512 build), every element of a call through it (the
+ * tails masked), so an element's result does not depend on its neighbours.
+ * libmvec's exp is within 4 ulp of exp in double: rounded to float it equals
+ * the scalar loop's but for the rare argument within that of a float rounding
+ * boundary (none over 16.7 M random arguments in [-30, 15]; test32_vexp).
+ * Elsewhere the scalar loops. */
 #ifndef DN_VEXP_H
 #define DN_VEXP_H
 #include "real.h"

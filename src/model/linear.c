@@ -32,13 +32,20 @@ void linear_init_xavier_normal(const Linear *L, real *P, double gain, unsigned l
     for (int i = 0; i < L->out; i++) P[L->b + i] = 0;
 }
 
-/* Rows go in blocks of LIN_ROWS, one single-threaded GEMM each, and d W in one
- * single-threaded GEMM: every result is then the same whatever the thread count
- * (OpenBLAS's own threading may change the rounding). */
+/* With dn_gemm_thread_free (the hash backbone's trainer): rows in blocks of
+ * LIN_ROWS, one single-threaded GEMM each, and d W in one single-threaded GEMM,
+ * so every result is the same whatever the thread count (OpenBLAS's own
+ * threading may change the rounding). Otherwise one GEMM each, as published. */
 #define LIN_ROWS 256
 
 void linear_forward(const Linear *L, const real *P, const real *X, int ldx, int n, real *Y) {
     const real *b = P + L->b;
+    if (!dn_gemm_thread_free()) {
+        for (int r = 0; r < n; r++)
+            for (int o = 0; o < L->out; o++) Y[(size_t)r * L->out + o] = b[o];
+        dn_gemm(0, 1, n, L->out, L->in, 1, X, ldx, P + L->w, L->in, 1, Y, L->out);
+        return;
+    }
     const int nb = (n + LIN_ROWS - 1) / LIN_ROWS;
 #pragma omp parallel for schedule(dynamic, 1) if (nb > 1)
     for (int k = 0; k < nb; k++) {
@@ -52,12 +59,17 @@ void linear_forward(const Linear *L, const real *P, const real *X, int ldx, int 
 
 void linear_backward(const Linear *L, const real *P, real *G, const real *X, int ldx, int n,
                      const real *dY, real *dX, int lddx, int accumulate_dx) {
+    const int tf = dn_gemm_thread_free();
     /* dW (out, in) += dY^T X */
-    dn_gemm_serial(1, 0, L->out, L->in, n, 1, dY, L->out, X, ldx, 1, G + L->w, L->in);
+    (tf ? dn_gemm_serial : dn_gemm)(1, 0, L->out, L->in, n, 1, dY, L->out, X, ldx, 1, G + L->w, L->in);
     real *db = G + L->b;
     for (int r = 0; r < n; r++)
         for (int o = 0; o < L->out; o++) db[o] += dY[(size_t)r * L->out + o];
     if (!dX) return;
+    if (!tf) {
+        dn_gemm(0, 0, n, L->in, L->out, 1, dY, L->out, P + L->w, L->in, accumulate_dx ? 1 : 0, dX, lddx);
+        return;
+    }
     const int nb = (n + LIN_ROWS - 1) / LIN_ROWS;
 #pragma omp parallel for schedule(dynamic, 1) if (nb > 1)
     for (int k = 0; k < nb; k++) {

@@ -61,6 +61,11 @@ int render_image_until(const RenderSetup *s, const Tonemap *tm, const real *P, R
             break;
         }
     real *tm_act = malloc(sizeof(real) * act_floats * (size_t)T);
+    if (!tm_act && T > 1) { /* short of memory: one thread, the caller's work */
+        for (int t = 1; t < T; t++) render_work_free(&works[t]);
+        T = 1;
+        tm_act = malloc(sizeof(real) * act_floats);
+    }
     int stopped = 0;
     long next = 0;
     if (T > 1) {

@@ -55,14 +55,15 @@ void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk
     const int P = blur_rays_per_pixel_max(&m->blur);
     int Ri, pxi;
     step_chunk_size(m, N_rand, netchunk > 0 ? netchunk : 65536, &Ri, &pxi);
-    const double R = Ri, px = pxi, BP = B * P, C3 = px * 3;
+    const double px = pxi, BP = B * P, C3 = px * 3;
     double f = 0;
     f += (double)blur_act_floats(&m->blur, (int)B) + BP * 14; /* activations; rays, weights and their gradients */
     f += C3 * 8 + 2.0 * tonemap_act_floats(&m->tm, 3) * px + B * 6;
     f += C3 * 16 + px * 2 + 4.0 * tonemap_act_floats(&m->tm, 3) * px; /* the paired estimates' buffers */
     /* the chunks rendered at once, each with its rays' buffers and render work */
     const int nw = step_chunk_works(m, N_rand, netchunk > 0 ? netchunk : 65536, threads);
-    f += nw * (R * 18 + (m->has_hash ? hash_render_floats(&m->rs, R) : mlp_render_floats(&m->rs, R)));
+    const double Rc = step_chunk_rays_max(m, N_rand, netchunk > 0 ? netchunk : 65536);
+    f += nw * (Rc * 18 + (m->has_hash ? hash_render_floats(&m->rs, (int)Rc) : mlp_render_floats(&m->rs, (int)Rc)));
     e->step = f * rs;
 
     double x = 64 * MIB + (threads > 0 ? threads : 1) * 16 * MIB; /* program, OpenBLAS buffers, thread stacks */

@@ -25,6 +25,37 @@ void step_chunk_size(const Model *m, int Bmax, int netchunk, int *R, int *px_chu
  * in which their gradients are added, and so the bits, do not depend on it. */
 #define STEP_CHUNK_MULT 4
 
+/* Pixels per chunk of a batch of B with Pk rays per pixel (train_step_grad's
+ * rule): at most R / Pk and px_chunk, even for diff_loss's pairs; where chunks
+ * run concurrently, a multiple of STEP_CHUNK_MULT chunks of equal size. */
+static int chunk_pixels(int R, int px_chunk, int B, int Pk, int use_diff, int concurrent) {
+    int chunk = R / Pk < px_chunk ? R / Pk : px_chunk;
+    if (chunk < 1) chunk = 1;
+    if (use_diff && chunk >= 2) chunk &= ~1;
+    if (concurrent) {
+        int nch = (B + chunk - 1) / chunk;
+        nch = (nch + STEP_CHUNK_MULT - 1) / STEP_CHUNK_MULT * STEP_CHUNK_MULT;
+        int c2 = (B + nch - 1) / nch;
+        if (use_diff && c2 >= 2) c2 = (c2 + 1) & ~1; /* even, and still <= chunk (even) */
+        chunk = c2 < chunk ? c2 : chunk;
+    }
+    return chunk;
+}
+
+int step_chunk_rays_max(const Model *m, int Bmax, int netchunk) {
+    int R, px;
+    step_chunk_size(m, Bmax, netchunk, &R, &px);
+    const int P = blur_rays_per_pixel_max(&m->blur), conc = render_concurrent_chunks(&m->rs);
+    int most = 1;
+    for (int diff = 0; diff <= (m->diff_loss > 0); diff++)
+        for (int Pk = 1; Pk <= P; Pk++)
+            for (int B = 1; B <= Bmax; B++) {
+                const int c = chunk_pixels(R, px, B, Pk, diff && B >= 2, conc), n = B < c ? B : c;
+                if (n * Pk > most) most = n * Pk;
+            }
+    return most < R ? most : R;
+}
+
 int step_chunk_works(const Model *m, int Bmax, int netchunk, int threads) {
     if (!render_concurrent_chunks(&m->rs) || threads < 2) return 1;
     int R, px;
@@ -45,7 +76,6 @@ int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
     w->Bmax = Bmax;
     w->P = P;
     step_chunk_size(m, Bmax, netchunk, &w->R, &w->px_chunk);
-    const int R = w->R;
 #ifdef _OPENMP
     const int threads = omp_get_max_threads();
 #else
@@ -53,14 +83,16 @@ int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
 #endif
     w->nw = step_chunk_works(m, Bmax, netchunk, threads);
     w->threads = threads;
+    w->Rc = step_chunk_rays_max(m, Bmax, netchunk); /* the works' capacity: the largest chunk */
+    const int Rc = w->Rc;
     if (!(w->ch = calloc((size_t)w->nw, sizeof *w->ch))) return -1;
     size_t BP = (size_t)Bmax * P, C3 = (size_t)w->px_chunk * 3;
 #define A(f, n) if (!(w->f = dn_alloc_real(n))) goto fail
     for (int j = 0; j < w->nw; j++) {
         StepChunk *c = &w->ch[j];
-        if (render_work_alloc(&c->rw, &m->rs, R, 1) != 0) goto fail;
-        A(ch[j].o, (size_t)R * 3); A(ch[j].d, (size_t)R * 3); A(ch[j].drgb_f, (size_t)R * 3);
-        A(ch[j].drgb_c, (size_t)R * 3); A(ch[j].d_o, (size_t)R * 3); A(ch[j].d_d, (size_t)R * 3);
+        if (render_work_alloc(&c->rw, &m->rs, Rc, 1) != 0) goto fail;
+        A(ch[j].o, (size_t)Rc * 3); A(ch[j].d, (size_t)Rc * 3); A(ch[j].drgb_f, (size_t)Rc * 3);
+        A(ch[j].drgb_c, (size_t)Rc * 3); A(ch[j].d_o, (size_t)Rc * 3); A(ch[j].d_d, (size_t)Rc * 3);
     }
     A(blur_act, blur_act_floats(&m->blur, Bmax)); /* >= the plain model's 1, used before kernel_start_iter */
     A(rays, BP * 6); A(kw, BP); A(drays, BP * 6); A(dkw, BP);
@@ -235,24 +267,16 @@ void train_step_grad(Model *m, const Cameras *cam, const PixelBatch *b, long lon
     const double gscale = 2.0 / (3.0 * B);
     double sse = 0, sse0 = 0, lpair = 0, lpair0 = 0, dist = 0, interlevel = 0;
     const int na = blur_pair_split(bm, w->blur_act);
-    int chunk = w->R / Pk < w->px_chunk ? w->R / Pk : w->px_chunk; /* pixels per chunk */
     /* diff_loss: the pairs (2j, 2j + 1) stay within a chunk */
     const int use_diff = m->diff_loss > 0 && !na && B >= 2;
-    if (use_diff && chunk >= 2) chunk &= ~1;
     const double dscale = use_diff ? 2.0 * m->diff_loss / (3.0 * (B / 2)) : 0;
-    /* Where the renderer lets chunks run concurrently: a multiple of
-     * STEP_CHUNK_MULT chunks of equal size (no thread waits for a short last
-     * one), nw at a time, each in its own work, its forward and the local half
-     * of its backward on one thread. Their gradients go into G chunk after
-     * chunk, in order. */
+    /* Pixels per chunk (chunk_pixels). Where the renderer lets chunks run
+     * concurrently: a multiple of STEP_CHUNK_MULT chunks of equal size (no thread
+     * waits for a short last one), nw at a time, each in its own work, its forward
+     * and the local half of its backward on one thread. Their gradients go into G
+     * chunk after chunk, in order. */
     const int nw = w->nw;
-    if (render_concurrent_chunks(&m->rs)) {
-        int nch = (B + chunk - 1) / chunk;
-        nch = (nch + STEP_CHUNK_MULT - 1) / STEP_CHUNK_MULT * STEP_CHUNK_MULT;
-        int c2 = (B + nch - 1) / nch;
-        if (use_diff && c2 >= 2) c2 = (c2 + 1) & ~1; /* even, and still <= chunk (even) */
-        chunk = c2 < chunk ? c2 : chunk;
-    }
+    const int chunk = chunk_pixels(w->R, w->px_chunk, B, Pk, use_diff, render_concurrent_chunks(&m->rs));
     double sdiff = 0;
     for (int g0 = 0; g0 < B; g0 += chunk * nw) {
         int gn = 0;

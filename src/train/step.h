@@ -48,6 +48,7 @@ typedef struct {
     /* chunks rendered at once where the renderer lets chunks run concurrently
      * (render_concurrent_chunks; up to 2 per thread), else 1 */
     int nw, threads;
+    int Rc; /* rays of the largest chunk (step_chunk_rays_max): the chunk works' capacity */
     StepChunk *ch;
     real *blur_act, *rays, *kw, *drays, *dkw;          /* B x P x ...: the blur model's */
     real *lin, *lin0, *y, *y0, *dy, *dy0, *dlin, *dlin0, *tm_act, *tm_act0; /* px_chunk x 3 */
@@ -61,6 +62,8 @@ typedef struct {
 /* The rays per chunk R and the most pixels per chunk (step_work_alloc's sizes). */
 void step_chunk_size(const Model *m, int Bmax, int netchunk, int *R, int *px_chunk);
 int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk);
+/* Rays of the largest chunk train_step_grad forms for batches up to Bmax (the works' capacity). */
+int step_chunk_rays_max(const Model *m, int Bmax, int netchunk);
 /* Chunks step_work_alloc renders at once with this many threads (StepWork.nw). */
 int step_chunk_works(const Model *m, int Bmax, int netchunk, int threads);
 void step_work_free(StepWork *w);

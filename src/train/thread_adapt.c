@@ -4,6 +4,7 @@
 #include <sched.h>
 #include <stdio.h>
 #include <string.h>
+#include <unistd.h>
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -57,6 +58,8 @@ void thread_adapt_init(ThreadAdapt *a, int max_threads, int on) {
     a->max = max_threads > 0 ? max_threads : 1;
     a->cur = a->want = a->max;
     a->cores = affinity_cores();
+    const long online = sysconf(_SC_NPROCESSORS_ONLN);
+    a->elsewhere = online > a->cores ? (int)online - a->cores : 0;
     a->on = on && a->max > 1;
     a->ema = -1;
 }
@@ -67,7 +70,9 @@ int thread_adapt_step(ThreadAdapt *a, double now) {
     const int all = machine_running();
     if (all < 0) return a->cur;
     const int was = a->cur;
-    thread_adapt_sample(a, all - own_running());
+    /* /proc/loadavg counts the whole machine (a container's host too): take the
+     * tasks as filling the CPUs this process may not use first */
+    thread_adapt_sample(a, all - own_running() - a->elsewhere);
 #ifdef _OPENMP
     if (a->cur != was) omp_set_num_threads(a->cur);
 #endif
@@ -77,7 +82,9 @@ int thread_adapt_step(ThreadAdapt *a, double now) {
 void thread_adapt_sample(ThreadAdapt *a, int others) {
     if (others < 0) others = 0;
     a->ema = a->ema < 0 ? others : 0.7 * a->ema + 0.3 * others;
-    int want = a->cores - (int)(a->ema + 0.5);
+    const int busy = (int)(a->ema + 0.5);
+    /* nothing else running: the configured count, even above the cores */
+    int want = busy == 0 ? a->max : a->cores - busy;
     want = want < 1 ? 1 : want > a->max ? a->max : want;
     a->held = want == a->want ? a->held + 1 : 1;
     a->want = want;

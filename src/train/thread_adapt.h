@@ -4,9 +4,11 @@
  * less than one (bench/busy_machine.sh: the demo's 2 threads beside two busy
  * processes 2.7-8 it/s from one sitting to the next, one thread 8.1 every
  * time). Between steps the controller counts the runnable tasks of the machine
- * that are not this program's (/proc/loadavg, /proc/self/task) and uses
- * min(max, cores - others) threads, at least 1, once that count has held for a
- * while. Only for a trainer whose numbers do not depend on the thread count. */
+ * that are not this program's (/proc/loadavg, /proc/self/task; less one per
+ * online CPU outside this process's affinity, as the tasks there are counted
+ * too) and uses min(max, cores - others) threads, at least 1 (max when no other
+ * task runs), once that count has held for a while. Only for a trainer whose
+ * numbers do not depend on the thread count. */
 #ifndef DN_THREAD_ADAPT_H
 #define DN_THREAD_ADAPT_H
 
@@ -14,6 +16,7 @@ typedef struct {
     int max;         /* the most threads (the configured count) */
     int cur;         /* in use */
     int cores;       /* CPUs this process may run on */
+    int elsewhere;   /* online CPUs it may not run on (their tasks are not its concern) */
     int want, held;  /* the last decision and for how many samples in a row */
     double ema;      /* smoothed count of other runnable tasks */
     double next_t;   /* wall time of the next sample */

@@ -263,7 +263,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
      * works of their own, added in a fixed order; the DSK's rows in fixed blocks
      * with OpenBLAS on one thread per call), the count may follow the machine's load. */
     const int thread_free = render_concurrent_chunks(&m->rs);
-    if (thread_free) dn_gemm_one_thread();
+    dn_gemm_set_thread_free(thread_free);
     ThreadAdapt tadapt;
     thread_adapt_init(&tadapt, omp_get_max_threads(), thread_free && c->adapt_threads);
 
