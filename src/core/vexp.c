@@ -1,5 +1,8 @@
 #include "vexp.h"
 #include <math.h>
+
+/* Arrays longer than this go in blocks of it over the threads. */
+#define VEXP_BLOCK 4096
 #if defined(__AVX512F__) && !defined(DN_REAL_IS_DOUBLE) && !defined(DN_SCALAR_KERNELS) && defined(__AVX512VL__) && defined(DN_HAVE_MVEC)
 #include <immintrin.h>
 #define DN_VEXP 1
@@ -8,7 +11,7 @@ __m512d _ZGVeN8v_exp(__m512d x); /* glibc libmvec */
 static inline __mmask8 tail_mask(long left) { return (__mmask8)(left >= 8 ? 0xff : (1u << left) - 1); }
 #endif
 
-void dn_exp_real(const real *in, long n, long ldi, real *out) {
+static void exp_real_block(const real *in, long n, long ldi, real *out) {
     long i = 0;
 #ifdef DN_VEXP
     if (ldi == 1) {
@@ -46,7 +49,7 @@ void dn_exp_scaled(const real *in, int n, double scale, double *out) {
     for (; i < n; i++) out[i] = exp(scale * (double)in[i]);
 }
 
-void dn_sigmoid_real(const real *in, long n, real *out) {
+static void sigmoid_block(const real *in, long n, real *out) {
     long i = 0;
 #ifdef DN_VEXP
     const __m512d one = _mm512_set1_pd(1.0), mone = _mm512_set1_pd(-1.0);
@@ -59,4 +62,22 @@ void dn_sigmoid_real(const real *in, long n, real *out) {
     return;
 #endif
     for (; i < n; i++) out[i] = (real)(1.0 / (1.0 + exp(-(double)in[i])));
+}
+
+void dn_exp_real(const real *in, long n, long ldi, real *out) {
+    const long nb = (n + VEXP_BLOCK - 1) / VEXP_BLOCK;
+#pragma omp parallel for schedule(static) if (nb > 1)
+    for (long b = 0; b < nb; b++) {
+        const long i0 = b * VEXP_BLOCK, m = n - i0 < VEXP_BLOCK ? n - i0 : VEXP_BLOCK;
+        exp_real_block(in + i0 * ldi, m, ldi, out + i0);
+    }
+}
+
+void dn_sigmoid_real(const real *in, long n, real *out) {
+    const long nb = (n + VEXP_BLOCK - 1) / VEXP_BLOCK;
+#pragma omp parallel for schedule(static) if (nb > 1)
+    for (long b = 0; b < nb; b++) {
+        const long i0 = b * VEXP_BLOCK, m = n - i0 < VEXP_BLOCK ? n - i0 : VEXP_BLOCK;
+        sigmoid_block(in + i0, m, out + i0);
+    }
 }

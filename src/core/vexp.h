@@ -4,7 +4,8 @@
  * libmvec's exp is within 4 ulp of exp in double: rounded to float it equals
  * the scalar loop's but for the rare argument within that of a float rounding
  * boundary (none over 16.7 M random arguments in [-30, 15]; test32_vexp).
- * Elsewhere the scalar loops. */
+ * Elsewhere the scalar loops. dn_exp_real and dn_sigmoid_real share arrays of
+ * more than 4096 out over the threads in blocks of 4096. */
 #ifndef DN_VEXP_H
 #define DN_VEXP_H
 #include "real.h"

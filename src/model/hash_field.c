@@ -105,14 +105,11 @@ static void density_half(const HashField *f, const real *P, HashFieldWork *w, co
     hashgrid_forward(&f->grid, P, p01, n, w->enc, E, dfdx);
     scale_levels(f, w->enc, n, E); /* dfdx stays unscaled: the backward scales d enc instead */
     tiny_mlp_forward(&f->density, P, w->enc, E, n, w->act_d, w->geo, G);
-    const int nb = (n + 4095) / 4096;
-#pragma omp parallel for schedule(static) if (nb > 1)
-    for (int b = 0; b < nb; b++) {
-        const int i0 = b * 4096, m = n - i0 < 4096 ? n - i0 : 4096;
-        if (noise) /* kept: the backward's trunc_exp sees it */
-            for (int i = i0; i < i0 + m; i++) w->geo[(size_t)i * G] += noise[i];
-        dn_exp_real(w->geo + (size_t)i0 * G, m, G, sigma + i0);
+    if (noise) { /* kept: the backward's trunc_exp sees it */
+#pragma omp parallel for schedule(static)
+        for (int i = 0; i < n; i++) w->geo[(size_t)i * G] += noise[i];
     }
+    dn_exp_real(w->geo, n, G, sigma);
 }
 
 void hash_field_density01(const HashField *f, const real *P, HashFieldWork *w, const real *p01, int n, real *sigma) {
@@ -141,17 +138,13 @@ void hash_field_forward_color(const HashField *f, const real *P, HashFieldWork *
     }
     tiny_mlp_forward(&f->color, P, w->cin, C, n, w->act_c, w->craw, 3);
     const HashRgbAct act = f->rgb_act;
-    const long n3 = 3 * (long)n, nb = (n3 + 4095) / 4096;
-#pragma omp parallel for schedule(static) if (nb > 1)
-    for (long b = 0; b < nb; b++) {
-        const long i0 = b * 4096, m = n3 - i0 < 4096 ? n3 - i0 : 4096;
-        if (act == HASH_RGB_SIGMOID)
-            dn_sigmoid_real(w->craw + i0, m, rgb + i0);
-        else if (act == HASH_RGB_EXP)
-            dn_exp_real(w->craw + i0, m, 1, rgb + i0);
-        else
-            for (long i = i0; i < i0 + m; i++) rgb[i] = w->craw[i];
-    }
+    const long n3 = 3 * (long)n;
+    if (act == HASH_RGB_SIGMOID)
+        dn_sigmoid_real(w->craw, n3, rgb);
+    else if (act == HASH_RGB_EXP)
+        dn_exp_real(w->craw, n3, 1, rgb);
+    else
+        memcpy(rgb, w->craw, sizeof(real) * (size_t)n3);
 }
 
 void hash_field_forward(const HashField *f, const real *P, HashFieldWork *w, const real *pts, int n, const real *sh,

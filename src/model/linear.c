@@ -32,51 +32,41 @@ void linear_init_xavier_normal(const Linear *L, real *P, double gain, unsigned l
     for (int i = 0; i < L->out; i++) P[L->b + i] = 0;
 }
 
-/* With dn_gemm_thread_free (the hash backbone's trainer): rows in blocks of
- * LIN_ROWS, one single-threaded GEMM each, and d W in one single-threaded GEMM,
+/* C (n rows) = A (n rows) op(B) + beta C. With dn_gemm_thread_free (the hash
+ * backbone's trainer) in blocks of LIN_ROWS rows, one single-threaded GEMM each,
  * so every result is the same whatever the thread count (OpenBLAS's own
- * threading may change the rounding). Otherwise one GEMM each, as published. */
+ * threading may change the rounding); otherwise one GEMM, as published. */
 #define LIN_ROWS 256
-
-void linear_forward(const Linear *L, const real *P, const real *X, int ldx, int n, real *Y) {
-    const real *b = P + L->b;
+static void gemm_rows(int transB, int n, int N, int K, const real *A, int lda, const real *B, int ldb, real beta,
+                      real *C, int ldc) {
     if (!dn_gemm_thread_free()) {
-        for (int r = 0; r < n; r++)
-            for (int o = 0; o < L->out; o++) Y[(size_t)r * L->out + o] = b[o];
-        dn_gemm(0, 1, n, L->out, L->in, 1, X, ldx, P + L->w, L->in, 1, Y, L->out);
+        dn_gemm(0, transB, n, N, K, 1, A, lda, B, ldb, beta, C, ldc);
         return;
     }
     const int nb = (n + LIN_ROWS - 1) / LIN_ROWS;
 #pragma omp parallel for schedule(dynamic, 1) if (nb > 1)
     for (int k = 0; k < nb; k++) {
         const int r0 = k * LIN_ROWS, m = n - r0 < LIN_ROWS ? n - r0 : LIN_ROWS;
-        real *y = Y + (size_t)r0 * L->out;
-        for (int r = 0; r < m; r++)
-            for (int o = 0; o < L->out; o++) y[(size_t)r * L->out + o] = b[o];
-        dn_gemm_serial(0, 1, m, L->out, L->in, 1, X + (size_t)r0 * ldx, ldx, P + L->w, L->in, 1, y, L->out);
+        dn_gemm_serial(0, transB, m, N, K, 1, A + (size_t)r0 * lda, lda, B, ldb, beta, C + (size_t)r0 * ldc, ldc);
     }
+}
+
+void linear_forward(const Linear *L, const real *P, const real *X, int ldx, int n, real *Y) {
+    const real *b = P + L->b;
+    for (int r = 0; r < n; r++)
+        for (int o = 0; o < L->out; o++) Y[(size_t)r * L->out + o] = b[o];
+    gemm_rows(1, n, L->out, L->in, X, ldx, P + L->w, L->in, 1, Y, L->out);
 }
 
 void linear_backward(const Linear *L, const real *P, real *G, const real *X, int ldx, int n,
                      const real *dY, real *dX, int lddx, int accumulate_dx) {
-    const int tf = dn_gemm_thread_free();
-    /* dW (out, in) += dY^T X */
-    (tf ? dn_gemm_serial : dn_gemm)(1, 0, L->out, L->in, n, 1, dY, L->out, X, ldx, 1, G + L->w, L->in);
+    /* dW (out, in) += dY^T X: one sum over the rows, on one thread when thread-free */
+    (dn_gemm_thread_free() ? dn_gemm_serial : dn_gemm)(1, 0, L->out, L->in, n, 1, dY, L->out, X, ldx, 1, G + L->w,
+                                                        L->in);
     real *db = G + L->b;
     for (int r = 0; r < n; r++)
         for (int o = 0; o < L->out; o++) db[o] += dY[(size_t)r * L->out + o];
-    if (!dX) return;
-    if (!tf) {
-        dn_gemm(0, 0, n, L->in, L->out, 1, dY, L->out, P + L->w, L->in, accumulate_dx ? 1 : 0, dX, lddx);
-        return;
-    }
-    const int nb = (n + LIN_ROWS - 1) / LIN_ROWS;
-#pragma omp parallel for schedule(dynamic, 1) if (nb > 1)
-    for (int k = 0; k < nb; k++) {
-        const int r0 = k * LIN_ROWS, m = n - r0 < LIN_ROWS ? n - r0 : LIN_ROWS;
-        dn_gemm_serial(0, 0, m, L->in, L->out, 1, dY + (size_t)r0 * L->out, L->out, P + L->w, L->in,
-                       accumulate_dx ? 1 : 0, dX + (size_t)r0 * lddx, lddx);
-    }
+    if (dX) gemm_rows(0, n, L->in, L->out, dY, L->out, P + L->w, L->in, accumulate_dx ? 1 : 0, dX, lddx);
 }
 
 void relu_forward(real *Y, size_t n) {

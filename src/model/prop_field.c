@@ -58,12 +58,7 @@ void prop_field_forward(const PropField *f, const real *P, PropFieldWork *w, con
     const int E = f->grid.out_dim;
     hashgrid_forward(&f->grid, P, w->x01, n, w->enc, E, NULL);
     tiny_mlp_forward(&f->mlp, P, w->enc, E, n, w->act, w->raw, 1);
-    const int nb = (n + 4095) / 4096;
-#pragma omp parallel for schedule(static) if (nb > 1)
-    for (int b = 0; b < nb; b++) {
-        const int i0 = b * 4096, m = n - i0 < 4096 ? n - i0 : 4096;
-        dn_exp_real(w->raw + i0, m, 1, sigma + i0);
-    }
+    dn_exp_real(w->raw, n, 1, sigma);
 }
 
 void prop_field_backward_local(const PropField *f, const real *P, PropFieldWork *w, int n, const real *dsigma) {

@@ -52,7 +52,8 @@ int render_image_until(const RenderSetup *s, const Tonemap *tm, const real *P, R
     const long nchunks = (npix + R2 - 1) / R2;
     const size_t act_floats = tonemap_act_floats(tm, 3 * RENDER_CHUNK_MAX) + 1;
     int T = view_threads(s, nchunks);
-    /* works[0] is the caller's; the others are this view's (fewer threads if memory is short) */
+    /* thread 0 renders through the caller's work, the others through this view's
+     * (works[1..T-1]; fewer threads if memory is short) */
     RenderWork *works = T > 1 ? calloc((size_t)T, sizeof *works) : NULL;
     if (!works) T = 1;
     for (int t = 1; t < T; t++)
@@ -68,38 +69,31 @@ int render_image_until(const RenderSetup *s, const Tonemap *tm, const real *P, R
     }
     int stopped = 0;
     long next = 0;
-    if (T > 1) {
-        works[0] = *work;
-#pragma omp parallel num_threads(T)
-        {
-            const int t = omp_get_thread_num();
-            for (;;) {
-                long c;
-                int halt;
+    /* one thread (T = 1): an inactive region, so the loops inside keep every thread */
+#pragma omp parallel num_threads(T) if (T > 1)
+    {
+#ifdef _OPENMP
+        const int t = omp_get_thread_num();
+#else
+        const int t = 0;
+#endif
+        RenderWork *wk = t ? &works[t] : work;
+        for (;;) {
+            long c;
+            int halt;
 #pragma omp atomic capture
-                c = next++;
+            c = next++;
 #pragma omp atomic read
-                halt = stopped;
-                if (c >= nchunks || halt) break;
-                if (stop && stop()) {
-#pragma omp atomic write
-                    stopped = 1;
-                    break;
-                }
-                const long p0 = c * R2;
-                const int nr = npix - p0 < R2 ? (int)(npix - p0) : R2;
-                render_chunk(s, tm, P, &works[t], tm_act + act_floats * (size_t)t, c2w, K, W, p0, nr, rgb, depth);
-            }
-        }
-    } else {
-        for (long c = 0; c < nchunks; c++) {
+            halt = stopped;
+            if (c >= nchunks || halt) break;
             if (stop && stop()) {
+#pragma omp atomic write
                 stopped = 1;
                 break;
             }
             const long p0 = c * R2;
             const int nr = npix - p0 < R2 ? (int)(npix - p0) : R2;
-            render_chunk(s, tm, P, work, tm_act, c2w, K, W, p0, nr, rgb, depth);
+            render_chunk(s, tm, P, wk, tm_act + act_floats * (size_t)t, c2w, K, W, p0, nr, rgb, depth);
         }
     }
     if (works)

@@ -60,11 +60,8 @@ int step_chunk_works(const Model *m, int Bmax, int netchunk, int threads) {
     if (!render_concurrent_chunks(&m->rs) || threads < 2) return 1;
     int R, px;
     step_chunk_size(m, Bmax, netchunk, &R, &px);
-    const int P = blur_rays_per_pixel_max(&m->blur);
-    int c = R / P < px ? R / P : px;
-    if (c < 1) c = 1;
-    int most = (Bmax + c - 1) / c; /* chunks of a batch at most, */
-    most = (most + STEP_CHUNK_MULT - 1) / STEP_CHUNK_MULT * STEP_CHUNK_MULT; /* rounded up as train_step_grad does */
+    /* chunks of a batch at most: the full batch at the most rays per pixel */
+    const int c = chunk_pixels(R, px, Bmax, blur_rays_per_pixel_max(&m->blur), 0, 1), most = (Bmax + c - 1) / c;
     /* up to two per thread at once: a thread that has its core takes the next
      * chunk of one that was preempted instead of waiting for it */
     return most < 2 * threads ? most : 2 * threads;
@@ -82,7 +79,6 @@ int step_work_alloc(StepWork *w, const Model *m, int Bmax, int netchunk) {
     const int threads = 1;
 #endif
     w->nw = step_chunk_works(m, Bmax, netchunk, threads);
-    w->threads = threads;
     w->Rc = step_chunk_rays_max(m, Bmax, netchunk); /* the works' capacity: the largest chunk */
     const int Rc = w->Rc;
     if (!(w->ch = calloc((size_t)w->nw, sizeof *w->ch))) return -1;

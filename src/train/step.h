@@ -47,7 +47,7 @@ typedef struct {
     int R;                 /* rays per chunk */
     /* chunks rendered at once where the renderer lets chunks run concurrently
      * (render_concurrent_chunks; up to 2 per thread), else 1 */
-    int nw, threads;
+    int nw;
     int Rc; /* rays of the largest chunk (step_chunk_rays_max): the chunk works' capacity */
     StepChunk *ch;
     real *blur_act, *rays, *kw, *drays, *dkw;          /* B x P x ...: the blur model's */
