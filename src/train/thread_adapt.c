@@ -3,11 +3,14 @@
 #include <dirent.h>
 #include <sched.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 #ifdef _OPENMP
 #include <omp.h>
 #endif
+
+_Static_assert(sizeof(((ThreadAdapt *)0)->all) >= sizeof(cpu_set_t), "ThreadAdapt.all holds a cpu_set_t");
 
 #define SAMPLE_S 0.1 /* seconds between samples */
 #define HOLD THREAD_ADAPT_HOLD /* samples a new count must hold before it is used (1 s) */
@@ -18,6 +21,34 @@ static int affinity_cores(void) {
     if (sched_getaffinity(0, sizeof set, &set) != 0) return 1;
     int n = CPU_COUNT(&set);
     return n > 0 ? n : 1;
+}
+
+/* Gives every thread of an n-thread team the CPU set s. */
+static void team_affinity(const cpu_set_t *s, int n) {
+#ifdef _OPENMP
+#pragma omp parallel num_threads(n)
+    (void)sched_setaffinity(0, sizeof *s, s); /* this thread only; a failure leaves it as it was */
+#else
+    (void)s, (void)n;
+#endif
+}
+
+/* k of the process's CPUs, from the one this thread runs on: beside busy
+ * processes that may move, a team packed onto the CPUs they leave (the kernel
+ * moves them off) waits at its barriers for a partner on its own CPU, which
+ * runs at once, instead of for one preempted on another (session 21: the demo's
+ * 2 threads beside two busy processes on 2 cores, both on one CPU 11.4 it/s;
+ * free 8.3-9.9; one on each CPU 8.3; 1 thread 8.1). */
+static void pack_set(const cpu_set_t *all, int k, cpu_set_t *out) {
+    int cpu[CPU_SETSIZE], nc = 0, at = 0;
+    const int here = sched_getcpu();
+    for (int c = 0; c < CPU_SETSIZE; c++)
+        if (CPU_ISSET(c, all)) {
+            if (c == here) at = nc;
+            cpu[nc++] = c;
+        }
+    CPU_ZERO(out);
+    for (int i = 0; i < k && i < nc; i++) CPU_SET(cpu[(at + i) % nc], out);
 }
 
 /* Runnable tasks of the machine now (/proc/loadavg's "R/T"); -1 if unknown. */
@@ -56,27 +87,88 @@ static int own_running(void) {
 void thread_adapt_init(ThreadAdapt *a, int max_threads, int on) {
     memset(a, 0, sizeof *a);
     a->max = max_threads > 0 ? max_threads : 1;
-    a->cur = a->want = a->max;
+    a->cur = a->max;
+    a->busy_last = -1;
     a->cores = affinity_cores();
     const long online = sysconf(_SC_NPROCESSORS_ONLN);
     a->elsewhere = online > a->cores ? (int)online - a->cores : 0;
     a->on = on && a->max > 1;
+    /* a user's own binding is kept */
+    a->pin_ok = a->on && sched_getaffinity(0, sizeof(cpu_set_t), (cpu_set_t *)a->all) == 0 && !getenv("OMP_PROC_BIND") &&
+                !getenv("OMP_PLACES") && !getenv("GOMP_CPU_AFFINITY");
     a->ema = -1;
+    a->trial_step = -1;
+    a->busy_for = -1;
 }
 
-int thread_adapt_step(ThreadAdapt *a, double now) {
-    if (!a->on || now < a->next_t) return a->cur;
-    a->next_t = now + SAMPLE_S;
-    const int all = machine_running();
-    if (all < 0) return a->cur;
+int thread_adapt_step(ThreadAdapt *a, double now, double step_s) {
+    if (!a->on) return a->cur;
     const int was = a->cur;
-    /* /proc/loadavg counts the whole machine (a container's host too): take the
-     * tasks as filling the CPUs this process may not use first */
-    thread_adapt_sample(a, all - own_running() - a->elsewhere);
+    a->decided = 0;
+    if (!thread_adapt_timed(a, step_s) && now >= a->next_t) {
+        a->next_t = now + SAMPLE_S;
+        const int all = machine_running();
+        /* /proc/loadavg counts the whole machine (a container's host too): take the
+         * tasks as filling the CPUs this process may not use first */
+        if (all >= 0) thread_adapt_sample(a, all - own_running() - a->elsewhere);
+    }
 #ifdef _OPENMP
     if (a->cur != was) omp_set_num_threads(a->cur);
 #endif
+    if (a->pack != a->packed || (a->pack && a->cur != was)) {
+        cpu_set_t s;
+        if (a->pack) pack_set((const cpu_set_t *)a->all, a->pack, &s);
+        else memcpy(&s, a->all, sizeof s);
+        team_affinity(&s, a->cur);
+        a->packed = a->pack;
+    }
     return a->cur;
+}
+
+void thread_adapt_end(ThreadAdapt *a) {
+    if (a->packed) team_affinity((const cpu_set_t *)a->all, a->cur);
+    a->packed = a->pack = 0;
+}
+
+static int cmp_double(const void *x, const void *y) {
+    const double p = *(const double *)x, q = *(const double *)y;
+    return (p > q) - (p < q);
+}
+
+static double median(double *v, int n) {
+    qsort(v, (size_t)n, sizeof *v, cmp_double);
+    return n == 0 ? 1e300 : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+static void use(ThreadAdapt *a, int k) {
+    a->cur = a->cand[k];
+    a->pack = a->cpack[k];
+}
+
+int thread_adapt_timed(ThreadAdapt *a, double step_s) {
+    if (a->trial_step < 0) return 0;
+    /* the step just done ran at candidate `which`; the first of a block paid for the switch */
+    const int k = a->trial_step % THREAD_ADAPT_BLOCK, which = (a->trial_step / THREAD_ADAPT_BLOCK) % a->ncand;
+    if (k > 0 && step_s >= 0) a->ts[which][a->nt[which]++] = step_s;
+    if (++a->trial_step < THREAD_ADAPT_ROUNDS * a->ncand * THREAD_ADAPT_BLOCK) {
+        use(a, (a->trial_step / THREAD_ADAPT_BLOCK) % a->ncand);
+        return 1;
+    }
+    int best = 0;
+    for (int q = 0; q < a->ncand; q++) {
+        a->med[q] = median(a->ts[q], a->nt[q]);
+        if (a->med[q] < a->med[best]) best = q;
+    }
+    /* the last candidate within THREAD_ADAPT_MARGIN of the fastest: the fewest
+     * threads (the others' share), else packed (its speed holds; a free team's
+     * comes and goes with where the kernel puts it), else free */
+    int q = a->ncand - 1;
+    while (q > 0 && (1 - THREAD_ADAPT_MARGIN) * a->med[q] > a->med[best]) q--;
+    use(a, q);
+    a->trial_step = -1;
+    a->since = 0;
+    a->decided = 1;
+    return 1;
 }
 
 void thread_adapt_sample(ThreadAdapt *a, int others) {
@@ -86,7 +178,28 @@ void thread_adapt_sample(ThreadAdapt *a, int others) {
     /* nothing else running: the configured count, even above the cores */
     int want = busy == 0 ? a->max : a->cores - busy;
     want = want < 1 ? 1 : want > a->max ? a->max : want;
-    a->held = want == a->want ? a->held + 1 : 1;
-    a->want = want;
-    if (want != a->cur && a->held >= HOLD) a->cur = want;
+    /* a load must hold a while: one that passes (the smoothed count falling
+     * from 2 to 0 passes 1) starts no trial */
+    a->held = busy == a->busy_last ? a->held + 1 : 1;
+    a->busy_last = busy;
+    a->since++;
+    if (a->held < HOLD) return;
+    if (want == a->max) { /* idle, or enough cores for all: no question */
+        a->cur = a->max;
+        a->pack = 0;
+        a->busy_for = busy;
+        return;
+    }
+    /* others run: measure the configured count free, packed onto the CPUs the
+     * load rule leaves, and the load rule's count */
+    if (busy != a->busy_for || a->since >= THREAD_ADAPT_RETRY) {
+        a->busy_for = busy;
+        a->ncand = 0;
+        a->cand[a->ncand] = a->max, a->cpack[a->ncand++] = 0;
+        if (a->pin_ok && want < a->cores) a->cand[a->ncand] = a->max, a->cpack[a->ncand++] = want;
+        a->cand[a->ncand] = want, a->cpack[a->ncand++] = 0;
+        for (int q = 0; q < a->ncand; q++) a->nt[q] = 0;
+        a->trial_step = 0;
+        use(a, 0);
+    }
 }

@@ -227,6 +227,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     Adam opt;
     memset(&opt, 0, sizeof opt);
     StepWork w;
+    ThreadAdapt tadapt = {0}; /* nothing pinned until thread_adapt_init */
     memset(&w, 0, sizeof w);
     PixelPool pool = {0, NULL, NULL};
     int *img = NULL;
@@ -264,8 +265,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
      * with OpenBLAS on one thread per call), the count may follow the machine's load. */
     const int thread_free = render_concurrent_chunks(&m->rs);
     dn_gemm_set_thread_free(thread_free);
-    ThreadAdapt tadapt;
     thread_adapt_init(&tadapt, omp_get_max_threads(), thread_free && c->adapt_threads);
+    double step_wall = -1; /* the last step's wall seconds (none yet) */
 
     if (adam_init(&opt, m->ps.total) != 0) {
         dn_fail(err, "out of memory for the optimiser");
@@ -466,11 +467,18 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             printf("Iteration %lld: %d rays per pixel (was %d; blur_samples_late)\n", it + 1,
                    blur_rays_per_pixel(&m->blur), was);
         }
-        const int threads_was = tadapt.cur;
-        if (thread_adapt_step(&tadapt, dn_wall_s()) != threads_was && c->i_print > 0) {
+        const int threads_was = tadapt.cur, trial_was = tadapt.trial_step >= 0;
+        const double wall0 = dn_wall_s();
+        thread_adapt_step(&tadapt, wall0, step_wall);
+        if (c->i_print > 0 && (tadapt.decided || (tadapt.cur != threads_was && !trial_was && tadapt.trial_step < 0))) {
             end_bar(&bar_shown);
-            printf("Iteration %lld: %d threads (was %d; other processes keep %d of %d cores busy)\n", it + 1,
-                   tadapt.cur, threads_was, (int)(tadapt.ema + 0.5), tadapt.cores);
+            char what[200];
+            snprintf(what, sizeof what, "was %d", threads_was);
+            for (int q = 0, at = 0; tadapt.decided && q < tadapt.ncand && at < (int)sizeof what; q++)
+                at += snprintf(what + at, sizeof what - at, "%s%d%s %.3f s", q ? ", " : "timed per step: ",
+                               tadapt.cand[q], tadapt.cpack[q] ? " packed" : "", tadapt.med[q]);
+            printf("Iteration %lld: %d threads%s (%s; other processes keep %d of %d cores busy)\n", it + 1, tadapt.cur,
+                   tadapt.pack ? " packed onto fewer CPUs" : "", what, (int)(tadapt.ema + 0.5), tadapt.cores);
         }
         double (*clk)(void) = o->cpu_clock ? dn_cpu_s : dn_wall_s;
         const double t_step = clk();
@@ -501,6 +509,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         }
         model_update_occupancy(m, it, seed);
         model_set_iteration(m, iter); /* renders between steps see what render shows for this checkpoint */
+        step_wall = dn_wall_s() - wall0; /* the thread controller's trials time the step itself */
         double dt = clk() - t_step;
         train_time += dt;
         ema_dt = ema_dt == 0 ? dt : 0.9 * ema_dt + 0.1 * dt;
@@ -642,6 +651,7 @@ done:
     free(pool.idx);
     free(pool.base);
     step_work_free(&w);
+    thread_adapt_end(&tadapt);
     adam_free(&opt);
     experiment_close(&e);
     return rc;
