@@ -46,10 +46,11 @@ defs_of() {
     # checked upstream since 2.28): signed overflow, in practice a wrapped value stored
     # into a short, garbage pixels of a corrupt file; no index or size comes from it.
     # A corrupt progressive JPEG drives its bit count negative (stbi__jpeg_decode_block_prog_ac
-    # subtracts code lengths unchecked) and stbi__grow_buffer_unsafe then shifts a byte by 32
-    # (stb_image.h:2065, found by fuzz_image in CI): undefined, on x86 a shift by 0, garbage
-    # bits of a corrupt file again; ASan still checks every access that follows.
-    fuzz/stb_impl.c) echo "-Wno-sign-compare -fno-sanitize=pointer-overflow,nonnull-attribute,signed-integer-overflow,shift" ;;
+    # subtracts code lengths unchecked) and stbi__grow_buffer_unsafe then shifts a byte by
+    # 24 - code_bits, 32 or more (stb_image.h:2065, found by fuzz_image in CI): undefined, on
+    # x86 a shift by the count mod 32, garbage bits of a corrupt file again; ASan still checks
+    # every access that follows.
+    fuzz/stb_impl.c) echo "-Wno-sign-compare -fno-sanitize=pointer-overflow,nonnull-attribute,signed-integer-overflow,shift-exponent" ;;
     src/data/*|fuzz/fuzz_blender.c) echo "-I$cjinc" ;;
   esac
 }

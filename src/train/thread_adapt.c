@@ -1,6 +1,7 @@
 #define _GNU_SOURCE
 #include "thread_adapt.h"
 #include <dirent.h>
+#include <math.h>
 #include <sched.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -13,7 +14,8 @@
 _Static_assert(sizeof(((ThreadAdapt *)0)->all) >= sizeof(cpu_set_t), "ThreadAdapt.all holds a cpu_set_t");
 
 #define SAMPLE_S 0.1 /* seconds between samples */
-#define HOLD THREAD_ADAPT_HOLD /* samples a new count must hold before it is used (1 s) */
+#define HOLD THREAD_ADAPT_HOLD /* samples a new load must hold before it counts */
+#define DEAD_BAND 0.75
 
 static int affinity_cores(void) {
     cpu_set_t set;
@@ -98,7 +100,7 @@ void thread_adapt_init(ThreadAdapt *a, int max_threads, int on) {
                 !getenv("OMP_PLACES") && !getenv("GOMP_CPU_AFFINITY");
     a->ema = -1;
     a->trial_step = -1;
-    a->busy_for = -1;
+    a->want_for = -1;
 }
 
 int thread_adapt_step(ThreadAdapt *a, double now, double step_s) {
@@ -116,17 +118,22 @@ int thread_adapt_step(ThreadAdapt *a, double now, double step_s) {
     if (a->cur != was) omp_set_num_threads(a->cur);
 #endif
     if (a->pack != a->packed || (a->pack && a->cur != was)) {
-        cpu_set_t s;
-        if (a->pack) pack_set((const cpu_set_t *)a->all, a->pack, &s);
-        else memcpy(&s, a->all, sizeof s);
-        team_affinity(&s, a->cur);
+        if (a->pack) {
+            cpu_set_t s;
+            pack_set((const cpu_set_t *)a->all, a->pack, &s);
+            team_affinity(&s, a->cur);
+        } else {
+            /* every thread of the pool: libgomp keeps the threads of a larger team
+             * waiting with their masks and hands them to the next one */
+            team_affinity((const cpu_set_t *)a->all, a->max);
+        }
         a->packed = a->pack;
     }
     return a->cur;
 }
 
 void thread_adapt_end(ThreadAdapt *a) {
-    if (a->packed) team_affinity((const cpu_set_t *)a->all, a->cur);
+    if (a->packed) team_affinity((const cpu_set_t *)a->all, a->max);
     a->packed = a->pack = 0;
 }
 
@@ -145,8 +152,34 @@ static void use(ThreadAdapt *a, int k) {
     a->pack = a->cpack[k];
 }
 
+static void start_trial(ThreadAdapt *a) {
+    for (int q = 0; q < a->ncand; q++) a->nt[q] = 0;
+    a->trial_step = 0;
+    a->nw = 0;
+    use(a, 0);
+}
+
 int thread_adapt_timed(ThreadAdapt *a, double step_s) {
-    if (a->trial_step < 0) return 0;
+    if (a->trial_step < 0) {
+        /* after a decision under load: watch the choice; a trial's few steps may
+         * have caught the scheduler in a passing state, so a choice that runs
+         * THREAD_ADAPT_WATCH_MARGIN slower than another candidate timed is timed again */
+        if (a->watching && step_s >= 0) {
+            a->ws[a->nw++] = step_s;
+            if (a->nw == THREAD_ADAPT_WATCH) {
+                a->nw = 0;
+                double alt = 1e300;
+                for (int q = 0; q < a->ncand; q++)
+                    if (q != a->chosen && a->med[q] < alt) alt = a->med[q];
+                if (median(a->ws, THREAD_ADAPT_WATCH) > (1 + THREAD_ADAPT_WATCH_MARGIN) * alt) {
+                    a->rechecks++;
+                    start_trial(a);
+                    return 1;
+                }
+            }
+        }
+        return 0;
+    }
     /* the step just done ran at candidate `which`; the first of a block paid for the switch */
     const int k = a->trial_step % THREAD_ADAPT_BLOCK, which = (a->trial_step / THREAD_ADAPT_BLOCK) % a->ncand;
     if (k > 0 && step_s >= 0) a->ts[which][a->nt[which]++] = step_s;
@@ -165,6 +198,9 @@ int thread_adapt_timed(ThreadAdapt *a, double step_s) {
     int q = a->ncand - 1;
     while (q > 0 && (1 - THREAD_ADAPT_MARGIN) * a->med[q] > a->med[best]) q--;
     use(a, q);
+    a->chosen = q;
+    a->watching = 1;
+    a->nw = 0;
     a->trial_step = -1;
     a->since = 0;
     a->decided = 1;
@@ -174,7 +210,11 @@ int thread_adapt_timed(ThreadAdapt *a, double step_s) {
 void thread_adapt_sample(ThreadAdapt *a, int others) {
     if (others < 0) others = 0;
     a->ema = a->ema < 0 ? others : 0.7 * a->ema + 0.3 * others;
-    const int busy = (int)(a->ema + 0.5);
+    /* the smoothed count rounded, with a dead band: a load that hovers at x.5
+     * (a task running half the time) keeps its level instead of flipping it
+     * every sample and never holding */
+    int busy = (int)(a->ema + 0.5);
+    if (a->busy_last >= 0 && fabs(a->ema - a->busy_last) < DEAD_BAND) busy = a->busy_last;
     /* nothing else running: the configured count, even above the cores */
     int want = busy == 0 ? a->max : a->cores - busy;
     want = want < 1 ? 1 : want > a->max ? a->max : want;
@@ -187,19 +227,18 @@ void thread_adapt_sample(ThreadAdapt *a, int others) {
     if (want == a->max) { /* idle, or enough cores for all: no question */
         a->cur = a->max;
         a->pack = 0;
-        a->busy_for = busy;
+        a->want_for = want;
+        a->watching = 0;
         return;
     }
     /* others run: measure the configured count free, packed onto the CPUs the
-     * load rule leaves, and the load rule's count */
-    if (busy != a->busy_for || a->since >= THREAD_ADAPT_RETRY) {
-        a->busy_for = busy;
+     * load rule leaves, and the load rule's count (again when those change) */
+    if (want != a->want_for || a->since >= THREAD_ADAPT_RETRY) {
+        a->want_for = want;
         a->ncand = 0;
         a->cand[a->ncand] = a->max, a->cpack[a->ncand++] = 0;
         if (a->pin_ok && want < a->cores) a->cand[a->ncand] = a->max, a->cpack[a->ncand++] = want;
         a->cand[a->ncand] = want, a->cpack[a->ncand++] = 0;
-        for (int q = 0; q < a->ncand; q++) a->nt[q] = 0;
-        a->trial_step = 0;
-        use(a, 0);
+        start_trial(a);
     }
 }

@@ -12,17 +12,21 @@
  * the load has held a while, it does not guess: it times steps at each candidate
  * in turn (a trial): the configured count free, the same packed onto
  * cores - others CPUs, and cores - others threads free; it keeps the fastest,
- * the last unless another is faster by THREAD_ADAPT_MARGIN. A new trial when the
- * load changes and every THREAD_ADAPT_RETRY samples. Only for a trainer whose
- * numbers do not depend on the thread count. */
+ * the last unless another is faster by THREAD_ADAPT_MARGIN. A new trial when
+ * cores - others changes, every THREAD_ADAPT_RETRY samples, and when the choice
+ * runs slower than another candidate timed (median of THREAD_ADAPT_WATCH steps,
+ * THREAD_ADAPT_WATCH_MARGIN). Only for a trainer whose numbers do not depend on
+ * the thread count. */
 #ifndef DN_THREAD_ADAPT_H
 #define DN_THREAD_ADAPT_H
 
-#define THREAD_ADAPT_HOLD 10
+#define THREAD_ADAPT_HOLD 10   /* load samples (one per step, at most 10 a second) */
 #define THREAD_ADAPT_BLOCK 6   /* steps per block; the first of each is not counted (the switch) */
 #define THREAD_ADAPT_ROUNDS 2
-#define THREAD_ADAPT_RETRY 300 /* samples (30 s) between trials under a steady load */
+#define THREAD_ADAPT_RETRY 300 /* samples between trials under a steady load (30 s on the demo) */
 #define THREAD_ADAPT_MARGIN 0.05
+#define THREAD_ADAPT_WATCH 12   /* steps per check of a choice */
+#define THREAD_ADAPT_WATCH_MARGIN 0.15
 
 typedef struct {
     int max;         /* the most threads (the configured count) */
@@ -41,11 +45,13 @@ typedef struct {
     int nt[3];
     double ts[3][THREAD_ADAPT_ROUNDS * THREAD_ADAPT_BLOCK];
     double med[3];   /* the last trial's median wall seconds per step */
-    int busy_for;    /* the load (others) the current choice was made for; -1 none */
+    int want_for;    /* the load rule's count the current choice was made for; -1 none */
     int since;       /* samples since the last trial */
     int decided;     /* set by the call that ended a trial (for the log line) */
+    int chosen, watching, nw, rechecks; /* the choice under watch, its last steps, trials it asked for */
+    double ws[THREAD_ADAPT_WATCH];
     int pin_ok, packed; /* packing allowed (no binding of the user's); applied */
-    unsigned long all[16]; /* the process's CPUs (a cpu_set_t) */
+    unsigned long all[1024 / (8 * sizeof(unsigned long))]; /* the process's CPUs (a cpu_set_t: 1024 bits) */
 } ThreadAdapt;
 
 void thread_adapt_init(ThreadAdapt *a, int max_threads, int on);

@@ -467,16 +467,19 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             printf("Iteration %lld: %d rays per pixel (was %d; blur_samples_late)\n", it + 1,
                    blur_rays_per_pixel(&m->blur), was);
         }
-        const int threads_was = tadapt.cur, trial_was = tadapt.trial_step >= 0;
+        const int threads_was = tadapt.cur, pack_was = tadapt.pack, trial_was = tadapt.trial_step >= 0;
         const double wall0 = dn_wall_s();
         thread_adapt_step(&tadapt, wall0, step_wall);
-        if (c->i_print > 0 && (tadapt.decided || (tadapt.cur != threads_was && !trial_was && tadapt.trial_step < 0))) {
+        if (c->i_print > 0 && (tadapt.decided || ((tadapt.cur != threads_was || tadapt.pack != pack_was) &&
+                                                  !trial_was && tadapt.trial_step < 0))) {
             end_bar(&bar_shown);
             char what[200];
-            snprintf(what, sizeof what, "was %d", threads_was);
-            for (int q = 0, at = 0; tadapt.decided && q < tadapt.ncand && at < (int)sizeof what; q++)
-                at += snprintf(what + at, sizeof what - at, "%s%d%s %.3f s", q ? ", " : "timed per step: ",
-                               tadapt.cand[q], tadapt.cpack[q] ? " packed" : "", tadapt.med[q]);
+            if (tadapt.decided)
+                for (int q = 0, at = 0; q < tadapt.ncand && at < (int)sizeof what; q++)
+                    at += snprintf(what + at, sizeof what - at, "%s%d%s %.3f s", q ? ", " : "timed per step: ",
+                                   tadapt.cand[q], tadapt.cpack[q] ? " packed" : "", tadapt.med[q]);
+            else
+                snprintf(what, sizeof what, "was %d%s", threads_was, pack_was ? " packed" : "");
             printf("Iteration %lld: %d threads%s (%s; other processes keep %d of %d cores busy)\n", it + 1, tadapt.cur,
                    tadapt.pack ? " packed onto fewer CPUs" : "", what, (int)(tadapt.ema + 0.5), tadapt.cores);
         }
