@@ -1,5 +1,6 @@
 #define _GNU_SOURCE
 #include "thread_adapt.h"
+#include "../core/cmp.h"
 #include <dirent.h>
 #include <math.h>
 #include <sched.h>
@@ -16,14 +17,6 @@ _Static_assert(sizeof(((ThreadAdapt *)0)->all) >= sizeof(cpu_set_t), "ThreadAdap
 #define SAMPLE_S 0.1 /* seconds between samples */
 #define HOLD THREAD_ADAPT_HOLD /* samples a new load must hold before it counts */
 #define DEAD_BAND 0.75
-
-static int affinity_cores(void) {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    if (sched_getaffinity(0, sizeof set, &set) != 0) return 1;
-    int n = CPU_COUNT(&set);
-    return n > 0 ? n : 1;
-}
 
 /* Gives every thread of an n-thread team the CPU set s. */
 static void team_affinity(const cpu_set_t *s, int n) {
@@ -91,13 +84,14 @@ void thread_adapt_init(ThreadAdapt *a, int max_threads, int on) {
     a->max = max_threads > 0 ? max_threads : 1;
     a->cur = a->max;
     a->busy_last = -1;
-    a->cores = affinity_cores();
+    cpu_set_t *all = (cpu_set_t *)a->all;
+    const int have_set = sched_getaffinity(0, sizeof *all, all) == 0;
+    a->cores = have_set && CPU_COUNT(all) > 0 ? CPU_COUNT(all) : 1;
     const long online = sysconf(_SC_NPROCESSORS_ONLN);
     a->elsewhere = online > a->cores ? (int)online - a->cores : 0;
     a->on = on && a->max > 1;
     /* a user's own binding is kept */
-    a->pin_ok = a->on && sched_getaffinity(0, sizeof(cpu_set_t), (cpu_set_t *)a->all) == 0 && !getenv("OMP_PROC_BIND") &&
-                !getenv("OMP_PLACES") && !getenv("GOMP_CPU_AFFINITY");
+    a->pin_ok = a->on && have_set && !getenv("OMP_PROC_BIND") && !getenv("OMP_PLACES") && !getenv("GOMP_CPU_AFFINITY");
     a->ema = -1;
     a->trial_step = -1;
     a->want_for = -1;
@@ -137,15 +131,7 @@ void thread_adapt_end(ThreadAdapt *a) {
     a->packed = a->pack = 0;
 }
 
-static int cmp_double(const void *x, const void *y) {
-    const double p = *(const double *)x, q = *(const double *)y;
-    return (p > q) - (p < q);
-}
-
-static double median(double *v, int n) {
-    qsort(v, (size_t)n, sizeof *v, cmp_double);
-    return n == 0 ? 1e300 : n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
+static double median(double *v, int n) { return n == 0 ? 1e300 : dn_percentile(v, n, 50); }
 
 static void use(ThreadAdapt *a, int k) {
     a->cur = a->cand[k];

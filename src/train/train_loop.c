@@ -468,8 +468,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
                    blur_rays_per_pixel(&m->blur), was);
         }
         const int threads_was = tadapt.cur, pack_was = tadapt.pack, trial_was = tadapt.trial_step >= 0;
-        const double wall0 = dn_wall_s();
-        thread_adapt_step(&tadapt, wall0, step_wall);
+        thread_adapt_step(&tadapt, dn_wall_s(), step_wall);
         if (c->i_print > 0 && (tadapt.decided || ((tadapt.cur != threads_was || tadapt.pack != pack_was) &&
                                                   !trial_was && tadapt.trial_step < 0))) {
             end_bar(&bar_shown);
@@ -484,7 +483,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
                    tadapt.pack ? " packed onto fewer CPUs" : "", what, (int)(tadapt.ema + 0.5), tadapt.cores);
         }
         double (*clk)(void) = o->cpu_clock ? dn_cpu_s : dn_wall_s;
-        const double t_step = clk();
+        const double wall0 = dn_wall_s(), t_step = clk(); /* the step's own time, not the controller's */
         train_step_grad(m, &cam, &pb, it, seed, 1, &w, &st);
         const long long iter = it + 1;
         health_inject_apply(&inj, &m->ps, iter);
