@@ -219,21 +219,34 @@ static inline __m512 pair_lanes(const real *v) {
     return _mm512_permutexvar_ps(dup, _mm512_castps256_ps512(_mm256_loadu_ps(v)));
 }
 
-/* level_forward for F = 2, eight points at a time: one 64-bit gather fetches
- * both features of a corner for eight points (the scalar loop makes 16 loads
- * and cannot vectorise the indexed reads). Lane 2p + k holds point p, feature
- * k. The same multiplies and adds in the same order as level_forward (no FMA:
- * the C code is not contracted either), so the bits are the same. Returns the
- * points done (a multiple of 8); the caller finishes the rest. */
+/* a corner's two features as one 64-bit word (may_alias: the table is float) */
+typedef long long __attribute__((may_alias)) hg_u64;
+
+/* level_forward for F = 2, eight points at a time: one 64-bit load fetches
+ * both features of a corner of a point (the scalar loop makes two loads per
+ * corner and point and cannot vectorise the indexed reads). Lane 2p + k holds
+ * point p, feature k. The same multiplies and adds in the same order as
+ * level_forward (no FMA: the C code is not contracted either), so the bits are
+ * the same. Returns the points done (a multiple of 8); the caller finishes the
+ * rest. */
 static inline int level_forward2_vec(const HashGrid *g, int l, const real *tab, int i0, int i1,
                                      const LevelBlock *lb, real *out, int ldo, real *dfdx) {
     const int od = g->out_dim, cnt = i1 - i0;
     int b = 0;
     for (; b + 8 <= cnt; b += 8) {
         __m512 v[8];
-        for (int j = 0; j < 8; j++)
-            v[j] = _mm512_castsi512_ps(
-                _mm512_i32gather_epi64(_mm256_loadu_si256((const __m256i *)&lb->idx[j][b]), (const void *)tab, 8));
+        /* eight 64-bit loads per corner, inserted into the vector two by two: on
+         * this Zen 5 faster than one VPGATHERDQ (bench_hashgrid forward at 2^17
+         * +3-6%, a bench_render view -4%), the same values */
+        const hg_u64 *t64 = (const hg_u64 *)(const void *)tab;
+        for (int j = 0; j < 8; j++) {
+            const uint32_t *ix = &lb->idx[j][b];
+            __m512i z = _mm512_castsi128_si512(_mm_set_epi64x(t64[ix[1]], t64[ix[0]]));
+            z = _mm512_inserti64x2(z, _mm_set_epi64x(t64[ix[3]], t64[ix[2]]), 1);
+            z = _mm512_inserti64x2(z, _mm_set_epi64x(t64[ix[5]], t64[ix[4]]), 2);
+            z = _mm512_inserti64x2(z, _mm_set_epi64x(t64[ix[7]], t64[ix[6]]), 3);
+            v[j] = _mm512_castsi512_ps(z);
+        }
         const __m512 f0 = pair_lanes(&lb->f[0][b]);
         const __m512 f1 = pair_lanes(&lb->f[1][b]);
         const __m512 f2 = pair_lanes(&lb->f[2][b]);
