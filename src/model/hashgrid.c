@@ -235,16 +235,17 @@ static inline int level_forward2_vec(const HashGrid *g, int l, const real *tab, 
     int b = 0;
     for (; b + 8 <= cnt; b += 8) {
         __m512 v[8];
-        /* eight 64-bit loads per corner, inserted into the vector two by two: on
-         * this Zen 5 faster than one VPGATHERDQ (bench_hashgrid forward at 2^17
-         * +3-6%, a bench_render view -4%), the same values */
+        /* eight 64-bit loads per corner, inserted into the vector two by two
+         * (AVX-512F's 128-bit insert): on this Zen 5 faster than one VPGATHERDQ
+         * (bench_hashgrid forward at 2^17 +4-6%, a bench_render view -3-6%),
+         * the same values */
         const hg_u64 *t64 = (const hg_u64 *)(const void *)tab;
         for (int j = 0; j < 8; j++) {
             const uint32_t *ix = &lb->idx[j][b];
             __m512i z = _mm512_castsi128_si512(_mm_set_epi64x(t64[ix[1]], t64[ix[0]]));
-            z = _mm512_inserti64x2(z, _mm_set_epi64x(t64[ix[3]], t64[ix[2]]), 1);
-            z = _mm512_inserti64x2(z, _mm_set_epi64x(t64[ix[5]], t64[ix[4]]), 2);
-            z = _mm512_inserti64x2(z, _mm_set_epi64x(t64[ix[7]], t64[ix[6]]), 3);
+            z = _mm512_inserti32x4(z, _mm_set_epi64x(t64[ix[3]], t64[ix[2]]), 1);
+            z = _mm512_inserti32x4(z, _mm_set_epi64x(t64[ix[5]], t64[ix[4]]), 2);
+            z = _mm512_inserti32x4(z, _mm_set_epi64x(t64[ix[7]], t64[ix[6]]), 3);
             v[j] = _mm512_castsi512_ps(z);
         }
         const __m512 f0 = pair_lanes(&lb->f[0][b]);
