@@ -23,11 +23,6 @@ static int is_dir(const char *dir, const char *sub) {
  * blur is marked, while a mostly sharp scene marks its few blurry views. */
 #define BLUR_MARK_RATIO 0.5
 
-static double median_of(double *x, int n) {
-    qsort(x, (size_t)n, sizeof(double), dn_cmp_double);
-    return n % 2 ? x[n / 2] : 0.5 * (x[n / 2 - 1] + x[n / 2]);
-}
-
 /* Which kernel_type to try, from the blur estimates v (n) and their median:
  * the blurrier half of the views against the sharp ones, the views within 2x
  * of the sharpest (a "sharpest quarter" held blurry views where only every
@@ -56,8 +51,8 @@ static void suggest_kernel(const Scene *s, const double *v, double med) {
     if (nb == 0 || ns == 0) {
         printf("suggest    too few views to tell\n");
     } else {
-        const double contrast = med > 0 ? median_of(lap_sharp, ns) / med : 1;
-        double db = median_of(dir_blur, nb), ds = median_of(dir_sharp, ns);
+        const double contrast = med > 0 ? dn_percentile(lap_sharp, ns, 50) / med : 1;
+        double db = dn_percentile(dir_blur, nb, 50), ds = dn_percentile(dir_sharp, ns, 50);
         const char *k, *why;
         if (contrast >= 1.5 && db > 1.1 * ds) {
             k = "motion";
@@ -101,7 +96,7 @@ static int print_blur(const Scene *s) {
         }
         v[s->n + i] = v[i];
     }
-    double med = median_of(v + s->n, s->n);
+    double med = dn_percentile(v + s->n, s->n, 50);
     int sharpest = 0, blurriest = 0, marked = 0;
     for (int i = 1; i < s->n; i++) {
         if (v[i] > v[sharpest]) sharpest = i;
