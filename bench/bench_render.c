@@ -48,8 +48,11 @@ int main(int argc, char **argv) {
     double best = 1e30;
     for (int r = 0; r < reps; r++) {
         double t = omp_get_wtime();
-        render_image(&rs, &e.model.tm, e.model.ps.data, &work, e.poses + 12 * (size_t)e.scene.i_test[0], e.K, H, W,
-                     rgb, depth);
+        if (render_image(&rs, &e.model.tm, e.model.ps.data, &work, e.poses + 12 * (size_t)e.scene.i_test[0], e.K, H,
+                         W, rgb, depth) != 0) {
+            fprintf(stderr, "bench_render: out of memory\n");
+            return 1;
+        }
         t = omp_get_wtime() - t;
         if (t < best) best = t;
     }

@@ -67,6 +67,10 @@ int render_image_until(const RenderSetup *s, const Tonemap *tm, const real *P, R
         T = 1;
         tm_act = malloc(sizeof(real) * act_floats);
     }
+    if (!tm_act) { /* not even one thread's tone-curve work: nothing rendered */
+        free(works);
+        return -1;
+    }
     int stopped = 0;
     long next = 0;
     /* one thread (T = 1): an inactive region, so the loops inside keep every thread */
@@ -112,7 +116,7 @@ int render_chunk_rays(const RenderSetup *s) {
     return s->hash ? 512 : 256;
 }
 
-void render_image(const RenderSetup *s, const Tonemap *tm, const real *P, RenderWork *work, const real *c2w,
-                  const double *K, int H, int W, float *rgb, float *depth) {
-    render_image_until(s, tm, P, work, c2w, K, H, W, rgb, depth, NULL);
+int render_image(const RenderSetup *s, const Tonemap *tm, const real *P, RenderWork *work, const real *c2w,
+                 const double *K, int H, int W, float *rgb, float *depth) {
+    return render_image_until(s, tm, P, work, c2w, K, H, W, rgb, depth, NULL);
 }

@@ -172,8 +172,13 @@ int experiment_render_views(Experiment *e, const double *poses, int n, const cha
         for (int i = 0; i < 12; i++) c2w[i] = (real)poses[12 * v + i];
         const double t0 = dn_wall_s();
         /* SIGINT / SIGTERM: stop between chunks of rays, keep nothing of this view */
-        if (render_image_until(&rs, &e->model.tm, e->model.ps.data, &work, c2w, e->K, H, W, rgb, depth,
-                               train_signals_pending)) {
+        const int r = render_image_until(&rs, &e->model.tm, e->model.ps.data, &work, c2w, e->K, H, W, rgb, depth,
+                                         train_signals_pending);
+        if (r < 0) {
+            rc = dn_fail(err, "out of memory for rendering");
+            break;
+        }
+        if (r) {
             int sig = train_signals_pending();
             dn_fail(err, "interrupted by %s after %d of %d views%s%s", train_signals_name(sig), v, n,
                     outdir ? " in " : "", outdir ? outdir : "");

@@ -326,8 +326,11 @@ int kernel_multipoints(const Model *m, const Cameras *cam, const float *img, int
             }
     }
     /* the sharp view too, before anything is written */
-    if (rc == 0 && render_image_until(&rs, &m->tm, P, &rw, cam->poses + (size_t)view * 12, cam->K, H, W, sharp, NULL, stop))
-        rc = KV_STOPPED;
+    if (rc == 0) {
+        const int r = render_image_until(&rs, &m->tm, P, &rw, cam->poses + (size_t)view * 12, cam->K, H, W, sharp, NULL, stop);
+        if (r < 0) rc = dn_fail(err, "kernel_viz: out of memory");
+        else if (r) rc = KV_STOPPED;
+    }
     for (int k = 0; rc == 0 && k < NP; k++) {
         char suf[64];
         if (tonemap_apply(&m->tm, P, lin + k * npx * 3, npx * 3, buf) != 0) rc = dn_fail(err, "kernel_viz: out of memory");

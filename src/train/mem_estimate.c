@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "../model/embed.h"
+#include "../render/render_image.h"
 #include "../render/volume.h"
 #include "step.h"
 
@@ -74,6 +75,13 @@ void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk
         x += 65536.0 * rs * (3 + hf->grid.out_dim + hf->geo_dim + hf->color.in + 3 +
                              (double)tiny_mlp_act_floats(&hf->density, 1) + (double)tiny_mlp_act_floats(&hf->color, 1));
     }
+    /* the test views' renders (render_image_until): on the hash backbone a
+     * work per thread, on the mlp backbone one; each with its tone-curve work
+     * (the works count their training buffers too: an upper bound) */
+    const RenderSetup ts = model_test_setup(m);
+    const int Rr = render_chunk_rays(&ts), Tr = m->has_hash && threads > 1 ? threads : 1;
+    x += Tr * rs * ((m->has_hash ? hash_render_floats(&ts, Rr) : mlp_render_floats(&ts, Rr)) +
+                    (double)tonemap_act_floats(&m->tm, 3 * RENDER_CHUNK_MAX) + 1);
     e->extra = x;
     e->total = e->images + e->pool + e->params + e->step + e->extra;
 }
