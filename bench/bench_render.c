@@ -43,15 +43,22 @@ int main(int argc, char **argv) {
     const int H = e.scene.H, W = e.scene.W;
     RenderSetup rs = model_test_setup(&e.model);
     RenderWork work;
-    if (render_work_alloc(&work, &rs, render_chunk_rays(&rs), 0) != 0) return 1;
+    if (render_work_alloc(&work, &rs, render_chunk_rays(&rs), 0) != 0) {
+        fprintf(stderr, "bench_render: out of memory\n");
+        return 2;
+    }
     float *rgb = malloc(sizeof(float) * 3 * H * W), *depth = malloc(sizeof(float) * H * W);
+    if (!rgb || !depth) {
+        fprintf(stderr, "bench_render: out of memory\n");
+        return 2;
+    }
     double best = 1e30;
     for (int r = 0; r < reps; r++) {
         double t = omp_get_wtime();
         if (render_image(&rs, &e.model.tm, e.model.ps.data, &work, e.poses + 12 * (size_t)e.scene.i_test[0], e.K, H,
                          W, rgb, depth) != 0) {
             fprintf(stderr, "bench_render: out of memory\n");
-            return 1;
+            return 2;
         }
         t = omp_get_wtime() - t;
         if (t < best) best = t;
