@@ -82,6 +82,9 @@ void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk
     const int Rr = render_chunk_rays(&ts), Tr = m->has_hash && threads > 1 ? threads : 1;
     x += Tr * rs * ((m->has_hash ? hash_render_floats(&ts, Rr) : mlp_render_floats(&ts, Rr)) +
                     (double)tonemap_act_floats(&m->tm, 3 * RENDER_CHUNK_MAX) + 1);
+    /* and their images (experiment_eval_test, experiment_render_views): the test
+     * views' colours, one view's colour, depth and depth colours */
+    x += ((double)s->n_test * 3 + 7) * HW * sizeof(float);
     e->extra = x;
     e->total = e->images + e->pool + e->params + e->step + e->extra;
 }
