@@ -28,13 +28,16 @@ run() { # run BASEDIR LOG ARGS...
 }
 # the proposal sampler (hash only): a tiny proposal field placing 8 samples
 declare -A PROP_CASE=([hash]="motion:--motion_ctrl:2:--prop_samples:16:--prop_fine:8:--prop_levels:2:--prop_log2_size:10:--prop_finest_res:32" [mlp]="")
+# shake patches (every second step from kernel_start_iter: 2, 4, 6, 8); one render pass on the mlp backbone
+SHAKE="motion:--motion_ctrl:4:--shake_patches:2:--shake_patch_size:4:--shake_exposures:3"
+declare -A SHAKE_CASE=([hash]="$SHAKE" [mlp]="$SHAKE:--N_importance:0")
 for bb in hash mlp; do
     [ $bb = hash ] && B=$HASH E=demo_room1_motion || B=$MLP E=demo_room1_motion_mlp
     for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4 --motion_refine_pose 1" "defocus" \
         "motion --motion_ctrl 6 --motion_jitter --jitter_loss paired" "defocus --defocus_param lens --jitter_loss paired" \
         "motion --motion_ctrl 2 --motion_jitter --blur_samples_late 5 --motion_gauge_prior 1e-4" "defocus --blur_samples_late 4" \
         "motion --motion_ctrl 5 --motion_path_prior 1e-7 --motion_gauge centroid" \
-        ${PROP_CASE[$bb]}; do
+        ${PROP_CASE[$bb]} ${SHAKE_CASE[$bb]}; do
         k=${k//:/ }
         tag=$bb-$(echo "$k" | tr -d ' -')
         run "$TMP/$tag-full" "$tag-full" $B --kernel_type $k --N_iters 8 || continue
@@ -93,6 +96,12 @@ bad blur_lrate --kernel_type motion --blur_lrate 0
 bad motion_anchor --kernel_type motion --motion_anchor end
 bad motion_anchor_lrate --kernel_type motion --motion_anchor_lrate -1
 bad motion_refine_pose --kernel_type motion --motion_refine_pose 2
+bad shake_patches --kernel_type motion --shake_patches -1
+bad "shake_patches needs kernel_type motion" --kernel_type defocus --shake_patches 2
+bad shake_patch_size --kernel_type motion --shake_patches 2 --shake_patch_size 1
+bad "shake_patch_size 200 is larger" --kernel_type motion --shake_patches 2 --shake_patch_size 200
+bad shake_gn_damping --kernel_type motion --shake_patches 2 --shake_gn_damping -1
+bad shake_every --kernel_type motion --shake_patches 2 --shake_every 0
 bad motion_pose_prior --kernel_type motion --motion_refine_pose 1 --motion_pose_prior -1
 bad "motion_refine_pose needs kernel_type motion" --kernel_type defocus --motion_refine_pose 1
 bad jitter_loss --kernel_type motion --jitter_loss double

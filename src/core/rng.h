@@ -29,7 +29,8 @@ enum {
     RNG_STREAM_LENS_B = 0x780000000ull,     /* defocus: the second set's angle (paired) */
     RNG_STREAM_LENS_R = 0x800000000ull,     /* defocus: radial jitter of the first set (paired) */
     RNG_STREAM_LENS_R_B = 0x880000000ull,   /* defocus: radial jitter of the second set (paired) */
-    RNG_STREAM_NEIGHBOUR = 0x900000000ull   /* diff_loss: which neighbour of each pixel, + step */
+    RNG_STREAM_NEIGHBOUR = 0x900000000ull,  /* diff_loss: which neighbour of each pixel, + step */
+    RNG_STREAM_SHAKE = 0xA00000000ull       /* shake patches: views, places, times, offsets, + step */
 };
 
 #endif

@@ -202,6 +202,13 @@ static const Key KEYS[] = {
     {"hash_anneal_iters", K_INT, F(hash_anneal_iters), "0", NULL, NULL},
     {"distortion_loss", K_DBL, F(distortion_loss), "0", NULL, NULL},
     {"diff_loss", K_DBL, F(diff_loss), "0", NULL, NULL},
+    {"motion_rotation_only", K_INT, F(motion_rotation_only), "0", NULL, NULL},
+    {"shake_patches", K_INT, F(shake_patches), "0", NULL, NULL},
+    {"shake_patch_size", K_INT, F(shake_patch_size), "16", NULL, NULL},
+    {"shake_exposures", K_INT, F(shake_exposures), "32", NULL, NULL},
+    {"shake_gn_damping", K_DBL, F(shake_gn_damping), "0.01", NULL, NULL},
+    {"shake_cg_iters", K_INT, F(shake_cg_iters), "10", NULL, NULL},
+    {"shake_every", K_INT, F(shake_every), "2", NULL, NULL},
     {"box_min", K_DBL, F(box_min), "-1.5", NULL, NULL},
     {"box_max", K_DBL, F(box_max), "1.5", NULL, NULL},
     /* Sampling bounds when not in NDC; -1: the dataset's (blender 2, 6 as
@@ -611,6 +618,27 @@ int config_validate(const Config *c, DnErr *err) {
          c->N_rand);
     NEED(c->diff_loss == 0 || strcmp(c->jitter_loss, "paired") != 0,
          "%s: diff_loss cannot be combined with jitter_loss paired", src);
+    NEED(c->motion_rotation_only == 0 || c->motion_rotation_only == 1, "%s: motion_rotation_only must be 0 or 1 (got %d)",
+         src, c->motion_rotation_only);
+    NEED(c->shake_patches >= 0 && c->shake_patches <= 256, "%s: shake_patches must be in [0, 256] (got %d)", src,
+         c->shake_patches);
+    if (c->shake_patches > 0) {
+        NEED(strcmp(c->kernel_type, "motion") == 0, "%s: shake_patches needs kernel_type motion (got %s)", src,
+             c->kernel_type);
+        NEED(c->N_importance == 0 || strcmp(c->backbone, "hash") == 0,
+             "%s: shake_patches renders one pass: N_importance must be 0 on the mlp backbone (got %d)", src,
+             c->N_importance);
+        NEED(c->shake_patch_size >= 2 && c->shake_patch_size <= 256, "%s: shake_patch_size must be in [2, 256] (got %d)",
+             src, c->shake_patch_size);
+        NEED(c->shake_exposures >= 1 && c->shake_exposures <= 256, "%s: shake_exposures must be in [1, 256] (got %d)",
+             src, c->shake_exposures);
+        NEED(c->shake_gn_damping >= 0 && isfinite(c->shake_gn_damping),
+             "%s: shake_gn_damping must be >= 0 (0: the plain gradient; got %g)", src, c->shake_gn_damping);
+        NEED(c->shake_cg_iters >= 1 && c->shake_cg_iters <= 1000, "%s: shake_cg_iters must be in [1, 1000] (got %d)", src,
+             c->shake_cg_iters);
+        NEED(c->shake_every >= 1 && c->shake_every <= 1000, "%s: shake_every must be in [1, 1000] (got %d)", src,
+             c->shake_every);
+    }
     if (c->prop_samples == 0) {
         NEED(c->render_prop_samples == 0 && c->render_prop_fine == 0,
              "%s: render_prop_samples / render_prop_fine need the proposal sampler (prop_samples > 0; got %d, %d)", src,

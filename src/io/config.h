@@ -84,6 +84,11 @@ typedef struct {
     /* weight of the loss on the colour differences of neighbouring pixels (the
      * batch is drawn as pairs; 0: off, the published independent pixels) */
     double diff_loss;
+    /* shake_*: patches of rotational camera shake supervised from shared sharp
+     * renders (src/train/shake_step.h); shake_patches 0: off */
+    int motion_rotation_only; /* the motion deltas' translations left out (on with shake_patches) */
+    int shake_patches, shake_patch_size, shake_exposures, shake_cg_iters, shake_every;
+    double shake_gn_damping;
     double box_min, box_max;              /* scene box for no_ndc scenes (a cube) */
     /* blender / instant-ngp scenes (issue 4) */
     int half_res, testskip;

@@ -70,6 +70,9 @@ typedef struct {
      * their start and would dilute it); NULL: all num_img */
     int n_mean;
     int *mean_views;
+    /* the deltas' translations left out (and given no gradient): rotational
+     * shake, as the shake patches (shake_patches > 0) model it */
+    int rotation_only;
 } MotionBlur;
 
 /* A thin lens per view: aperture radius rho and inverse focus distance kappa
@@ -168,6 +171,10 @@ double motion_path_prior(const MotionBlur *mb, const real *P, real *G, real weig
 /* The motion model's aux term: prior_w x the path energy + gauge_w x the squared
  * pixel offset of the views' mean time average; with G, adds weight x its gradient. */
 double motion_aux(const MotionBlur *mb, const real *P, real *G, real weight);
+/* view v's motion delta (w, v) at exposure time tau in [0, 1] */
+void motion_delta(const MotionBlur *mb, const real *P, int v, double tau, real *xi);
+/* adds into G the gradient of view v's control poses given d delta at tau */
+void motion_delta_backward(const MotionBlur *mb, const real *P, real *G, int v, double tau, const real *dxi);
 /* Lens point k of n (unit disc), rotated by angle phi. */
 void defocus_lens_point(int k, int n, double phi, double *u, double *v);
 

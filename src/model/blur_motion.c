@@ -241,6 +241,7 @@ static double delta_at(const MotionBlur *mb, const real *P, int v, double tau, c
     double acc[6];
     weighted_delta(mb, P, v, w, acc);
     for (int k = 0; k < 6; k++) xi[k] = (real)(acc[k] - m[k]);
+    if (mb->rotation_only) xi[3] = xi[4] = xi[5] = 0;
     return s;
 }
 
@@ -369,6 +370,7 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
             double w[MOTION_CTRL_MAX], ds;
             const double s = delta_at(mb, P, v, exposure_time(mb, act, i, j), m, xi, w, &ds);
             motion_ray_backward(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, go, gd, dxi);
+            if (mb->rotation_only) dxi[3] = dxi[4] = dxi[5] = 0;
             for (int k = 0; k < 6; k++) gm[k] += dxi[k];
             for (int q = 0; q < mb->ctrl; q++)
                 for (int k = 0; k < 6; k++) gc[q * 6 + k] += (real)(w[q] * dxi[k]);
@@ -384,4 +386,35 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
         }
     }
     if (mb->gauge_centroid) common_shift_backward(mb, P, G, gm);
+}
+
+void motion_delta(const MotionBlur *mb, const real *P, int v, double tau, real *xi) {
+    double m[6], w[MOTION_CTRL_MAX], ds;
+    common_shift(mb, P, m);
+    delta_at(mb, P, v, tau, m, xi, w, &ds);
+}
+
+void motion_delta_backward(const MotionBlur *mb, const real *P, real *G, int v, double tau, const real *dxi) {
+    double m[6], w[MOTION_CTRL_MAX], ds;
+    real xi[6];
+    common_shift(mb, P, m);
+    const double s = delta_at(mb, P, v, tau, m, xi, w, &ds);
+    real *gc = G + mb->off + (size_t)v * mb->ctrl * 6;
+    const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
+    for (int q = 0; q < mb->ctrl; q++)
+        for (int k = 0; k < 6; k++) gc[q * 6 + k] += (real)(w[q] * dxi[k]);
+    if (mb->refine)
+        for (int k = 0; k < 6; k++) G[mb->off_pose + (size_t)v * 6 + k] += dxi[k];
+    if (ds > 0) {
+        double wd[MOTION_CTRL_MAX], g = 0;
+        motion_basis_d(mb->ctrl, s, wd);
+        for (int q = 0; q < mb->ctrl; q++)
+            for (int k = 0; k < 6; k++) g -= wd[q] * cp[q * 6 + k] * dxi[k];
+        G[mb->off_anchor + v] += (real)(g * ds);
+    }
+    if (mb->gauge_centroid) {
+        double gm[6];
+        for (int k = 0; k < 6; k++) gm[k] = dxi[k];
+        common_shift_backward(mb, P, G, gm);
+    }
 }

@@ -73,7 +73,8 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
             b->motion = (MotionBlur){sc->num_img, c->motion_ctrl, c->motion_samples, c->motion_jitter, paired, an, 0, 0,
                                      c->motion_refine_pose, 0, c->motion_path_prior, sc->focal,
                                      sc->focal / (sc->focus_depth > 0 ? sc->focus_depth : 1.0),
-                                     !strcmp(c->motion_gauge, "centroid"), c->motion_gauge_prior, 0, NULL};
+                                     !strcmp(c->motion_gauge, "centroid"), c->motion_gauge_prior, 0, NULL,
+                                     c->motion_rotation_only || c->shake_patches > 0};
         } else {
             b->kind = BLUR_DEFOCUS;
             double fd = sc->focus_depth > 0 ? sc->focus_depth : 1.0;
@@ -173,6 +174,12 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
     m->anneal_iters = m->has_hash ? c->hash_anneal_iters : 0;
     m->distortion = m->has_hash ? c->distortion_loss : 0;
     m->diff_loss = c->diff_loss;
+    m->shake.patches = c->shake_patches;
+    m->shake.size = c->shake_patch_size;
+    m->shake.exposures = c->shake_exposures;
+    m->shake.cg_iters = c->shake_cg_iters;
+    m->shake.every = c->shake_every;
+    m->shake.damping = c->shake_gn_damping;
     m->render_rmnearplane = c->render_rmnearplane;
     m->render_prop_samples = c->render_prop_samples;
     m->render_prop_fine = c->render_prop_fine;

@@ -1,5 +1,6 @@
 #include "train_loop.h"
 #include "thread_adapt.h"
+#include "shake_step.h"
 #include "../core/gemm.h"
 #include <errno.h>
 #include <fcntl.h>
@@ -221,12 +222,20 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     if (experiment_open(&e, c, 1, err) != 0) return 2;
     const Scene *s = &e.scene;
     Model *m = &e.model;
+    if (m->shake.patches > 0 && (m->shake.size > s->W || m->shake.size > s->H)) {
+        dn_fail(err, "%s: shake_patch_size %d is larger than the images (%dx%d)", c->config[0] ? c->config : "config",
+                m->shake.size, s->W, s->H);
+        experiment_close(&e);
+        return 2;
+    }
     const uint64_t seed = (uint64_t)c->seed;
     /* everything freed at `done` starts empty, so any failure can go there */
     int rc = 0, lockfd = -1, signals_on = 0;
     Adam opt;
     memset(&opt, 0, sizeof opt);
     StepWork w;
+    ShakeWork shw;
+    memset(&shw, 0, sizeof shw);
     ThreadAdapt tadapt = {0}; /* nothing pinned until thread_adapt_init */
     memset(&w, 0, sizeof w);
     PixelPool pool = {0, NULL, NULL};
@@ -356,6 +365,12 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         goto done;
     }
     Cameras cam = experiment_cameras(&e);
+    if (shake_work_alloc(&shw, m, w.Rc) != 0) {
+        dn_fail(err, "out of memory for %d shake patches of %d pixels", m->shake.patches, m->shake.size);
+        rc = 1;
+        goto done;
+    }
+    const ShakeImages shim = {s->images, s->H, s->W, s->n_train, s->i_train};
     const int tty = isatty(STDOUT_FILENO) && !o->quiet;
     int bar_shown = 0; /* the progress bar is the current line: end it before other output */
 
@@ -484,7 +499,14 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         }
         double (*clk)(void) = o->cpu_clock ? dn_cpu_s : dn_wall_s;
         const double wall0 = dn_wall_s(), t_step = clk(); /* the step's own time, not the controller's */
-        train_step_grad(m, &cam, &pb, it, seed, 1, &w, &st);
+        if (!shake_step_uses(m, it)) {
+            train_step_grad(m, &cam, &pb, it, seed, 1, &w, &st);
+        } else if (train_step_shake(m, &cam, &shim, it, seed, &shw, &st) != 0) {
+            end_bar(&bar_shown);
+            dn_fail(err, "%s: iteration %lld: out of memory for the shake patches' sharp rays", e.dir, it + 1);
+            rc = 1;
+            goto done;
+        }
         const long long iter = it + 1;
         health_inject_apply(&inj, &m->ps, iter);
         /* a step with a NaN/Inf loss or gradient is skipped (no Adam update, no
@@ -653,6 +675,7 @@ done:
     free(pool.idx);
     free(pool.base);
     step_work_free(&w);
+    shake_work_free(&shw);
     thread_adapt_end(&tadapt);
     adam_free(&opt);
     experiment_close(&e);
