@@ -108,7 +108,7 @@ int main(void) {
         for (int t = 0; t < 5; t++) {
             BlurModel mm = blur_none;
             mm.kind = BLUR_MOTION;
-            mm.motion = (MotionBlur){1, 2, 3, 0, 0, an[t], 0, 12, 0, 0, 0, 0, 0, 0, 0, 0, NULL};
+            mm.motion = (MotionBlur){1, 2, 3, 0, 0, an[t], 0, 12, 0, 0, 0, 0, 0, 0, 0, 0, NULL, 0};
             blur_forward(&mm, Pm, &mbatch, NULL, act0, rays0, wt0, &aux0);
             for (int j = 0; j < 3; j++) {
                 real oj[3], dj[3];
@@ -132,7 +132,7 @@ int main(void) {
         for (int k = 0; k < 6; k++) Pm[13 + k] = (real)(0.01 * (k + 1) * (k % 3 ? 1 : -1));
         BlurModel mm = blur_none;
         mm.kind = BLUR_MOTION;
-        mm.motion = (MotionBlur){1, 2, 3, 0, 0, MOTION_ANCHOR_START, 0, 12, 1, 13, 0, 0, 0, 0, 0, 0, NULL};
+        mm.motion = (MotionBlur){1, 2, 3, 0, 0, MOTION_ANCHOR_START, 0, 12, 1, 13, 0, 0, 0, 0, 0, 0, NULL, 0};
         blur_forward(&mm, Pm, &mbatch, NULL, act0, rays0, wt0, &aux0);
         real oc[3], dc[3], o2[3], d2[3];
         motion_ray(c2w, mbatch.K, x, y, Pm + 13, oc, dc);
@@ -207,7 +207,7 @@ int main(void) {
     {
         real Pp[36];
         for (int i = 0; i < 36; i++) Pp[i] = (real)(0.01 * sin(1.3 * i + 0.2));
-        MotionBlur pm = (MotionBlur){2, 3, 3, 0, 0, MOTION_ANCHOR_START, 0, 0, 0, 0, 0.5, 300, 40, 0, 0, 0, NULL};
+        MotionBlur pm = (MotionBlur){2, 3, 3, 0, 0, MOTION_ANCHOR_START, 0, 0, 0, 0, 0.5, 300, 40, 0, 0, 0, NULL, 0};
         double want = 0;
         for (int v = 0; v < 2; v++)
             for (int q = 0; q < 2; q++)
@@ -258,7 +258,7 @@ int main(void) {
         int only0 = 0;
         BlurModel mm = blur_none;
         mm.kind = BLUR_MOTION;
-        mm.motion = (MotionBlur){2, 2, 3, 0, 0, MOTION_ANCHOR_START, 0, 0, 0, 0, 0, 0, 0, 1, 0, 1, &only0};
+        mm.motion = (MotionBlur){2, 2, 3, 0, 0, MOTION_ANCHOR_START, 0, 0, 0, 0, 0, 0, 0, 1, 0, 1, &only0, 0};
         const int imgs[2] = {0, 1};
         const real pxs[2] = {x, x}, pys[2] = {y, y};
         real c2w2[24]; /* both views at the same pose */
