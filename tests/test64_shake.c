@@ -194,6 +194,20 @@ int main(void) {
     case_build(&k, 0.01, "learn");
     fd_check(&k, "damping 0.01, learn", plain);
     case_free(&k);
+    /* paths far beyond the grid's reach and turned behind the image plane: the
+     * lookups are cut, the step stays finite */
+    case_build(&k, 0.01, "gamma");
+    {
+        const MotionBlur *mb = &k.m.blur.motion;
+        for (size_t i = 0; i < (size_t)NIMG * mb->ctrl * 6; i++) k.m.ps.data[mb->off + i] = (real)(i % 2 ? 3.0 : -2.0);
+        StepStats st;
+        CHECK(train_step_shake(&k.m, &k.cam, &k.im, 3, 7, &k.w, &st) == 0);
+        int finite = isfinite(st.loss);
+        for (size_t i = 0; i < k.m.ps.total; i++) finite &= isfinite(k.m.ps.grad[i]) != 0;
+        printf("  paths turned away: loss %g, every gradient finite: %d\n", st.loss, finite);
+        CHECK(finite);
+    }
+    case_free(&k);
     /* a large damping: the field's direction is the plain gradient over it */
     Case a, b;
     case_build(&a, 0, "gamma");

@@ -63,6 +63,7 @@ static const char *g_anchor = "learn"; /* motion_anchor for the next case */
 static const char *g_gauge = "anchor"; /* motion_gauge for the next case */
 static double g_gprior; /* motion_gauge_prior for the next case */
 static double g_diff; /* diff_loss for the next case (pixels 2j, 2j + 1 are the pairs) */
+static int g_rot; /* motion_rotation_only for the next case */
 
 static void run_case(int NI, const char *tm, int check_all, const char *kernel, int ctrl, const char *jloss);
 
@@ -91,6 +92,7 @@ static void run_case(int NI, const char *tm, int check_all, const char *kernel, 
     snprintf(c.motion_gauge, sizeof c.motion_gauge, "%s", g_gauge);
     c.motion_gauge_prior = g_gprior;
     c.diff_loss = g_diff;
+    c.motion_rotation_only = g_rot;
     snprintf(c.kernel_type, sizeof c.kernel_type, "%s", kernel);
     c.motion_ctrl = ctrl;
     c.motion_jitter = ctrl >= 4; /* random exposure times (fixed by seed and step) */
@@ -188,6 +190,9 @@ int main(void) {
     g_refine = 1; /* motion_refine_pose: the pose corrections too (blur.motion.pose) */
     run_case(0, "gamma", 1, "motion", 4, "single");
     g_refine = 0;
+    g_rot = 1; /* motion_rotation_only: the translations out of the deltas (their gradient 0, as their FD) */
+    run_case(0, "gamma", 1, "motion", 4, "single");
+    g_rot = 0;
     g_anchor = "mean"; /* the path's time average at the given pose */
     run_case(0, "gamma", 1, "motion", 6, "single");
     g_anchor = "learn";

@@ -632,7 +632,7 @@ int config_validate(const Config *c, DnErr *err) {
              src, c->shake_patch_size);
         NEED(c->shake_exposures >= 1 && c->shake_exposures <= 256, "%s: shake_exposures must be in [1, 256] (got %d)",
              src, c->shake_exposures);
-        NEED(c->shake_gn_damping >= 0 && isfinite(c->shake_gn_damping),
+        NEED(c->shake_gn_damping >= 0 && c->shake_gn_damping <= 1e30,
              "%s: shake_gn_damping must be >= 0 (0: the plain gradient; got %g)", src, c->shake_gn_damping);
         NEED(c->shake_cg_iters >= 1 && c->shake_cg_iters <= 1000, "%s: shake_cg_iters must be in [1, 1000] (got %d)", src,
              c->shake_cg_iters);

@@ -45,6 +45,10 @@ static double hash_render_floats(const RenderSetup *s, double R) {
     return fl + s1 + s2; /* one scratch each: the backward's two halves (hash_field_backward_local) */
 }
 
+double mem_render_work_bytes(const Model *m, int R) {
+    return sizeof(real) * (m->has_hash ? hash_render_floats(&m->rs, R) : mlp_render_floats(&m->rs, R));
+}
+
 void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk, int threads, MemEstimate *e) {
     memset(e, 0, sizeof *e);
     const double rs = sizeof(real), HW = (double)s->H * s->W, B = N_rand;

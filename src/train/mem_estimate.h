@@ -24,5 +24,7 @@ void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk
  * cgroup v2 memory.max - memory.current (or the v1 limit)), or -1 when neither
  * can be read. Test hook: DN_MEM_AVAILABLE_MIB=<n> replaces the answer. */
 double mem_available_bytes(void);
+/* Bytes of one training render work for R rays (render_work_alloc). */
+double mem_render_work_bytes(const Model *m, int R);
 
 #endif

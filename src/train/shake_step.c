@@ -6,10 +6,12 @@
 #include "../core/rng.h"
 #include "../render/hash_render.h"
 #include "../render/rays.h"
+#include "mem_estimate.h"
 
 /* a patch's sharp grid reaches at most this far beyond the patch (a path
- * longer than that is cut: its lookups stop at the grid's edge) */
-#define SHAKE_REACH 256
+ * longer than that is cut: its lookups stop at the grid's edge and give the
+ * path no gradient) */
+#define SHAKE_REACH 64
 #define SHAKE_MAX_PATCHES 256
 
 int shake_step_uses(const Model *m, long long step) {
@@ -30,7 +32,7 @@ int shake_work_alloc(ShakeWork *w, const Model *m, int Rc) {
     A(lin, B3); A(y, B3); A(dy, B3); A(dlin, B3); A(z, B3); A(r, B3); A(p, B3); A(q, B3);
     A(tm_act, tonemap_act_floats(&m->tm, (int)B3)); A(cfx, BT); A(cfy, BT);
 #undef A
-    if (!(w->ci = malloc(sizeof(int) * BT))) goto fail;
+    if (!(w->ci = malloc(sizeof(int) * BT)) || !(w->cut = malloc(BT))) goto fail;
     return 0;
 fail:
     shake_work_free(w);
@@ -41,6 +43,10 @@ fail:
 static int shake_grow(ShakeWork *w, const Model *m, int nr) {
     if (nr <= w->maxr) return 0;
     const int nw = (nr + w->Rc - 1) / w->Rc;
+    /* a longer path than the run started with: refuse what the machine cannot hold */
+    const double more = (nw - w->nwk) * mem_render_work_bytes(m, w->Rc) + (double)nr * 18 * sizeof(real),
+                 avail = mem_available_bytes();
+    if (avail >= 0 && more > avail) return -1;
     RenderWork *rw = realloc(w->rw, sizeof *rw * nw);
     if (!rw) return -1;
     w->rw = rw;
@@ -63,6 +69,7 @@ void shake_work_free(ShakeWork *w) {
     for (int j = 0; w->rw && j < w->nwk; j++) render_work_free(&w->rw[j]);
     free(w->rw);
     free(w->ci);
+    free(w->cut);
     real **f[] = {&w->o, &w->d, &w->rgb, &w->drgb, &w->drgb0, &w->ts, &w->lin, &w->y, &w->dy, &w->dlin,
                   &w->tm_act, &w->z, &w->r, &w->p, &w->q, &w->cfx, &w->cfy};
     dn_free_reals(f, sizeof f / sizeof f[0]);
@@ -73,7 +80,12 @@ void shake_warp_point(const real *c2w, const double *K, real x, real y, const re
     real r6[6] = {xi[0], xi[1], xi[2], 0, 0, 0}, o[3], d[3], dc[3];
     motion_ray(c2w, K, x, y, r6, o, d);
     for (int c = 0; c < 3; c++) dc[c] = d[0] * c2w[c] + d[1] * c2w[4 + c] + d[2] * c2w[8 + c];
-    /* the inverse of ray_for_pixel: dc ~ ((x - cx) / fx, -(y - cy) / fy, -1) */
+    /* the inverse of ray_for_pixel: dc ~ ((x - cx) / fx, -(y - cy) / fy, -1); NaN
+     * for a ray turned to or behind the image plane */
+    if (!(-dc[2] > 0)) {
+        *qx = *qy = NAN;
+        return;
+    }
     *qx = K[2] + K[0] * dc[0] / -dc[2];
     *qy = K[5] - K[4] * dc[1] / -dc[2];
 }
@@ -85,6 +97,7 @@ typedef struct {
     double jit, sx, sy;
     const int *ci;
     const real *fx, *fy;
+    const unsigned char *cut; /* 1: the lookup was clamped into the grid (no path gradient) */
 } Patch;
 
 static double exposure_tau(const Patch *a, int t, int T) { return (t + a->jit) / T; }
@@ -165,7 +178,7 @@ static void gn_direction(const Patch *a, int Nb, int T, double mu, int iters, co
 /* Draws patch n, warps its pixels (positions into fx, fy), fixes its sharp grid
  * and turns the positions into lookups. */
 static void place_patch(const Model *m, const Cameras *cam, const ShakeImages *im, long long step, uint64_t seed,
-                        int n, int S, int T, int *ci, real *fx, real *fy, Patch *a) {
+                        int n, int S, int T, int *ci, real *fx, real *fy, unsigned char *cut, Patch *a) {
     const real *P = m->ps.data;
     const MotionBlur *mb = &m->blur.motion;
     const uint64_t str = RNG_STREAM_SHAKE + (uint64_t)step, k0 = 6 * (uint64_t)n;
@@ -194,13 +207,15 @@ static void place_patch(const Model *m, const Cameras *cam, const ShakeImages *i
             ymax = y > ymax ? y : ymax;
         }
     }
-    /* NaN positions (a broken path) land on the grid's corner */
-    if (!(xmin >= a->X0 - SHAKE_REACH)) xmin = a->X0 - SHAKE_REACH;
-    if (!(ymin >= a->Y0 - SHAKE_REACH)) ymin = a->Y0 - SHAKE_REACH;
-    if (!(xmax <= a->X0 + S + SHAKE_REACH)) xmax = a->X0 + S + SHAKE_REACH;
-    if (!(ymax <= a->Y0 + S + SHAKE_REACH)) ymax = a->Y0 + S + SHAKE_REACH;
-    if (xmax < xmin) xmax = xmin;
-    if (ymax < ymin) ymax = ymin;
+    /* the grid within SHAKE_REACH of the patch (no finite lookup: a grid at the patch) */
+    const double lox = a->X0 - SHAKE_REACH, hix = a->X0 + S + SHAKE_REACH, loy = a->Y0 - SHAKE_REACH,
+                 hiy = a->Y0 + S + SHAKE_REACH;
+    if (!(xmax >= xmin)) xmin = xmax = a->X0 + 0.5 * S;
+    if (!(ymax >= ymin)) ymin = ymax = a->Y0 + 0.5 * S;
+    xmin = xmin < lox ? lox : xmin > hix ? hix : xmin;
+    xmax = xmax < lox ? lox : xmax > hix ? hix : xmax;
+    ymin = ymin < loy ? loy : ymin > hiy ? hiy : ymin;
+    ymax = ymax < loy ? loy : ymax > hiy ? hiy : ymax;
     /* sharp pixel i of the grid is centred at gx0 + sx + i + 0.5 */
     a->gx0 = (int)floor(xmin - 0.5 - a->sx);
     a->gy0 = (int)floor(ymin - 0.5 - a->sy);
@@ -208,7 +223,8 @@ static void place_patch(const Model *m, const Cameras *cam, const ShakeImages *i
     a->GH = (int)floor(ymax - 0.5 - a->sy) - a->gy0 + 2;
     for (size_t k = 0; k < (size_t)Nb * T; k++) {
         double u = fx[k] - 0.5 - (a->gx0 + a->sx), w = fy[k] - 0.5 - (a->gy0 + a->sy);
-        u = u >= 0 ? (u <= a->GW - 1 ? u : a->GW - 1) : 0; /* also NaN -> 0 */
+        cut[k] = !(u >= 0 && u <= a->GW - 1 && w >= 0 && w <= a->GH - 1); /* also NaN */
+        u = u >= 0 ? (u <= a->GW - 1 ? u : a->GW - 1) : 0;
         w = w >= 0 ? (w <= a->GH - 1 ? w : a->GH - 1) : 0;
         int i0 = (int)floor(u), j0 = (int)floor(w);
         if (i0 > a->GW - 2) i0 = a->GW - 2;
@@ -220,6 +236,7 @@ static void place_patch(const Model *m, const Cameras *cam, const ShakeImages *i
     a->ci = ci;
     a->fx = fx;
     a->fy = fy;
+    a->cut = cut;
 }
 
 /* Adds the control poses' gradient for patch a: d loss / d lookup position is
@@ -235,10 +252,10 @@ static void path_backward(const Model *m, const Cameras *cam, const Patch *a, in
     for (int t = 0; t < T; t++) {
         const double tau = exposure_tau(a, t, T);
         real xi[6], dxi[6] = {0, 0, 0, 0, 0, 0};
-        motion_delta(mb, P, a->v, tau, xi);
-        for (int k = 3; k < 6; k++) xi[k] = 0;
+        motion_delta(mb, P, a->v, tau, xi); /* rotation only (shake_patches sets motion_rotation_only) */
         for (int p = 0; p < Nb; p++) {
             const size_t k = (size_t)p * T + t;
+            if (a->cut[k]) continue;
             const int i = a->ci[k];
             const real fx = a->fx[k], fy = a->fy[k];
             double gu = 0, gw = 0;
@@ -252,8 +269,9 @@ static void path_backward(const Model *m, const Cameras *cam, const Patch *a, in
             real o[3], d[3], dc[3], gdc[3], gd[3], go[3] = {0, 0, 0};
             motion_ray(c2w, K, x, y, xi, o, d);
             for (int c = 0; c < 3; c++) dc[c] = d[0] * c2w[c] + d[1] * c2w[4 + c] + d[2] * c2w[8 + c];
-            /* qx = cx - fx dc0 / dc2, qy = cy + fy dc1 / dc2 */
+            /* qx = cx - fx dc0 / dc2, qy = cy + fy dc1 / dc2 (dc2 < 0: the lookup was not cut) */
             const double b = dc[2];
+            if (!(b < 0)) continue;
             gdc[0] = (real)(gu * -K[0] / b);
             gdc[1] = (real)(gw * K[4] / b);
             gdc[2] = (real)((gu * K[0] * dc[0] - gw * K[4] * dc[1]) / (b * b));
@@ -278,7 +296,7 @@ int train_step_shake(Model *m, const Cameras *cam, const ShakeImages *im, long l
 #pragma omp parallel for schedule(dynamic, 1) if (N > 1)
     for (int n = 0; n < N; n++) {
         const size_t o = (size_t)n * Nb * T;
-        place_patch(m, cam, im, step, seed, n, S, T, w->ci + o, w->cfx + o, w->cfy + o, &pt[n]);
+        place_patch(m, cam, im, step, seed, n, S, T, w->ci + o, w->cfx + o, w->cfy + o, w->cut + o, &pt[n]);
     }
     int Ns = 0;
     for (int n = 0; n < N; n++) {

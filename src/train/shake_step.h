@@ -44,6 +44,7 @@ typedef struct {
     real *lin, *y, *dy, *dlin, *tm_act, *z, *r, *p, *q; /* N x S x S x 3 */
     int *ci;                                          /* N x S x S x T: a lookup's top-left sharp pixel */
     real *cfx, *cfy;                                  /* its fractions */
+    unsigned char *cut;                               /* 1: clamped into the grid */
 } ShakeWork;
 
 /* Whether step (0-based) is a shake-patch step. */

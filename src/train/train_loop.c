@@ -222,6 +222,12 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     if (experiment_open(&e, c, 1, err) != 0) return 2;
     const Scene *s = &e.scene;
     Model *m = &e.model;
+    if (m->shake.patches > 0 && s->n_train < 1) {
+        dn_fail(err, "%s: shake_patches needs training views (llffhold %d holds out every view)",
+                c->config[0] ? c->config : "config", c->llffhold);
+        experiment_close(&e);
+        return 2;
+    }
     if (m->shake.patches > 0 && (m->shake.size > s->W || m->shake.size > s->H)) {
         dn_fail(err, "%s: shake_patch_size %d is larger than the images (%dx%d)", c->config[0] ? c->config : "config",
                 m->shake.size, s->W, s->H);
@@ -452,9 +458,11 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     for (it = start; it < c->N_iters; it++) {
         /* published: iter_data = pool[i_batch : i_batch + N_rand]; reshuffle after an epoch */
         /* with diff_loss, B / 2 pixels of the pool, each followed by a neighbour */
+        /* a shake-patch step cuts its own patches: it takes nothing from the pool */
+        const int shake = shake_step_uses(m, it);
         const int pairs = c->diff_loss > 0;
         const int take = pairs ? B / 2 : B;
-        const int ntake = (int)((pool.n - ibatch) < take ? (pool.n - ibatch) : take);
+        const int ntake = shake ? 0 : (int)((pool.n - ibatch) < take ? (pool.n - ibatch) : take);
         const int nb = pairs ? 2 * ntake : ntake;
         for (int q = 0; q < nb; q++) {
             long long g = pool.idx[ibatch + (pairs ? q / 2 : q)];
@@ -467,7 +475,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             const float *src = s->images + (size_t)g * 3;
             for (int ch = 0; ch < 3; ch++) tg[3 * q + ch] = (real)src[ch];
         }
-        ibatch += take;
+        if (!shake) ibatch += take;
         if (ibatch >= pool.n) {
             epoch++;
             pool_shuffle(&pool, seed, epoch);
@@ -499,7 +507,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         }
         double (*clk)(void) = o->cpu_clock ? dn_cpu_s : dn_wall_s;
         const double wall0 = dn_wall_s(), t_step = clk(); /* the step's own time, not the controller's */
-        if (!shake_step_uses(m, it)) {
+        if (!shake) {
             train_step_grad(m, &cam, &pb, it, seed, 1, &w, &st);
         } else if (train_step_shake(m, &cam, &shim, it, seed, &shw, &st) != 0) {
             end_bar(&bar_shown);
