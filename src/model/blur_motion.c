@@ -349,6 +349,26 @@ double motion_aux(const MotionBlur *mb, const real *P, real *G, real weight) {
     return e;
 }
 
+/* adds into G the gradient of view v's control poses (and pose correction,
+ * anchor logit) given d xi of one delta, from delta_at's weights w, anchor
+ * time s and its derivative ds; the common shift's part is the caller's */
+static void delta_backward(const MotionBlur *mb, const real *P, real *G, int v, double s, const double *w, double ds,
+                           const real *dxi) {
+    real *gc = G + mb->off + (size_t)v * mb->ctrl * 6;
+    const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
+    for (int q = 0; q < mb->ctrl; q++)
+        for (int k = 0; k < 6; k++) gc[q * 6 + k] += (real)(w[q] * dxi[k]);
+    if (mb->refine)
+        for (int k = 0; k < 6; k++) G[mb->off_pose + (size_t)v * 6 + k] += dxi[k];
+    if (ds > 0) { /* xi = sum_q (w_q(tau) - w_q(s)) c_q: d xi / d s = -sum_q w_q'(s) c_q */
+        double wd[MOTION_CTRL_MAX], g = 0;
+        motion_basis_d(mb->ctrl, s, wd);
+        for (int q = 0; q < mb->ctrl; q++)
+            for (int k = 0; k < 6; k++) g -= wd[q] * cp[q * 6 + k] * dxi[k];
+        G[mb->off_anchor + v] += (real)(g * ds);
+    }
+}
+
 void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBatch *b, const real *act,
                      const real *drays, real aux_weight) {
     if (aux_weight > 0) motion_aux(mb, P, G, aux_weight);
@@ -358,8 +378,6 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
     /* serial over pixels: many pixels share a view's control poses */
     for (int i = 0; i < b->B; i++) {
         const int v = b->img_idx[i];
-        real *gc = G + mb->off + (size_t)v * mb->ctrl * 6;
-        const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
         for (int j = 0; j < n; j++) {
             real xi[6], dxi[6] = {0, 0, 0, 0, 0, 0}, go[3], gd[3];
             const real *dr = drays + ((size_t)i * n + j) * 6;
@@ -372,17 +390,7 @@ void motion_backward(const MotionBlur *mb, const real *P, real *G, const BlurBat
             motion_ray_backward(b->poses + (size_t)v * 12, b->K, b->rays_x[i], b->rays_y[i], xi, go, gd, dxi);
             if (mb->rotation_only) dxi[3] = dxi[4] = dxi[5] = 0;
             for (int k = 0; k < 6; k++) gm[k] += dxi[k];
-            for (int q = 0; q < mb->ctrl; q++)
-                for (int k = 0; k < 6; k++) gc[q * 6 + k] += (real)(w[q] * dxi[k]);
-            if (mb->refine)
-                for (int k = 0; k < 6; k++) G[mb->off_pose + (size_t)v * 6 + k] += dxi[k];
-            if (ds > 0) { /* xi = sum_q (w_q(tau) - w_q(s)) c_q: d xi / d s = -sum_q w_q'(s) c_q */
-                double wd[MOTION_CTRL_MAX], g = 0;
-                motion_basis_d(mb->ctrl, s, wd);
-                for (int q = 0; q < mb->ctrl; q++)
-                    for (int k = 0; k < 6; k++) g -= wd[q] * cp[q * 6 + k] * dxi[k];
-                G[mb->off_anchor + v] += (real)(g * ds);
-            }
+            delta_backward(mb, P, G, v, s, w, ds, dxi);
         }
     }
     if (mb->gauge_centroid) common_shift_backward(mb, P, G, gm);
@@ -399,19 +407,7 @@ void motion_delta_backward(const MotionBlur *mb, const real *P, real *G, int v, 
     real xi[6];
     common_shift(mb, P, m);
     const double s = delta_at(mb, P, v, tau, m, xi, w, &ds);
-    real *gc = G + mb->off + (size_t)v * mb->ctrl * 6;
-    const real *cp = P + mb->off + (size_t)v * mb->ctrl * 6;
-    for (int q = 0; q < mb->ctrl; q++)
-        for (int k = 0; k < 6; k++) gc[q * 6 + k] += (real)(w[q] * dxi[k]);
-    if (mb->refine)
-        for (int k = 0; k < 6; k++) G[mb->off_pose + (size_t)v * 6 + k] += dxi[k];
-    if (ds > 0) {
-        double wd[MOTION_CTRL_MAX], g = 0;
-        motion_basis_d(mb->ctrl, s, wd);
-        for (int q = 0; q < mb->ctrl; q++)
-            for (int k = 0; k < 6; k++) g -= wd[q] * cp[q * 6 + k] * dxi[k];
-        G[mb->off_anchor + v] += (real)(g * ds);
-    }
+    delta_backward(mb, P, G, v, s, w, ds, dxi);
     if (mb->gauge_centroid) {
         double gm[6];
         for (int k = 0; k < 6; k++) gm[k] = dxi[k];

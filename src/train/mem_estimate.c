@@ -45,9 +45,12 @@ static double hash_render_floats(const RenderSetup *s, double R) {
     return fl + s1 + s2; /* one scratch each: the backward's two halves (hash_field_backward_local) */
 }
 
-double mem_render_work_bytes(const Model *m, int R) {
-    return sizeof(real) * (m->has_hash ? hash_render_floats(&m->rs, R) : mlp_render_floats(&m->rs, R));
+/* floats of the model's training render work for R rays */
+static double render_work_floats(const Model *m, double R) {
+    return m->has_hash ? hash_render_floats(&m->rs, R) : mlp_render_floats(&m->rs, R);
 }
+
+double mem_render_work_bytes(const Model *m, int R) { return sizeof(real) * render_work_floats(m, R); }
 
 void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk, int threads, MemEstimate *e) {
     memset(e, 0, sizeof *e);
@@ -68,14 +71,14 @@ void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk
     /* the chunks rendered at once, each with its rays' buffers and render work */
     const int nw = step_chunk_works(m, N_rand, netchunk > 0 ? netchunk : 65536, threads);
     const double Rc = step_chunk_rays_max(m, N_rand, netchunk > 0 ? netchunk : 65536);
-    f += nw * (Rc * 18 + (m->has_hash ? hash_render_floats(&m->rs, (int)Rc) : mlp_render_floats(&m->rs, (int)Rc)));
+    f += nw * (Rc * 18 + render_work_floats(m, (int)Rc));
     if (m->shake.patches > 0) {
         /* shake_step.c: a render work of Rc rays per Rc sharp rays, all at once; the
          * sharp grids counted with 8 px of path around each patch (they grow with
          * longer paths), the lookups and the Gauss-Newton buffers */
         const double S = m->shake.size, nb = m->shake.patches * S * S, rays = m->shake.patches * (S + 16) * (S + 16);
         const double works = ceil(rays / Rc);
-        f += works * (m->has_hash ? hash_render_floats(&m->rs, (int)Rc) : mlp_render_floats(&m->rs, (int)Rc)) +
+        f += works * render_work_floats(m, (int)Rc) +
              rays * 18 + nb * (27 + tonemap_act_floats(&m->tm, 3)) + nb * m->shake.exposures * 3;
     }
     e->step = f * rs;
