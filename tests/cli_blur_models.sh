@@ -28,8 +28,9 @@ run() { # run BASEDIR LOG ARGS...
 }
 # the proposal sampler (hash only): a tiny proposal field placing 8 samples
 declare -A PROP_CASE=([hash]="motion:--motion_ctrl:2:--prop_samples:16:--prop_fine:8:--prop_levels:2:--prop_log2_size:10:--prop_finest_res:32" [mlp]="")
-# shake patches (every second step from kernel_start_iter: 2, 4, 6, 8); one render pass on the mlp backbone
-SHAKE="motion:--motion_ctrl:4:--shake_patches:2:--shake_patch_size:4:--shake_exposures:3"
+# shake patches (every second step from kernel_start_iter: 2, 4, 6, 8: shake_start_at 0, as a split run's
+# progress is its own iteration / N_iters); one render pass on the mlp backbone
+SHAKE="motion:--motion_ctrl:4:--shake_patches:2:--shake_patch_size:4:--shake_exposures:3:--shake_start_at:0"
 declare -A SHAKE_CASE=([hash]="$SHAKE" [mlp]="$SHAKE:--N_importance:0")
 for bb in hash mlp; do
     [ $bb = hash ] && B=$HASH E=demo_room1_motion || B=$MLP E=demo_room1_motion_mlp
@@ -75,6 +76,11 @@ for bb in hash mlp; do
                 "$K/view_001.csv" || fail "$tag: render --kernels 1: $(cat "$TMP/k.err")"
     done
 done
+# shake_start_at 0.5 of 8 iterations: the first shake step is iteration 6 (every second from 2 on)
+run "$TMP/shake-late" shake-late $HASH --kernel_type ${SHAKE//:/ } --shake_start_at 0.5 --N_iters 8 &&
+    { grep -q "^Iteration 6: shake-patch steps from here on (shake_start_at 0.5)" "$TMP/shake-late.out" &&
+        ok "shake_start_at 0.5: the shake-patch steps start at iteration 6" ||
+        fail "shake_start_at 0.5: no start at iteration 6: $(grep -m1 "shake-patch" "$TMP/shake-late.out")"; }
 bad() { # bad WANT ARGS...: exit 2, one line naming the key
     local want=$1
     shift
@@ -102,6 +108,7 @@ bad shake_patch_size --kernel_type motion --shake_patches 2 --shake_patch_size 1
 bad "shake_patch_size 200 is larger" --kernel_type motion --shake_patches 2 --shake_patch_size 200
 bad shake_gn_damping --kernel_type motion --shake_patches 2 --shake_gn_damping -1
 bad shake_every --kernel_type motion --shake_patches 2 --shake_every 0
+bad shake_start_at --kernel_type motion --shake_patches 2 --shake_start_at 1.5
 bad motion_pose_prior --kernel_type motion --motion_refine_pose 1 --motion_pose_prior -1
 bad "motion_refine_pose needs kernel_type motion" --kernel_type defocus --motion_refine_pose 1
 bad jitter_loss --kernel_type motion --jitter_loss double

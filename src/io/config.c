@@ -209,6 +209,7 @@ static const Key KEYS[] = {
     {"shake_gn_damping", K_DBL, F(shake_gn_damping), "0.01", NULL, NULL},
     {"shake_cg_iters", K_INT, F(shake_cg_iters), "10", NULL, NULL},
     {"shake_every", K_INT, F(shake_every), "2", NULL, NULL},
+    {"shake_start_at", K_DBL, F(shake_start_at), "0.5", NULL, NULL},
     {"box_min", K_DBL, F(box_min), "-1.5", NULL, NULL},
     {"box_max", K_DBL, F(box_max), "1.5", NULL, NULL},
     /* Sampling bounds when not in NDC; -1: the dataset's (blender 2, 6 as
@@ -638,6 +639,8 @@ int config_validate(const Config *c, DnErr *err) {
              c->shake_cg_iters);
         NEED(c->shake_every >= 1 && c->shake_every <= 1000, "%s: shake_every must be in [1, 1000] (got %d)", src,
              c->shake_every);
+        NEED(c->shake_start_at >= 0 && c->shake_start_at <= 1, "%s: shake_start_at must be in [0, 1] (got %g)", src,
+             c->shake_start_at);
     }
     if (c->prop_samples == 0) {
         NEED(c->render_prop_samples == 0 && c->render_prop_fine == 0,

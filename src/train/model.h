@@ -42,13 +42,13 @@ typedef struct {
     int anneal_iters;      /* hash: coarse-to-fine levels over this many iterations (0: off) */
     double distortion;     /* hash: weight of the distortion loss (mean over the step's rays; 0: off) */
     double diff_loss;      /* weight of the neighbour-difference loss (pixel pairs 2j, 2j + 1; 0: off) */
-    /* shake_*: every `every`-th step from kernel_start_iter on is a shake-patch
-     * step (shake_step.h): `patches` patches of size x size pixels, `exposures`
-     * times per exposure, damping and CG iterations of its Gauss-Newton
-     * direction; patches 0: off */
+    /* shake_*: every `every`-th step from kernel_start_iter and from `start_at`
+     * of the run on is a shake-patch step (shake_step.h): `patches` patches of
+     * size x size pixels, `exposures` times per exposure, damping and CG
+     * iterations of its Gauss-Newton direction; patches 0: off */
     struct {
         int patches, size, exposures, cg_iters, every;
-        double damping;
+        double damping, start_at;
     } shake;
     int render_rmnearplane;
     int render_prop_samples, render_prop_fine; /* 0: as in training */

@@ -14,9 +14,9 @@
 #define SHAKE_REACH 64
 #define SHAKE_MAX_PATCHES 256
 
-int shake_step_uses(const Model *m, long long step) {
+int shake_step_uses(const Model *m, long long step, double progress) {
     const long long iter = step + 1;
-    return m->shake.patches > 0 && m->has_blur && iter >= m->kernel_start_iter &&
+    return m->shake.patches > 0 && m->has_blur && iter >= m->kernel_start_iter && progress >= m->shake.start_at &&
            step % m->shake.every == m->shake.every - 1;
 }
 

@@ -22,7 +22,8 @@
  * mu 0: the plain gradient. The control poses and the tone curve always get
  * their plain gradients.
  *
- * Every shake.every-th step from kernel_start_iter on is one of these
+ * Every shake.every-th step from kernel_start_iter and shake.start_at of the
+ * run on is one of these
  * (train_loop.c); the others are the ray model's steps on the pixel pool. */
 #ifndef DN_SHAKE_STEP_H
 #define DN_SHAKE_STEP_H
@@ -47,8 +48,9 @@ typedef struct {
     unsigned char *cut;                               /* 1: clamped into the grid */
 } ShakeWork;
 
-/* Whether step (0-based) is a shake-patch step. */
-int shake_step_uses(const Model *m, long long step);
+/* Whether step (0-based) is a shake-patch step; progress: the run's share done
+ * (train_progress), against shake.start_at. */
+int shake_step_uses(const Model *m, long long step, double progress);
 /* Rc: rays per render work (the step work's). 0, or -1 when out of memory. */
 int shake_work_alloc(ShakeWork *w, const Model *m, int Rc);
 void shake_work_free(ShakeWork *w);

@@ -441,6 +441,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     long long it;
     StepStats st = {0};
     int n_bad = 0, interrupted = 0; /* n_bad: consecutive skipped steps */
+    int shake_seen = 0; /* a shake-patch step has run (since the start or the resume) */
     char bad_what[160] = "";
     train_signals_install();
     signals_on = 1;
@@ -459,7 +460,9 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         /* published: iter_data = pool[i_batch : i_batch + N_rand]; reshuffle after an epoch */
         /* with diff_loss, B / 2 pixels of the pool, each followed by a neighbour */
         /* a shake-patch step cuts its own patches: it takes nothing from the pool */
-        const int shake = shake_step_uses(m, it);
+        /* the share of the time budget spent: lrate_final's, blur_samples_late's and shake_start_at's progress */
+        const double share = o->time_budget_min > 0 ? train_time / (60.0 * o->time_budget_min) : 0;
+        const int shake = shake_step_uses(m, it, train_progress(c, it, share));
         const int pairs = c->diff_loss > 0;
         const int take = pairs ? B / 2 : B;
         const int ntake = shake ? 0 : (int)((pool.n - ibatch) < take ? (pool.n - ibatch) : take);
@@ -482,8 +485,11 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             ibatch = 0;
         }
         PixelBatch pb = {nb, img, px, py, tg};
-        /* the share of the time budget spent: lrate_final's and blur_samples_late's progress */
-        const double share = o->time_budget_min > 0 ? train_time / (60.0 * o->time_budget_min) : 0;
+        if (shake && !shake_seen && m->shake.start_at > 0) {
+            end_bar(&bar_shown);
+            printf("Iteration %lld: shake-patch steps from here on (shake_start_at %g)\n", it + 1, m->shake.start_at);
+        }
+        shake_seen |= shake;
         const int was = blur_rays_per_pixel(&m->blur);
         if (blur_set_progress(&m->blur, train_progress(c, it, share))) {
             end_bar(&bar_shown);
