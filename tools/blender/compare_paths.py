@@ -11,7 +11,9 @@ For each blurry view, the true path (render_meta.json: keys, or the linear end o
 learned one are sampled at 9 exposure times, and the scene points they see through the image
 centre at twice the median near bound are compared in pixels (a path is a set of poses: the
 better of both time orders counts). Prints per view and the medians: point error, path lengths,
-anchor time. Needs python3-numpy."""
+anchor time, and the kernels' total variation distance (each path's image points at 129 times
+splatted with a 1 px Gaussian: where the camera was, whatever the time order, which is all the
+blur sees; 0: the same kernel, 1: disjoint). Needs python3-numpy."""
 import argparse, json, struct, sys
 import numpy as np
 
@@ -97,6 +99,22 @@ def basis_mean(ctrl):
     return w
 
 
+def kernel_tv(a, b):
+    """total variation distance (0: the same, 1: disjoint) between two blur kernels, each a
+    path's image points (px) splatted with a Gaussian of 1 px: on fern_shake the true kernel
+    moved by 1 px is 0.27 from itself"""
+    lo = np.floor(np.minimum(a.min(0), b.min(0))) - 5
+    n = int(np.ceil((np.maximum(a.max(0), b.max(0)) - lo).max())) + 6
+    g = np.arange(n)
+
+    def splat(p):
+        k = np.exp(-0.5 * (g[None, :, None] - (p[:, 1] - lo[1])[:, None, None]) ** 2) * \
+            np.exp(-0.5 * (g[None, None, :] - (p[:, 0] - lo[0])[:, None, None]) ** 2)
+        k = k.sum(0)
+        return k / k.sum()
+    return 0.5 * np.abs(splat(a) - splat(b)).sum()
+
+
 def run_config(ckpt):
     """the key = value lines of the run's config.txt beside the checkpoint ({} without one)"""
     import os
@@ -149,21 +167,29 @@ def main():
         R, c = P[i, :, :3], P[i, :, 3]
         u = R @ np.array([0, 0, -1.0])
         s, wa = anchor_weights(i)
-        pt, pl = [], []
-        for tau in np.linspace(0, 1, 33 if 'subframes' in meta else 9):  # shaky photo paths turn often
-            Rl, kt = true_offset(meta, m, tau)
-            pt.append(c + sc * (R @ kt) + D * ((R @ Rl @ R.T) @ u))
-            dl = (basis(ctrl, tau) - wa) @ v[i] + corr[i] - shift
-            pl.append(c + dl[3:] + D * qrot(dl[:3], u))
-        pt, pl = np.array(pt), np.array(pl)
+
+        def points(taus):  # the scene points both paths see through the image centre at these times
+            pt, pl = [], []
+            for tau in taus:
+                Rl, kt = true_offset(meta, m, tau)
+                pt.append(c + sc * (R @ kt) + D * ((R @ Rl @ R.T) @ u))
+                dl = (basis(ctrl, tau) - wa) @ v[i] + corr[i] - shift
+                pl.append(c + dl[3:] + D * qrot(dl[:3], u))
+            return np.array(pt), np.array(pl)
+
+        pt, pl = points(np.linspace(0, 1, 33 if 'subframes' in meta else 9))  # shaky photo paths turn often
         err = min(np.linalg.norm(pt - pl, axis=1).mean(), np.linalg.norm(pt - pl[::-1], axis=1).mean())
         L = lambda q: np.linalg.norm(np.diff(q, axis=0), axis=1).sum()
-        rows.append((i, f * err / D, f * L(pt) / D, f * L(pl) / D, s if s is not None else float('nan')))
-    print('view  point error px  true length px  learned length px  anchor time')
+        # the blur sees where the camera was, not when: the kernels' distance, whatever the time order
+        kt, kl = points((np.arange(129) + 0.5) / 129)
+        img = lambda q: (f / D) * np.stack([(q - c) @ R[:, 0], (q - c) @ R[:, 1]], 1)
+        rows.append((i, f * err / D, f * L(pt) / D, f * L(pl) / D, s if s is not None else float('nan'),
+                     kernel_tv(img(kt), img(kl))))
+    print('view  point error px  true length px  learned length px  anchor time  kernel TV')
     for r in rows:
-        print('%4d  %14.1f  %14.1f  %17.1f  %11.2f' % r)
+        print('%4d  %14.1f  %14.1f  %17.1f  %11.2f  %9.2f' % r)
     r = np.array(rows)
-    print('median %13.1f  %14.1f  %17.1f  %11.2f   (%d blurry views, depth %.2f, anchor %s, gauge %s)'
+    print('median %13.1f  %14.1f  %17.1f  %11.2f  %9.2f   (%d blurry views, depth %.2f, anchor %s, gauge %s)'
           % (*np.median(r[:, 1:], 0), len(rows), D, mode, gauge))
 
 
