@@ -112,7 +112,7 @@ if python3 -c 'import numpy' 2>/dev/null; then
         --kernel_type motion --motion_ctrl 16 --motion_anchor middle --motion_init "$TMP/true.npy" \
         --blur_lrate 1e-12 >"$TMP/tp.train" 2>&1 || { fail "train with motion_init:"; tail -5 "$TMP/tp.train"; }
     python3 "$SRC/tools/blender/compare_paths.py" "$G" "$TMP/tp/tp/ckpt_000002.bin" --anchor middle >"$TMP/cp.out" 2>&1 &&
-        awk '$1 == "median" { ok = ($2 + 0 < 0.5 && $6 + 0 < 0.05) } END { exit !ok }' "$TMP/cp.out" ||
+        awk '$1 == "median" { ok = ($2 ~ /^[0-9.]+$/ && $6 ~ /^[0-9.]+$/ && $2 + 0 < 0.5 && $6 + 0 < 0.05) } END { exit !ok }' "$TMP/cp.out" ||
         { fail "compare_paths.py after motion_init: the paths are not the true ones:"; cat "$TMP/cp.out"; }
     [ $FAILS -eq $f0 ] && ok "true_paths.py -> motion_init: the run holds the true paths ($(awk '$1 == "median" {print $2}' "$TMP/cp.out") px)"
 fi

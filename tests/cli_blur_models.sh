@@ -28,9 +28,9 @@ run() { # run BASEDIR LOG ARGS...
 }
 # the proposal sampler (hash only): a tiny proposal field placing 8 samples
 declare -A PROP_CASE=([hash]="motion:--motion_ctrl:2:--prop_samples:16:--prop_fine:8:--prop_levels:2:--prop_log2_size:10:--prop_finest_res:32" [mlp]="")
-# shake patches (every second step from kernel_start_iter: 2, 4, 6, 8: shake_start_at 0, as a split run's
-# progress is its own iteration / N_iters); one render pass on the mlp backbone
-SHAKE="motion:--motion_ctrl:4:--shake_patches:2:--shake_patch_size:4:--shake_exposures:3:--shake_start_at:0"
+# shake patches (every second step from kernel_start_iter and half of the run: 6, 8; the split's first
+# run stops before its start, as its progress is its own iteration / N_iters); one render pass on the mlp backbone
+SHAKE="motion:--motion_ctrl:4:--shake_patches:2:--shake_patch_size:4:--shake_exposures:3"
 declare -A SHAKE_CASE=([hash]="$SHAKE" [mlp]="$SHAKE:--N_importance:0")
 for bb in hash mlp; do
     [ $bb = hash ] && B=$HASH E=demo_room1_motion || B=$MLP E=demo_room1_motion_mlp
@@ -44,7 +44,7 @@ for bb in hash mlp; do
         run "$TMP/$tag-full" "$tag-full" $B --kernel_type $k --N_iters 8 || continue
         # progress is iteration / N_iters: the first half of a late-samples split stops before its switch
         A_ARGS=
-        case $k in *blur_samples_late*) A_ARGS="--blur_samples_late_at 1" ;; esac
+        case $k in *blur_samples_late*) A_ARGS="--blur_samples_late_at 1" ;; *shake_patches*) A_ARGS="--shake_start_at 1" ;; esac
         run "$TMP/$tag-split" "$tag-a" $B --kernel_type $k --N_iters 4 $A_ARGS || continue
         run "$TMP/$tag-split" "$tag-b" $B --kernel_type $k --N_iters 8 || continue
         grep -q "Resuming from" "$TMP/$tag-b.out" || fail "$tag: the second run did not resume"
@@ -76,11 +76,12 @@ for bb in hash mlp; do
                 "$K/view_001.csv" || fail "$tag: render --kernels 1: $(cat "$TMP/k.err")"
     done
 done
-# shake_start_at 0.5 of 8 iterations: the first shake step is iteration 6 (every second from 2 on)
-run "$TMP/shake-late" shake-late $HASH --kernel_type ${SHAKE//:/ } --shake_start_at 0.5 --N_iters 8 &&
-    { grep -q "^Iteration 6: shake-patch steps from here on (shake_start_at 0.5)" "$TMP/shake-late.out" &&
-        ok "shake_start_at 0.5: the shake-patch steps start at iteration 6" ||
-        fail "shake_start_at 0.5: no start at iteration 6: $(grep -m1 "shake-patch" "$TMP/shake-late.out")"; }
+# shake_start_at 0.5 of 8 iterations, every step: the first shake step is iteration 5 (progress 4 / 8)
+run "$TMP/shake-late" shake-late $HASH --kernel_type ${SHAKE//:/ } --shake_every 1 --N_iters 8 &&
+    { grep -q "^Iteration 5: shake-patch steps from here on (shake_start_at 0.5)" "$TMP/shake-late.out" &&
+        grep -q "shake patches.*2 of 4 x 4 px every 1 steps from 0.5 of the run" "$TMP/shake-late/demo_room1_motion/report.html" &&
+        ok "shake_start_at 0.5: the shake-patch steps start at iteration 5; the report says so" ||
+        fail "shake_start_at 0.5: no start at iteration 5 or not in the report: $(grep -m1 "shake-patch" "$TMP/shake-late.out")"; }
 bad() { # bad WANT ARGS...: exit 2, one line naming the key
     local want=$1
     shift

@@ -569,6 +569,12 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
         snprintf(v, sizeof v, "%s: %d points, starts at iteration %d, align weight %g", c->kernel_type,
                  c->kernel_ptnum, c->kernel_start_iter, c->kernel_align_weight);
     kv(b, "kernel", v);
+    if (!strcmp(c->kernel_type, "motion") && c->shake_patches > 0) {
+        snprintf(v, sizeof v, "%d of %d x %d px every %d steps from %g of the run, %d exposure times, damping %g",
+                 c->shake_patches, c->shake_patch_size, c->shake_patch_size, c->shake_every, c->shake_start_at,
+                 c->shake_exposures, c->shake_gn_damping);
+        kv(b, "shake patches", v);
+    }
     kv(b, "tone mapping", c->tone_mapping_type);
     int last = log && log->rows ? (int)log->v[(size_t)(log->rows - 1) * log->cols] : -1;
     if (last >= 0)

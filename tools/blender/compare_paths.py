@@ -101,16 +101,18 @@ def basis_mean(ctrl):
 
 def kernel_tv(a, b):
     """total variation distance (0: the same, 1: disjoint) between two blur kernels, each a
-    path's image points (px) splatted with a Gaussian of 1 px: on fern_shake the true kernel
-    moved by 1 px is 0.27 from itself"""
+    path's image points (px) splatted with a Gaussian of 1 px on a 1 px grid: on fern_shake the
+    true kernel moved 1 px sideways is 0.27 from itself (0.24 vertically), one point 0.38"""
     lo = np.floor(np.minimum(a.min(0), b.min(0))) - 5
     n = int(np.ceil((np.maximum(a.max(0), b.max(0)) - lo).max())) + 6
+    if n > 2000:  # far apart (a diverged path): no overlap worth a grid
+        return 1.0
     g = np.arange(n)
 
-    def splat(p):
-        k = np.exp(-0.5 * (g[None, :, None] - (p[:, 1] - lo[1])[:, None, None]) ** 2) * \
-            np.exp(-0.5 * (g[None, None, :] - (p[:, 0] - lo[0])[:, None, None]) ** 2)
-        k = k.sum(0)
+    def splat(p):  # separable: rows (y) x columns (x)
+        ey = np.exp(-0.5 * (g[None, :] - (p[:, 1] - lo[1])[:, None]) ** 2)
+        ex = np.exp(-0.5 * (g[None, :] - (p[:, 0] - lo[0])[:, None]) ** 2)
+        k = ey.T @ ex
         return k / k.sum()
     return 0.5 * np.abs(splat(a) - splat(b)).sum()
 
