@@ -71,14 +71,14 @@ void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk
     /* the chunks rendered at once, each with its rays' buffers and render work */
     const int nw = step_chunk_works(m, N_rand, netchunk > 0 ? netchunk : 65536, threads);
     const double Rc = step_chunk_rays_max(m, N_rand, netchunk > 0 ? netchunk : 65536);
-    f += nw * (Rc * 18 + render_work_floats(m, (int)Rc));
+    f += nw * (Rc * 18 + render_work_floats(m, Rc));
     if (m->shake.patches > 0) {
         /* shake_step.c: a render work of Rc rays per Rc sharp rays, all at once; the
          * sharp grids counted with 8 px of path around each patch (they grow with
          * longer paths), the lookups and the Gauss-Newton buffers */
         const double S = m->shake.size, nb = m->shake.patches * S * S, rays = m->shake.patches * (S + 16) * (S + 16);
         const double works = ceil(rays / Rc);
-        f += works * render_work_floats(m, (int)Rc) +
+        f += works * render_work_floats(m, Rc) +
              rays * 18 + nb * (27 + tonemap_act_floats(&m->tm, 3)) + nb * m->shake.exposures * 3;
     }
     e->step = f * rs;

@@ -462,7 +462,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         /* a shake-patch step cuts its own patches: it takes nothing from the pool */
         /* the share of the time budget spent: lrate_final's, blur_samples_late's and shake_start_at's progress */
         const double share = o->time_budget_min > 0 ? train_time / (60.0 * o->time_budget_min) : 0;
-        const int shake = shake_step_uses(m, it, train_progress(c, it, share));
+        const double progress = train_progress(c, it, share);
+        const int shake = shake_step_uses(m, it, progress);
         const int pairs = c->diff_loss > 0;
         const int take = pairs ? B / 2 : B;
         const int ntake = shake ? 0 : (int)((pool.n - ibatch) < take ? (pool.n - ibatch) : take);
@@ -491,7 +492,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         }
         shake_seen |= shake;
         const int was = blur_rays_per_pixel(&m->blur);
-        if (blur_set_progress(&m->blur, train_progress(c, it, share))) {
+        if (blur_set_progress(&m->blur, progress)) {
             end_bar(&bar_shown);
             printf("Iteration %lld: %d rays per pixel (was %d; blur_samples_late)\n", it + 1,
                    blur_rays_per_pixel(&m->blur), was);
