@@ -5,8 +5,8 @@
 set -u
 SRC=$2
 . "$SRC/tests/lib/cli_common.sh"
-python3 -c 'import numpy' 2>/dev/null || cli_skip "skip: python3-numpy is not installed"
-out=$(python3 - "$SRC/tools/blender/compare_paths.py" <<'PY' 2>&1
+PY3=$(cli_numpy_python) || cli_skip "skip: python3-numpy is not installed"
+out=$("$PY3" - "$SRC/tools/blender/compare_paths.py" <<'PY' 2>&1
 import importlib.util, sys
 import numpy as np
 spec = importlib.util.spec_from_file_location("cp", sys.argv[1])

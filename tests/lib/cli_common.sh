@@ -45,6 +45,16 @@ tiny_hash() {
     EXP=$1/demo_room1_motion
 }
 
+# A python3 that imports numpy, printed: the one on PATH, else Debian's. python3-numpy
+# installs for /usr/bin/python3, and a pyenv python3 first on PATH (as on CI) lacks it.
+cli_numpy_python() {
+    local p
+    for p in python3 /usr/bin/python3; do
+        "$p" -c 'import numpy' 2>/dev/null && { echo "$p"; return 0; }
+    done
+    return 1
+}
+
 # An optional tool, the shared data or DN_SLOW_TESTS=1 is missing: exit 77
 # (ctest: "Skipped"). Under CI (CI=true) it is a failure instead, so that CI
 # cannot pass while a test it ships did not run.
