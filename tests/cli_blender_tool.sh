@@ -84,8 +84,7 @@ blender -b -noaudio --factory-startup --python-exit-code 1 --python "$SRC/tools/
 "$BIN" eval "$G/sharp_all/images_1" "$G/motion/images_1" >"$TMP/geval.out" 2>&1 &&
     awk '$1 == "001.png" { v = $2 + 0; ok = ($2 != "inf" && v < 40) } END { exit !ok }' "$TMP/geval.out" ||
     { fail "garden: motion 001.png not blurred against sharp_all:"; cat "$TMP/geval.out"; }
-if [ -n "$PY3" ]; then
-    "$PY3" - "$G/render_meta.json" <<'PY' || fail "garden: render_meta.json does not record the shaky path"
+"$PY3" - "$G/render_meta.json" <<'PY' || fail "garden: render_meta.json does not record the shaky path"
 import json, sys
 m = json.load(open(sys.argv[1]))
 mo = m["motion"][1]
@@ -97,27 +96,24 @@ assert all(x == 0 for x in k[16][1:]), k[16]  # the written pose is the middle o
 assert mo["rot_rad"] == k[-1][1:4] and mo["trans_cam"] == k[-1][4:7]
 assert len(mo["params"]["sinusoids"]) == 6
 PY
-fi
 [ $FAILS -eq $f0 ] && ok "--layout garden --motion_path shaky --pose_at middle: 33 keyframes, middle at the pose, loads, blurred"
 
 # --- the true paths as control poses (true_paths.py -> motion_init) -------------------------
 # a run started from them (2 iterations, blur rate ~0) holds paths that compare_paths.py finds
 # within a fraction of a pixel of the truth
 f0=$FAILS
-if [ -n "$PY3" ]; then
-    "$PY3" "$SRC/tools/blender/true_paths.py" "$G" "$TMP/true.npy" --ctrl 16 --anchor middle >"$TMP/tp.out" 2>&1 &&
-        grep -q 'true.npy: 1 blurry views, ctrl 16, anchor middle' "$TMP/tp.out" ||
-        { fail "true_paths.py:"; cat "$TMP/tp.out"; }
-    "$BIN" train --config "$SRC/configs/demo_room1_motion.txt" --datadir "$G/motion" --factor 1 \
-        --basedir "$TMP/tp" --expname tp --N_iters 2 --N_rand 32 --hash_levels 4 --hash_log2_size 12 \
-        --hash_finest_res 64 --density_hidden 16 --color_hidden 16 --i_weights 2 --i_testset 1000 \
-        --kernel_type motion --motion_ctrl 16 --motion_anchor middle --motion_init "$TMP/true.npy" \
-        --blur_lrate 1e-12 >"$TMP/tp.train" 2>&1 || { fail "train with motion_init:"; tail -5 "$TMP/tp.train"; }
-    "$PY3" "$SRC/tools/blender/compare_paths.py" "$G" "$TMP/tp/tp/ckpt_000002.bin" --anchor middle >"$TMP/cp.out" 2>&1 &&
-        awk '$1 == "median" { ok = ($2 ~ /^[0-9.]+$/ && $6 ~ /^[0-9.]+$/ && $2 + 0 < 0.5 && $6 + 0 < 0.05) } END { exit !ok }' "$TMP/cp.out" ||
-        { fail "compare_paths.py after motion_init: the paths are not the true ones:"; cat "$TMP/cp.out"; }
-    [ $FAILS -eq $f0 ] && ok "true_paths.py -> motion_init: the run holds the true paths ($(awk '$1 == "median" {print $2}' "$TMP/cp.out") px)"
-fi
+"$PY3" "$SRC/tools/blender/true_paths.py" "$G" "$TMP/true.npy" --ctrl 16 --anchor middle >"$TMP/tp.out" 2>&1 &&
+    grep -q 'true.npy: 1 blurry views, ctrl 16, anchor middle' "$TMP/tp.out" ||
+    { fail "true_paths.py:"; cat "$TMP/tp.out"; }
+"$BIN" train --config "$SRC/configs/demo_room1_motion.txt" --datadir "$G/motion" --factor 1 \
+    --basedir "$TMP/tp" --expname tp --N_iters 2 --N_rand 32 --hash_levels 4 --hash_log2_size 12 \
+    --hash_finest_res 64 --density_hidden 16 --color_hidden 16 --i_weights 2 --i_testset 1000 \
+    --kernel_type motion --motion_ctrl 16 --motion_anchor middle --motion_init "$TMP/true.npy" \
+    --blur_lrate 1e-12 >"$TMP/tp.train" 2>&1 || { fail "train with motion_init:"; tail -5 "$TMP/tp.train"; }
+"$PY3" "$SRC/tools/blender/compare_paths.py" "$G" "$TMP/tp/tp/ckpt_000002.bin" --anchor middle >"$TMP/cp.out" 2>&1 &&
+    awk '$1 == "median" { ok = ($2 ~ /^[0-9.]+$/ && $6 ~ /^[0-9.]+$/ && $2 + 0 < 0.5 && $6 + 0 < 0.05) } END { exit !ok }' "$TMP/cp.out" ||
+    { fail "compare_paths.py after motion_init: the paths are not the true ones:"; cat "$TMP/cp.out"; }
+[ $FAILS -eq $f0 ] && ok "true_paths.py -> motion_init: the run holds the true paths ($(awk '$1 == "median" {print $2}' "$TMP/cp.out") px)"
 
 # --- bad input: one line, exit 2, nothing written ---------------------------------
 mkdir -p "$TMP/full" && touch "$TMP/full/x"

@@ -50,7 +50,7 @@ tiny_hash() {
 cli_numpy_python() {
     local p
     for p in python3 /usr/bin/python3; do
-        "$p" -c 'import numpy' 2>/dev/null && { echo "$p"; return 0; }
+        "$p" -c 'import numpy' >/dev/null 2>&1 && { echo "$p"; return 0; }
     done
     return 1
 }
