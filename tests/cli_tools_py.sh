@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The Python tools' numerical parts without blender: compare_paths.py's kernel_tv (the blur
-# kernels' total variation distance). Needs python3-numpy; exit 77 (skipped) without it.
+# The Python tools without blender: compare_paths.py's kernel_tv (the blur kernels' total
+# variation distance), its one-line errors on bad input, and every numpy tool's one line when
+# numpy does not import. Needs python3-numpy; exit 77 (skipped) without it.
 # Usage: cli_tools_py.sh BIN SRC
 set -u
 SRC=$2
@@ -30,4 +31,27 @@ for name, got, want, tol in checks:
 sys.exit(1 if bad else 0)
 PY
 ) && ok "compare_paths.py kernel_tv: $(echo "$out" | tr '\n' ';')" || fail "compare_paths.py kernel_tv: $out"
+
+# bad input: one line naming the file, exit status 1, no traceback
+T=$(mktemp -d) && trap 'rm -rf "$T"' EXIT
+mkdir -p "$T/scene/motion" && echo '{"motion": []}' > "$T/scene/render_meta.json"
+"$PY3" -c 'import numpy as np; m = np.hstack([np.eye(3), np.zeros((3, 1)), [[10], [10], [10]]]); np.save("'"$T"'/scene/motion/poses_bounds.npy", np.concatenate([m.ravel(), [1, 10]])[None])'
+printf 'not a checkpoint' > "$T/bad.bin"
+one_line_error() { # NAME WANT_SUBSTRING OUTPUT STATUS
+    if [ "$4" = 1 ] && [ "$(printf '%s\n' "$3" | wc -l)" = 1 ] && [ "${3#*"$2"}" != "$3" ] &&
+        [ "${3#*Traceback}" = "$3" ]; then ok "$1: $3"; else fail "$1 (status $4): $3"; fi
+}
+out=$("$PY3" "$SRC/tools/blender/compare_paths.py" "$T/scene" "$T/bad.bin" 2>&1); st=$?
+one_line_error "compare_paths.py, a file that is not a checkpoint" "$T/bad.bin: not a readable checkpoint" "$out" $st
+out=$("$PY3" "$SRC/tools/blender/compare_paths.py" "$T/scene" "$T/none.bin" 2>&1); st=$?
+one_line_error "compare_paths.py, a missing checkpoint" "$T/none.bin: not a readable checkpoint" "$out" $st
+out=$("$PY3" "$SRC/tools/blender/compare_paths.py" "$T/noscene" "$T/bad.bin" 2>&1); st=$?
+one_line_error "compare_paths.py, a missing scene" "$T/noscene: " "$out" $st
+# a python3 without numpy (a numpy that fails to import first on the path): the tools say what they need
+mkdir -p "$T/nonumpy/numpy" && echo 'raise ImportError("no numpy here")' > "$T/nonumpy/numpy/__init__.py"
+for tool in tools/shake_photos.py tools/perturb_poses.py tools/blender/true_paths.py tools/blender/compare_paths.py \
+    tools/blender/compare_lens.py; do
+    out=$(PYTHONPATH="$T/nonumpy" "$PY3" "$SRC/$tool" 2>&1); st=$?
+    one_line_error "$tool without numpy" "needs numpy" "$out" $st
+done
 cli_finish

@@ -7,7 +7,10 @@ Writes OUT/poses_bounds.npy and links OUT's images_* and hold file to the scene'
 Usage: perturb_poses.py SCENE OUT [--rot 0.002] [--trans 0.01] [--hold 8] [--seed 12345]
 Needs python3-numpy."""
 import argparse, os, sys
-import numpy as np
+try:
+    import numpy as np
+except ImportError:  # e.g. a pyenv python3 first on PATH; Debian's python3-numpy serves /usr/bin/python3
+    sys.exit(f"{sys.argv[0]}: needs numpy (apt-get install python3-numpy, then run it with /usr/bin/python3)")
 
 
 def rodrigues(w):

@@ -26,7 +26,10 @@ Usage: shake_photos.py SCENE OUT [--factor 8] [--len 12 30] [--crop 32] [--hold 
                        [--subframes 64] [--seed 7] [--pose_at middle|mean]
 Needs python3-numpy only (PNG read and written here)."""
 import argparse, json, math, os, struct, sys, zlib
-import numpy as np
+try:
+    import numpy as np
+except ImportError:  # e.g. a pyenv python3 first on PATH; Debian's python3-numpy serves /usr/bin/python3
+    sys.exit(f"{sys.argv[0]}: needs numpy (apt-get install python3-numpy, then run it with /usr/bin/python3)")
 
 
 def read_png(path):

@@ -9,7 +9,10 @@ Prints per blurry view the learned aperture radius and focus distance in scene u
 loader's scale undone) beside the truth (Cycles: focal / f-stop / 2, 36 mm sensor), and how
 many views' focus lies within 5% and 15% of the truth. Needs python3-numpy."""
 import json, os, sys
-import numpy as np
+try:
+    import numpy as np
+except ImportError:  # e.g. a pyenv python3 first on PATH; Debian's python3-numpy serves /usr/bin/python3
+    sys.exit(f"{sys.argv[0]}: needs numpy (apt-get install python3-numpy, then run it with /usr/bin/python3)")
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from compare_paths import load_ckpt, loader_poses  # noqa: E402
 

@@ -15,7 +15,10 @@ anchor time, and the kernels' total variation distance (each path's image points
 splatted with a 1 px Gaussian: where the camera was, whatever the time order, which is all the
 blur sees; 0: the same kernel, 1: disjoint). Needs python3-numpy."""
 import argparse, json, struct, sys
-import numpy as np
+try:
+    import numpy as np
+except ImportError:  # e.g. a pyenv python3 first on PATH; Debian's python3-numpy serves /usr/bin/python3
+    sys.exit(f"{sys.argv[0]}: needs numpy (apt-get install python3-numpy, then run it with /usr/bin/python3)")
 
 
 def load_ckpt(path):
@@ -138,9 +141,15 @@ def main():
     ap.add_argument('--focal', type=float, default=None)
     ap.add_argument('--gauge', default=None, help='the run\'s motion_gauge: anchor or centroid (default: its config.txt beside CKPT, else anchor)')
     a = ap.parse_args()
-    meta = json.load(open(a.scene + '/render_meta.json'))
-    P, sc, bds = loader_poses(np.load(a.scene + '/motion/poses_bounds.npy'))
-    t = load_ckpt(a.ckpt)
+    try:
+        meta = json.load(open(a.scene + '/render_meta.json'))
+        P, sc, bds = loader_poses(np.load(a.scene + '/motion/poses_bounds.npy'))
+    except (OSError, ValueError) as e:
+        sys.exit('%s: %s' % (a.scene, e))
+    try:
+        t = load_ckpt(a.ckpt)
+    except (OSError, ValueError, UnicodeDecodeError, struct.error) as e:
+        sys.exit('%s: not a readable checkpoint (%s)' % (a.ckpt, e))
     if 'blur.motion.ctrl' not in t:
         sys.exit('%s: no blur.motion.ctrl (not a kernel_type motion run)' % a.ckpt)
     v = t['blur.motion.ctrl'].astype(float)

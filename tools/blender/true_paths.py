@@ -18,7 +18,10 @@ error per view in pixels. With `--blur_lrate 1e-12` the run keeps the true paths
 that the motion model reaches when its paths are right (an upper bound for path learning).
 Needs python3-numpy."""
 import argparse, json, os, sys
-import numpy as np
+try:
+    import numpy as np
+except ImportError:  # e.g. a pyenv python3 first on PATH; Debian's python3-numpy serves /usr/bin/python3
+    sys.exit(f"{sys.argv[0]}: needs numpy (apt-get install python3-numpy, then run it with /usr/bin/python3)")
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from compare_paths import loader_poses, true_offset, basis, basis_mean  # noqa: E402
 
