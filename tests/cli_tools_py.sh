@@ -33,20 +33,29 @@ PY
 ) && ok "compare_paths.py kernel_tv: $(echo "$out" | tr '\n' ';')" || fail "compare_paths.py kernel_tv: $out"
 
 # bad input: one line naming the file, exit status 1, no traceback
-T=$(mktemp -d) && trap 'rm -rf "$T"' EXIT
-mkdir -p "$T/scene/motion" && echo '{"motion": []}' > "$T/scene/render_meta.json"
-"$PY3" -c 'import numpy as np; m = np.hstack([np.eye(3), np.zeros((3, 1)), [[10], [10], [10]]]); np.save("'"$T"'/scene/motion/poses_bounds.npy", np.concatenate([m.ravel(), [1, 10]])[None])'
-printf 'not a checkpoint' > "$T/bad.bin"
+T=$(mktemp -d "${TMPDIR:-/tmp}/cli_tools_py.XXXXXX") || { fail "mktemp"; cli_finish; }
+trap 'rm -rf "$T"' EXIT
+mkdir -p "$T/scene/motion" "$T/junk/motion" && echo '{"motion": [null, {"streak_px": 1}]}' > "$T/scene/render_meta.json" &&
+    cp "$T/scene/render_meta.json" "$T/junk/render_meta.json" && printf 'junk' > "$T/junk/motion/poses_bounds.npy" &&
+    "$PY3" -c 'import sys, numpy as np
+m = np.hstack([np.eye(3), np.zeros((3, 1)), [[10], [10], [10]]])
+np.save(sys.argv[1], np.tile(np.concatenate([m.ravel(), [1, 10]]), (2, 1)))' "$T/scene/motion/poses_bounds.npy" &&
+    printf 'not a checkpoint' > "$T/bad.bin" || fail "the test's scene"
 one_line_error() { # NAME WANT_SUBSTRING OUTPUT STATUS
-    if [ "$4" = 1 ] && [ "$(printf '%s\n' "$3" | wc -l)" = 1 ] && [ "${3#*"$2"}" != "$3" ] &&
+    if [ "$4" -eq 1 ] && [ "$(printf '%s\n' "$3" | wc -l)" -eq 1 ] && [ "${3#*"$2"}" != "$3" ] &&
         [ "${3#*Traceback}" = "$3" ]; then ok "$1: $3"; else fail "$1 (status $4): $3"; fi
 }
-out=$("$PY3" "$SRC/tools/blender/compare_paths.py" "$T/scene" "$T/bad.bin" 2>&1); st=$?
-one_line_error "compare_paths.py, a file that is not a checkpoint" "$T/bad.bin: not a readable checkpoint" "$out" $st
-out=$("$PY3" "$SRC/tools/blender/compare_paths.py" "$T/scene" "$T/none.bin" 2>&1); st=$?
-one_line_error "compare_paths.py, a missing checkpoint" "$T/none.bin: not a readable checkpoint" "$out" $st
-out=$("$PY3" "$SRC/tools/blender/compare_paths.py" "$T/noscene" "$T/bad.bin" 2>&1); st=$?
-one_line_error "compare_paths.py, a missing scene" "$T/noscene: " "$out" $st
+cp_err() { # NAME WANT_SUBSTRING SCENE CKPT
+    local out st
+    out=$("$PY3" "$SRC/tools/blender/compare_paths.py" "$3" "$4" 2>&1); st=$?
+    one_line_error "compare_paths.py, $1" "$2" "$out" $st
+}
+cp_err "a file that is not a checkpoint" "$T/bad.bin: not a readable checkpoint" "$T/scene" "$T/bad.bin"
+cp_err "a missing checkpoint" "$T/none.bin: not a readable checkpoint" "$T/scene" "$T/none.bin"
+head -c 300 "$SRC/tests/data/colmap_tiny/images/$(ls "$SRC/tests/data/colmap_tiny/images" | head -n 1)" > "$T/png.bin"
+cp_err "an image as the checkpoint" "$T/png.bin: not a readable checkpoint" "$T/scene" "$T/png.bin"
+cp_err "a missing scene" "$T/noscene/render_meta.json: " "$T/noscene" "$T/bad.bin"
+cp_err "a poses_bounds.npy that is not an array" "$T/junk/motion/poses_bounds.npy: " "$T/junk" "$T/bad.bin"
 # a python3 without numpy (a numpy that fails to import first on the path): the tools say what they need
 mkdir -p "$T/nonumpy/numpy" && echo 'raise ImportError("no numpy here")' > "$T/nonumpy/numpy/__init__.py"
 for tool in tools/shake_photos.py tools/perturb_poses.py tools/blender/true_paths.py tools/blender/compare_paths.py \

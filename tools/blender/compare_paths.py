@@ -141,18 +141,31 @@ def main():
     ap.add_argument('--focal', type=float, default=None)
     ap.add_argument('--gauge', default=None, help='the run\'s motion_gauge: anchor or centroid (default: its config.txt beside CKPT, else anchor)')
     a = ap.parse_args()
+    mp, pp = a.scene + '/render_meta.json', a.scene + '/motion/poses_bounds.npy'
     try:
-        meta = json.load(open(a.scene + '/render_meta.json'))
-        P, sc, bds = loader_poses(np.load(a.scene + '/motion/poses_bounds.npy'))
+        meta = json.load(open(mp))
     except (OSError, ValueError) as e:
-        sys.exit('%s: %s' % (a.scene, e))
+        sys.exit('%s: %s' % (mp, e))
+    if not (isinstance(meta, dict) and isinstance(meta.get('motion'), list)):
+        sys.exit('%s: no motion list (not a make_blur_scene.py or shake_photos.py scene)' % mp)
+    try:
+        pb = np.load(pp, allow_pickle=False)
+        if not (isinstance(pb, np.ndarray) and pb.ndim == 2 and pb.shape[1] == 17 and len(pb) >= len(meta['motion'])):
+            raise ValueError('not an array of one 17-value row per view of render_meta.json')
+        P, sc, bds = loader_poses(pb.astype(float))
+    except (OSError, ValueError, np.linalg.LinAlgError) as e:
+        sys.exit('%s: %s' % (pp, e))
     try:
         t = load_ckpt(a.ckpt)
-    except (OSError, ValueError, UnicodeDecodeError, struct.error) as e:
+    except (OSError, ValueError, struct.error) as e:
         sys.exit('%s: not a readable checkpoint (%s)' % (a.ckpt, e))
     if 'blur.motion.ctrl' not in t:
         sys.exit('%s: no blur.motion.ctrl (not a kernel_type motion run)' % a.ckpt)
     v = t['blur.motion.ctrl'].astype(float)
+    if v.ndim != 3 or v.shape[2] != 6 or len(v) < len(meta['motion']):
+        sys.exit('%s: blur.motion.ctrl of shape %s does not fit %s (%d views)' % (a.ckpt, v.shape, mp, len(meta['motion'])))
+    if not any(m is not None for m in meta['motion']):
+        sys.exit('%s: no blurry view' % mp)
     ctrl = v.shape[1]
     mode = a.anchor or ('learn' if 'blur.motion.anchor' in t else 'free')
     anc = 1 / (1 + np.exp(-t['blur.motion.anchor'].astype(float))) if mode == 'learn' else None
