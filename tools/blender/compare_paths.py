@@ -148,6 +148,8 @@ def main():
         sys.exit('%s: %s' % (mp, e))
     if not (isinstance(meta, dict) and isinstance(meta.get('motion'), list)):
         sys.exit('%s: no motion list (not a make_blur_scene.py or shake_photos.py scene)' % mp)
+    if not any(m is not None for m in meta['motion']):
+        sys.exit('%s: no blurry view' % mp)
     try:
         pb = np.load(pp, allow_pickle=False)
         if not (isinstance(pb, np.ndarray) and pb.ndim == 2 and pb.shape[1] == 17 and len(pb) >= len(meta['motion'])):
@@ -164,8 +166,6 @@ def main():
     v = t['blur.motion.ctrl'].astype(float)
     if v.ndim != 3 or v.shape[2] != 6 or len(v) < len(meta['motion']):
         sys.exit('%s: blur.motion.ctrl of shape %s does not fit %s (%d views)' % (a.ckpt, v.shape, mp, len(meta['motion'])))
-    if not any(m is not None for m in meta['motion']):
-        sys.exit('%s: no blurry view' % mp)
     ctrl = v.shape[1]
     mode = a.anchor or ('learn' if 'blur.motion.anchor' in t else 'free')
     anc = 1 / (1 + np.exp(-t['blur.motion.anchor'].astype(float))) if mode == 'learn' else None
