@@ -15,7 +15,6 @@ trap 'rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 . "$SRC/tests/lib/cli_common.sh"
 FIX=$SRC/tests/data/colmap_tiny
-one_line_err() { [ "$(wc -l <"$1")" -eq 1 ]; }
 
 # --- (1) --convert on the fixture ------------------------------------------------
 "$BIN" colmap --convert "$FIX/sparse_bin" "$TMP/s_bin" --images "$FIX/images" --factor 2 >"$TMP/cb.out" 2>"$TMP/cb.err"
@@ -57,7 +56,7 @@ expect2() { # expect2 LABEL PATTERN ARGS...
     shift 2
     "$BIN" colmap "$@" >"$TMP/e.out" 2>"$TMP/e.err"
     local rc=$?
-    if [ $rc -ne 2 ] || ! one_line_err "$TMP/e.err" || ! grep -q -- "$pat" "$TMP/e.err"; then
+    if [ $rc -ne 2 ] || ! cli_one_line "$TMP/e.err" || ! grep -q -- "$pat" "$TMP/e.err"; then
         fail "$label: exit $rc, stderr: $(cat "$TMP/e.err")"
     else
         ok "$label: $(cat "$TMP/e.err")"
@@ -78,7 +77,7 @@ expect2 "bad camera model" "--camera takes" "$FIX/images" "$TMP/out5" --camera O
 expect2 "compare different counts" "has 3 poses but" --compare-poses "$TMP/s_bin/poses_bounds.npy" "$SRC/demo/room1_motion/poses_bounds.npy"
 env PATH=/nonexistent "$BIN" colmap "$FIX/images" "$TMP/out6" >"$TMP/e.out" 2>"$TMP/e.err"
 rc=$?
-[ $rc -eq 2 ] && grep -q 'sudo apt-get install colmap' "$TMP/e.err" && one_line_err "$TMP/e.err" &&
+[ $rc -eq 2 ] && grep -q 'sudo apt-get install colmap' "$TMP/e.err" && cli_one_line "$TMP/e.err" &&
     ok "no colmap on PATH: exit 2, $(cat "$TMP/e.err")" || fail "no colmap on PATH: exit $rc: $(cat "$TMP/e.err")"
 
 # the pipeline's own steps with a stand-in colmap (a script on PATH): its

@@ -15,13 +15,12 @@ export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1
 . "$SRC/tests/lib/cli_common.sh"
 
 tiny_mlp 10
-one_line() { [ "$(wc -l <"$1")" -eq 1 ]; }
 
 # --- a basedir that cannot be created (its parent is a file) -----------------
 echo x >"$TMP/file"
 "$BIN" train $(args "$TMP/file/logs") --N_iters 2 >/dev/null 2>"$TMP/mk.err"
 rc=$?
-[ $rc -eq 2 ] && one_line "$TMP/mk.err" && grep -q "$TMP/file" "$TMP/mk.err" &&
+[ $rc -eq 2 ] && cli_one_line "$TMP/mk.err" && grep -q "$TMP/file" "$TMP/mk.err" &&
     ok "basedir under a file: exit 2: $(cat "$TMP/mk.err")" || fail "basedir under a file: status $rc: $(cat "$TMP/mk.err")"
 
 # a good checkpoint at 10 to protect
@@ -35,7 +34,7 @@ if [ -w /dev/full ]; then
     "$BIN" train $(args "$TMP/run") --N_iters 30 >"$TMP/full.out" 2>"$TMP/full.err"
     rc=$?
     [ $rc -ne 0 ] || fail "disk full: exit status 0"
-    one_line "$TMP/full.err" && grep -q 'No space left on device.*the last good checkpoint is .*ckpt_000010.bin' "$TMP/full.err" ||
+    cli_one_line "$TMP/full.err" && grep -q 'No space left on device.*the last good checkpoint is .*ckpt_000010.bin' "$TMP/full.err" ||
         fail "disk full: expected one line with the error and the last good checkpoint: $(cat "$TMP/full.err")"
     cmp -s "$TMP/good10.bin" "$D/ckpt_000010.bin" || fail "disk full: ckpt_000010.bin changed"
     ls "$D" | grep -Eq 'ckpt_000020|\.tmp$' && fail "disk full: left $(ls "$D" | grep -E 'ckpt_000020|\.tmp$')"
@@ -49,7 +48,7 @@ fi
 mkdir -p "$D/ckpt_000020.bin/x"
 "$BIN" train $(args "$TMP/run") --N_iters 30 >"$TMP/ren.out" 2>"$TMP/ren.err"
 rc=$?
-[ $rc -ne 0 ] && one_line "$TMP/ren.err" && grep -q 'cannot rename into place.*last good checkpoint is .*ckpt_000010.bin' "$TMP/ren.err" ||
+[ $rc -ne 0 ] && cli_one_line "$TMP/ren.err" && grep -q 'cannot rename into place.*last good checkpoint is .*ckpt_000010.bin' "$TMP/ren.err" ||
     fail "rename blocked: status $rc: $(cat "$TMP/ren.err")"
 cmp -s "$TMP/good10.bin" "$D/ckpt_000010.bin" || fail "rename blocked: ckpt_000010.bin changed"
 ls "$D" | grep -q '\.tmp$' && fail "rename blocked: .tmp left"
@@ -67,7 +66,7 @@ if mount -t tmpfs -o size=$(((sz * 3 / 2 + 65535) / 1024))k tmpfs "$TMP/mnt" 2>/
     "$BIN" train $(args "$MNT") --N_iters 60 >"$TMP/tf.out" 2>"$TMP/tf.err"
     rc=$?
     good=$(grep -o 'last good checkpoint is [^ ]*ckpt_[0-9]*\.bin' "$TMP/tf.err" | awk '{print $NF}')
-    [ $rc -ne 0 ] && one_line "$TMP/tf.err" && grep -q 'No space left on device' "$TMP/tf.err" && [ -n "$good" ] ||
+    [ $rc -ne 0 ] && cli_one_line "$TMP/tf.err" && grep -q 'No space left on device' "$TMP/tf.err" && [ -n "$good" ] ||
         fail "tmpfs full: status $rc: $(cat "$TMP/tf.err")"
     if [ -n "$good" ]; then
         # the named checkpoint is exactly what an unhindered run has at that step
@@ -87,7 +86,7 @@ if [ "$(id -u)" -ne 0 ]; then
     "$BIN" train $(args "$TMP/run") --N_iters 30 >/dev/null 2>"$TMP/ro.err"
     rc=$?
     chmod u+w "$D"
-    [ $rc -eq 2 ] && one_line "$TMP/ro.err" && grep -q "cannot write" "$TMP/ro.err" &&
+    [ $rc -eq 2 ] && cli_one_line "$TMP/ro.err" && grep -q "cannot write" "$TMP/ro.err" &&
         ok "read-only folder: exit 2: $(cat "$TMP/ro.err")" || fail "read-only folder: status $rc: $(cat "$TMP/ro.err")"
 else
     echo "skip read-only folder: running as root"
@@ -96,7 +95,7 @@ fi
 # --- memory: an absurd N_rand is refused before anything is allocated --------
 "$BIN" train $(args "$TMP/mem") --N_rand 2000000000 --N_iters 2 >"$TMP/mem.out" 2>"$TMP/mem.err"
 rc=$?
-[ $rc -eq 2 ] && one_line "$TMP/mem.err" && grep -q 'needs about [0-9.]* GiB.*GiB available; lower N_rand' "$TMP/mem.err" ||
+[ $rc -eq 2 ] && cli_one_line "$TMP/mem.err" && grep -q 'needs about [0-9.]* GiB.*GiB available; lower N_rand' "$TMP/mem.err" ||
     fail "absurd N_rand: status $rc: $(cat "$TMP/mem.err")"
 [ -e "$TMP/mem/$E/config.txt" ] && fail "absurd N_rand: config.txt written for a run that was refused"
 [ $FAILS -eq 0 ] && ok "absurd N_rand: exit 2: $(cat "$TMP/mem.err")"

@@ -15,6 +15,9 @@ cli_finish() {
     echo "$name: all passed"
 }
 
+# Whether file $1 holds exactly one line (a one-line error on stderr).
+cli_one_line() { [ "$(wc -l <"$1")" -eq 1 ]; }
+
 # Seconds since $1 (a `date +%s.%N`), one decimal.
 since() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
 # WIDTHxHEIGHT of a PNG, from its IHDR chunk.
