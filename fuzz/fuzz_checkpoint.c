@@ -27,14 +27,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     free(buf);
     for (size_t i = 0; i < ps.total; i++) ps.data[i] = adam.m[i] = adam.v[i] = (real)7;
     adam.t = 7;
-    CkptState st = {7, 7, 7, 7};
+    CkptState st = {7, 7, 7, 7, 7};
     DnErr err = {{0}};
     int use_adam = size & 1; /* render/eval load without the optimiser */
     if (checkpoint_load(path, &ps, use_adam ? &adam : NULL, &st, &err) != 0) {
         fz_check_msg(err.msg, path);
         for (size_t i = 0; i < ps.total; i++)
             if (ps.data[i] != 7 || adam.m[i] != 7 || adam.v[i] != 7) abort();
-        if (adam.t != 7 || st.step != 7 || st.seed != 7 || st.epoch != 7 || st.batch_pos != 7) abort();
+        if (adam.t != 7 || st.step != 7 || st.seed != 7 || st.epoch != 7 || st.batch_pos != 7 || st.train_s != 7) abort();
     }
     return 0;
 }

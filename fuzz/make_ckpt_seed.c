@@ -16,7 +16,7 @@ int main(int argc, char **argv) {
         adam.v[i] = (real)(1e-4 * (double)i);
     }
     adam.t = 2;
-    CkptState st = {2, 42, 1, 1024};
+    CkptState st = {2, 42, 1, 1024, 60};
     DnErr err;
     if (checkpoint_save(argv[1], &ps, &adam, &st, &err) != 0) {
         fprintf(stderr, "%s\n", err.msg);

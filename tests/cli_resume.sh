@@ -92,6 +92,30 @@ cmp -s "$TMP/testset_9_before/000.png" "$TMP/split/$E/testset_000009/000.png" ||
     fail "rerun at N_iters did not render the missing test views (or other pixels): $(tail -3 "$TMP/fourth.out")"
 cmp -s "$TMP/ck9.bin" "$TMP/split/$E/ckpt_000009.bin" || fail "rerun for the test views changed the checkpoint"
 
+# --time_budget is the run's total: the checkpoint keeps the seconds trained, so
+# a rerun of a finished budget trains nothing, and a larger budget goes on from
+# the checkpoint's seconds (the learning-rate schedule with it) instead of
+# starting the clock, and the schedules that follow it, again at 0
+TB="--N_iters 1000000 --i_testset 1000000"
+train "$TMP/tb" tb1 $TB --time_budget 0.01 || exit 1
+grep -q 'Time budget of 0.01 minutes reached at iteration' "$TMP/tb1.out" || fail "time budget run: no 'Time budget ... reached'"
+ckb=$(ls "$TMP/tb/$E"/ckpt_*.bin | tail -1)
+n1=$(basename "$ckb" .bin | sed 's/^ckpt_0*//')
+s1=$(tail -n 1 "$TMP/tb/$E/train_log.csv" | cut -d, -f2)
+cp "$ckb" "$TMP/tb_ck.bin"
+train "$TMP/tb" tb2 $TB --time_budget 0.01 || exit 1
+grep -q '^\[TRAIN\]' "$TMP/tb2.out" && fail "rerun of a spent time budget trained again"
+grep -q "Time budget of 0.01 minutes already spent" "$TMP/tb2.out" && grep -q "Resuming from .*(iteration $n1, 0.01 of the 0.01 minutes of --time_budget spent)" "$TMP/tb2.out" || fail "rerun of a spent time budget: no 'already spent': $(tail -2 "$TMP/tb2.out")"
+cmp -s "$TMP/tb_ck.bin" "$ckb" || fail "rerun of a spent time budget changed its checkpoint"
+train "$TMP/tb" tb3 $TB --time_budget 0.02 || exit 1
+first=$(grep -o '^\[TRAIN\] Iter: [0-9]*' "$TMP/tb3.out" | head -n 1 | awk '{print $3}')
+[ "$first" = "$((n1 + 1))" ] || fail "a larger time budget: first iteration '$first', expected $((n1 + 1))"
+s3=$(awk -F, -v n="$n1" '$1 == n + 1 {print $2}' "$TMP/tb/$E/train_log.csv")
+s9=$(tail -n 1 "$TMP/tb/$E/train_log.csv" | cut -d, -f2)
+awk -v a="$s1" -v b="$s3" -v c="$s9" 'BEGIN {exit !(a >= 0.6 && b > a && c >= 1.2 && c < 2.4)}' ||
+    fail "a larger time budget: train_seconds $s1 at iteration $n1, '$s3' after the resume, $s9 at the end (expected a continued clock, 0.6 s then up to 1.2 s)"
+[ $FAILS -eq 0 ] && ok "time budget: a spent budget trains nothing, a larger one goes on from the checkpoint's seconds ($s1 -> $s9 s)"
+
 # resume with other model settings: exit 2, one line naming the checkpoint,
 # and config.txt still the one that matches the checkpoints
 cp "$TMP/split/$E/config.txt" "$TMP/config_9.txt"

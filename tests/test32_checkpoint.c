@@ -53,7 +53,7 @@ static void expect_fail(const char *label, const char *path, ParamSet *ps, Adam 
     for (size_t i = 0; i < ps->total; i++) ps->data[i] = (real)(0.25 * (double)i);
     memcpy(before, ps->data, nb);
     DnErr err = {{0}};
-    CkptState st = {-7, 0, 0, 0};
+    CkptState st = {-7, 0, 0, 0, 0};
     int rc = checkpoint_load(path, ps, adam, &st, &err);
     int ok = rc != 0 && strstr(err.msg, want) && !strchr(err.msg, '\n') && memcmp(before, ps->data, nb) == 0 &&
              st.step == -7;
@@ -88,7 +88,7 @@ int main(void) {
     ps.data[3] = (real)NAN;
     adam.t = 4242;
     for (int i = 0; i < ps.ntensors; i++) adam.tensor_t[i] = 4000 + 17 * i; /* per-tensor counts (torch) */
-    CkptState st = {123456, 0xDEADBEEFCAFEF00Dull, 17, 98765};
+    CkptState st = {123456, 0xDEADBEEFCAFEF00Dull, 17, 98765, 1234.5625};
     DnErr err;
     CHECK(checkpoint_save(path, &ps, &adam, &st, &err) == 0);
     snprintf(tmp, sizeof tmp, "%s.tmp", path);
@@ -110,6 +110,7 @@ int main(void) {
     CHECK(adam2.t == 4242);
     for (int i = 0; i < ps.ntensors; i++) CHECK(adam2.tensor_t[i] == 4000 + 17 * i);
     CHECK(st2.step == st.step && st2.seed == st.seed && st2.epoch == st.epoch && st2.batch_pos == st.batch_pos);
+    CHECK(st2.train_s == 1234.5625); /* exact: the double's bits are stored */
     /* Parameters only (render/eval). */
     memset(ps2.data, 0, nb);
     CHECK(checkpoint_load(path, &ps2, NULL, &st2, &err) == 0 && memcmp(ps.data, ps2.data, nb) == 0);
@@ -129,8 +130,9 @@ int main(void) {
     spit(bad, file, 0);
     expect_fail("empty file", bad, &ps2, &adam2, "bad magic");
     /* One flipped bit in the parameters, in the table, in the Adam step, in a
-     * tensor's Adam count. Tail: arrays, t (8), ntensors counts (8 each), checksum (8). */
-    const size_t counts = 8 * (size_t)ps.ntensors, arrays = n - 8 - counts - 8 - 3 * nb;
+     * tensor's Adam count, in the training seconds. Tail: arrays, t (8),
+     * ntensors counts (8 each), training seconds (8), checksum (8). */
+    const size_t counts = 8 * (size_t)ps.ntensors, arrays = n - 8 - 8 - counts - 8 - 3 * nb;
     file[arrays + 5] ^= 0x10;
     spit(bad, file, n);
     expect_fail("flipped bit (params)", bad, &ps2, &adam2, "checksum mismatch");
@@ -139,13 +141,17 @@ int main(void) {
     spit(bad, file, n);
     expect_fail("flipped bit (table)", bad, &ps2, &adam2, "checksum mismatch");
     file[70] ^= 0x01;
-    file[n - 8 - counts - 4] ^= 0x80;
+    file[n - 16 - counts - 4] ^= 0x80;
     spit(bad, file, n);
     expect_fail("flipped bit (adam t)", bad, &ps2, &adam2, "checksum mismatch");
-    file[n - 8 - counts - 4] ^= 0x80;
-    file[n - 8 - 3] ^= 0x01;
+    file[n - 16 - counts - 4] ^= 0x80;
+    file[n - 16 - 3] ^= 0x01;
     spit(bad, file, n);
     expect_fail("flipped bit (tensor count)", bad, &ps2, &adam2, "checksum mismatch");
+    file[n - 16 - 3] ^= 0x01;
+    file[n - 8 - 3] ^= 0x01;
+    spit(bad, file, n);
+    expect_fail("flipped bit (training seconds)", bad, &ps2, &adam2, "checksum mismatch");
     file[n - 8 - 3] ^= 0x01;
     file[0] = 'X';
     spit(bad, file, n);
@@ -155,13 +161,35 @@ int main(void) {
     CHECK(checkpoint_load(bad, &ps2, &adam2, &st2, &err) == 0);
     expect_fail("missing file", "no/such/ckpt.bin", &ps2, &adam2, "cannot open");
 
+    /* Format version 2 (no training seconds) still loads, with 0 seconds:
+     * a run resumed from it starts its time budget afresh, as before. */
+    {
+        const size_t n2 = n - 8;
+        unsigned char *v2 = malloc(n2);
+        memcpy(v2, file, n - 16);
+        v2[8] = 2, v2[9] = v2[10] = v2[11] = 0;
+        uint64_t h = 14695981039346656037ull;
+        for (size_t i = 0; i < n2 - 8; i++) h = (h ^ v2[i]) * 1099511628211ull;
+        for (int i = 0; i < 8; i++) v2[n2 - 8 + i] = (unsigned char)(h >> (8 * i));
+        spit(bad, v2, n2);
+        Adam a2;
+        CHECK(adam_init(&a2, ps.total) == 0);
+        st2.train_s = 99;
+        rc = checkpoint_load(bad, &ps2, &a2, &st2, &err);
+        if (rc) printf("v2 load: %s\n", err.msg);
+        CHECK(rc == 0 && a2.t == 4242 && st2.train_s == 0 && st2.step == st.step && memcmp(ps.data, ps2.data, nb) == 0);
+        for (int i = 0; i < ps.ntensors; i++) CHECK(a2.tensor_t[i] == 4000 + 17 * i);
+        adam_free(&a2);
+        free(v2);
+    }
+
     /* Format version 1 (one shared Adam count, no per-tensor counts) still
      * loads: a tensor with all-zero moments was never stepped (count 0, as
      * torch's), every other one gets the shared count. */
     {
-        const size_t n1 = n - counts;
+        const size_t n1 = n - counts - 8;
         unsigned char *v1 = malloc(n1);
-        memcpy(v1, file, n - 8 - counts);
+        memcpy(v1, file, n - 16 - counts);
         v1[8] = 1, v1[9] = v1[10] = v1[11] = 0;
         /* tensor 2's moments zeroed: m and v arrays start after the parameters */
         const ParamTensor *t2 = &ps.t[2];
@@ -177,9 +205,9 @@ int main(void) {
         if (rc) printf("v1 load: %s\n", err.msg);
         CHECK(rc == 0 && a1.t == 4242 && memcmp(ps.data, ps2.data, nb) == 0);
         CHECK(a1.tensor_t[0] == 4242 && a1.tensor_t[1] == 4242 && a1.tensor_t[2] == 0);
-        v1[8] = 3; /* a future version is refused by name */
+        v1[8] = 4; /* a future version is refused by name */
         spit(bad, v1, n1);
-        expect_fail("format version 3", bad, &ps2, &a1, "format version 3, this build reads versions 1 to 2");
+        expect_fail("format version 4", bad, &ps2, &a1, "format version 4, this build reads versions 1 to 3");
         adam_free(&a1);
         free(v1);
     }

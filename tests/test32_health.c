@@ -119,7 +119,7 @@ static void resume_check(const char *dir) {
     for (int s = 10; s <= 30; s += 10) {
         for (size_t i = 0; i < ps.total; i++) ps.data[i] = (real)(s + i);
         a.t = s;
-        CkptState st = {s, 0, 0, 0};
+        CkptState st = {s, 0, 0, 0, 0};
         checkpoint_path(dir, s, p, sizeof p);
         CHECK(checkpoint_save(p, &ps, &a, &st, &err) == 0);
         CHECK(ckpt_file_intact(p));

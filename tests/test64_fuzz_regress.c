@@ -53,7 +53,7 @@ static void check_ckpt(const char *path) {
     fz_layout(&ps);
     CHECK(params_alloc(&ps) == 0 && adam_init(&adam, ps.total) == 0);
     for (size_t i = 0; i < ps.total; i++) ps.data[i] = adam.m[i] = adam.v[i] = 7;
-    CkptState st = {7, 7, 7, 7};
+    CkptState st = {7, 7, 7, 7, 7};
     DnErr e = {{0}};
     CHECK(checkpoint_load(path, &ps, &adam, &st, &e) != 0);
     CHECK(one_line_naming(&e, path));

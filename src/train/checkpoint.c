@@ -111,6 +111,9 @@ int checkpoint_save(const char *path, const ParamSet *ps, const Adam *adam, cons
     w_reals(&w, adam->v, ps->total);
     w_uint(&w, (uint64_t)adam->t, 8);
     for (int i = 0; i < ps->ntensors; i++) w_uint(&w, (uint64_t)adam->tensor_t[i], 8);
+    uint64_t ts;
+    memcpy(&ts, &st->train_s, 8);
+    w_uint(&w, ts, 8);
     const uint64_t h = w.h;
     w_uint(&w, h, 8);
 
@@ -307,7 +310,8 @@ int checkpoint_load(const char *path, ParamSet *ps, Adam *adam, CkptState *st, D
                 (unsigned long long)total, ps->total);
         goto done;
     }
-    const uint64_t tail = 8 + (version >= 2 ? 8 * (uint64_t)nt : 0); /* Adam counts */
+    /* Adam counts, then the training seconds */
+    const uint64_t tail = 8 + (version >= 2 ? 8 * (uint64_t)nt : 0) + (version >= 3 ? 8 : 0);
     if (r.n - r.pos != 3 * total * esize + tail) {
         dn_fail(err, "ckpt %s: size does not match its header", path);
         goto done;
@@ -326,6 +330,13 @@ int checkpoint_load(const char *path, ParamSet *ps, Adam *adam, CkptState *st, D
     }
     r.pos += 3 * bytes;
     int64_t adam_t = (int64_t)r_uint(&r, 8);
+    s.train_s = 0;
+    if (version >= 3) { /* the body's last 8 bytes (the counts before them are read only with adam) */
+        Reader tr = {buf, r.n, r.n - 8, 0};
+        const uint64_t ts = r_uint(&tr, 8);
+        memcpy(&s.train_s, &ts, 8);
+        if (!(s.train_s >= 0 && s.train_s < 1e12)) s.train_s = 0; /* NaN or nonsense: start the budget afresh */
+    }
     if (adam) {
         adam->t = adam_t;
         for (int i = 0; i < ps->ntensors; i++) {

@@ -1,12 +1,13 @@
 /* Training checkpoints: parameters, Adam state and the data-order state, in
  * one self-checking binary file written atomically.
  *
- * Format, version 2 (version 1, without the per-tensor counts, still loads). All integers little-endian; offsets are from the start
- * of the file.
+ * Format, version 3 (version 2, without the training seconds, and version 1,
+ * without the per-tensor counts either, still load). All integers
+ * little-endian; offsets are from the start of the file.
  *
  *   bytes  type         field
  *   8      char[8]      magic "DBNRFCKP"
- *   4      u32          format version (1)
+ *   4      u32          format version (3)
  *   4      u32          element size of the arrays: 4 (float32) or 8 (float64),
  *                       the `real` of the build that wrote it (the program: 4)
  *   8      i64          step: training iterations completed
@@ -28,7 +29,12 @@
  *   total * esize       Adam second moments v
  *   8      i64          Adam step count t (optimizer steps taken)
  *   ntensors * 8  i64    Adam step count of each tensor, in table order (torch
- *                       keeps one per parameter; version 2 only)
+ *                       keeps one per parameter; versions 2 and 3)
+ *   8      f64          training seconds: time spent in steps so far, on the
+ *                       run's budget clock (--budget_clock), so that a resumed
+ *                       --time_budget run goes on where it stopped; 0 for a run
+ *                       without a budget, whose checkpoint bytes stay a function
+ *                       of the seed and the steps (version 3)
  *   8      u64          checksum: 64-bit FNV-1a of every byte before it
  *
  * A file with another element size loads with conversion (float32 <-> float64).
@@ -43,13 +49,14 @@
 #include "adam.h"
 
 #define CKPT_MAGIC "DBNRFCKP"
-#define CKPT_VERSION 2u
+#define CKPT_VERSION 3u
 
 typedef struct {
     int64_t step;        /* iterations completed */
     uint64_t seed;
     uint64_t epoch;      /* pixel-pool reshuffles so far */
     uint64_t batch_pos;  /* next pixel in the pool */
+    double train_s;      /* seconds spent in steps so far (0 in files before version 3) */
 } CkptState;
 
 /* Writes ps->data and the Adam state (adam->n must equal ps->total). */

@@ -66,6 +66,13 @@ static void format_eta(double s, char *out, size_t n) {
     else snprintf(out, n, "%ldm%02lds", t / 60, t % 60);
 }
 
+/* The seconds a checkpoint keeps: those of a --time_budget run (the budget is
+ * the run's total, and its schedules follow the time); 0 otherwise, so that a
+ * run of N_iters gives the same checkpoint bytes for the same seed and steps. */
+static double ckpt_seconds(const TrainOptions *o, double train_time) {
+    return o->time_budget_min > 0 ? train_time : 0;
+}
+
 /* The grid first, then the checkpoint: a crash between the two leaves a
  * ckpt_N.occ without its ckpt_N.bin, which resume ignores (and the next prune
  * removes). Pruning runs only once the new checkpoint is complete on disk, and
@@ -73,7 +80,7 @@ static void format_eta(double s, char *out, size_t n) {
  * later iterations of another run must not prune its own). On success `out`
  * gets the checkpoint's path. */
 static int save_ckpt(const Experiment *e, const Adam *opt, long long step, uint64_t epoch, long long ibatch,
-                     char *out, size_t n, DnErr *err) {
+                     double train_s, char *out, size_t n, DnErr *err) {
     char path[2600], occ[2600];
     checkpoint_path(e->dir, step, path, sizeof path);
     occ_file_path(e->dir, step, occ, sizeof occ);
@@ -83,6 +90,7 @@ static int save_ckpt(const Experiment *e, const Adam *opt, long long step, uint6
     st.seed = (uint64_t)e->cfg.seed;
     st.epoch = epoch;
     st.batch_pos = (uint64_t)ibatch;
+    st.train_s = train_s;
     if (checkpoint_save(path, &e->model.ps, opt, &st, err) != 0) {
         if (e->model.has_hash) remove(occ);
         return -1;
@@ -109,10 +117,10 @@ static void save_failed(DnErr *err, const char *last_ckpt) {
 /* SIGINT / SIGTERM: save step iter (unless its checkpoint is the last one
  * written) and say how to go on. 0, or 1 if the save failed (err says why). */
 static int save_interrupted(const Experiment *e, const Adam *opt, long long iter, uint64_t epoch, long long ibatch,
-                            char *last_ckpt, size_t n, DnErr *err) {
+                            double train_s, char *last_ckpt, size_t n, DnErr *err) {
     char path[2600];
     checkpoint_path(e->dir, iter, path, sizeof path);
-    if (strcmp(path, last_ckpt) != 0 && save_ckpt(e, opt, iter, epoch, ibatch, last_ckpt, n, err) != 0) {
+    if (strcmp(path, last_ckpt) != 0 && save_ckpt(e, opt, iter, epoch, ibatch, train_s, last_ckpt, n, err) != 0) {
         save_failed(err, last_ckpt);
         return 1;
     }
@@ -292,6 +300,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     uint64_t epoch = 0;
     long long ibatch = 0;
     int resumed = 0;
+    double resumed_s = 0; /* the run's own checkpoint: its seconds of training (not ft_path's: a new run) */
     if (!c->no_reload) {
         CkptState st;
         int occ_missing = 0;
@@ -304,6 +313,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         /* ft_path (published: the checkpoint to start from): used when this
          * experiment has none yet, so that rerunning the command still resumes
          * the run's own newest checkpoint. */
+        if (r == 1) resumed_s = st.train_s;
         if (r == 0 && c->ft_path[0]) {
             if (load_checkpoint_file(c->ft_path, &m->ps, &opt, &st, m->has_hash ? &m->occ : NULL, &occ_missing,
                                      err) != 0) {
@@ -321,7 +331,11 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             epoch = st.epoch;
             ibatch = (long long)st.batch_pos;
             resumed = 1;
-            printf("Resuming from %s (iteration %lld)\n", last_ckpt, start);
+            if (resumed_s > 0 && o->time_budget_min > 0)
+                printf("Resuming from %s (iteration %lld, %.2f of the %g minutes of --time_budget spent)\n", last_ckpt,
+                       start, resumed_s / 60.0, o->time_budget_min);
+            else
+                printf("Resuming from %s (iteration %lld)\n", last_ckpt, start);
             model_set_iteration(m, start);
             if (occ_missing && start >= c->occ_warmup) {
                 /* checkpoints of older builds: a grid from the densities, close but not the run's own */
@@ -410,8 +424,18 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     fflush(stdout);
 
     const double t_start = dn_wall_s();
-    double ema_dt = 0, ema_sps = 0, train_time = 0; /* seconds spent in steps only (not in evaluation or saving) */
-    double next_eval = o->eval_minutes > 0 ? 60.0 * o->eval_minutes : INFINITY;
+    /* seconds spent in steps only (not in evaluation or saving), on the budget
+     * clock; a resume goes on from the checkpoint's, so that --time_budget is
+     * the run's total and the schedules that follow it (lrate_final,
+     * blur_samples_late_at, shake_start_at) pick up where they were */
+    double ema_dt = 0, ema_sps = 0, train_time = resumed_s;
+    const double eval_s = 60.0 * o->eval_minutes;
+    double next_eval = o->eval_minutes > 0 ? eval_s * (floor(train_time / eval_s) + 1) : INFINITY;
+    const int budget_spent = resumed && o->time_budget_min > 0 && train_time > 60.0 * o->time_budget_min;
+    if (budget_spent)
+        printf("Time budget of %g minutes already spent (%.2f minutes of training to iteration %lld): nothing to "
+               "train; a larger --time_budget goes on from here\n",
+               o->time_budget_min, train_time / 60.0, start);
     if (o->eval_minutes > 0) {
         char qpath[2600];
         snprintf(qpath, sizeof qpath, "%s/quality.csv", e.dir);
@@ -447,16 +471,17 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     signals_on = 1;
     /* a render stopped by SIGINT / SIGTERM (it polls them between chunks of rays)
      * ends the run as an interrupted step does; any other failure: status 1 */
-#define RENDER_FAILED(r, step)                                                                 \
-    do {                                                                                       \
-        if ((r) == EXPERIMENT_INTERRUPTED) {                                                   \
-            r = save_interrupted(&e, &opt, step, epoch, ibatch, last_ckpt, sizeof last_ckpt, err); \
-            interrupted = r == 0;                                                              \
-        } else {                                                                               \
-            r = 1;                                                                             \
-        }                                                                                      \
+#define RENDER_FAILED(r, step)                                                                          \
+    do {                                                                                                \
+        if ((r) == EXPERIMENT_INTERRUPTED) {                                                            \
+            r = save_interrupted(&e, &opt, step, epoch, ibatch, ckpt_seconds(o, train_time), last_ckpt, \
+                                 sizeof last_ckpt, err);                                                \
+            interrupted = r == 0;                                                                       \
+        } else {                                                                                        \
+            r = 1;                                                                                      \
+        }                                                                                               \
     } while (0)
-    for (it = start; it < c->N_iters; it++) {
+    for (it = start; it < c->N_iters && !budget_spent; it++) {
         /* published: iter_data = pool[i_batch : i_batch + N_rand]; reshuffle after an epoch */
         /* with diff_loss, B / 2 pixels of the pool, each followed by a neighbour */
         /* a shake-patch step cuts its own patches: it takes nothing from the pool */
@@ -610,7 +635,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         if (train_signals_pending()) {
             /* the step is complete: save it, skip evaluation and renders */
             end_bar(&bar_shown);
-            rc = save_interrupted(&e, &opt, iter, epoch, ibatch, last_ckpt, sizeof last_ckpt, err);
+            rc = save_interrupted(&e, &opt, iter, epoch, ibatch, ckpt_seconds(o, train_time), last_ckpt,
+                                  sizeof last_ckpt, err);
             interrupted = rc == 0;
             break;
         }
@@ -629,7 +655,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         }
         int last = iter == c->N_iters || out_of_time;
         if ((c->i_weights > 0 && iter % c->i_weights == 0) || last) {
-            if (save_ckpt(&e, &opt, iter, epoch, ibatch, last_ckpt, sizeof last_ckpt, err) != 0) {
+            if (save_ckpt(&e, &opt, iter, epoch, ibatch, ckpt_seconds(o, train_time), last_ckpt, sizeof last_ckpt,
+                          err) != 0) {
                 save_failed(err, last_ckpt);
                 rc = 1;
                 break;
@@ -659,14 +686,14 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             }
         }
         if (out_of_time) {
-            printf("Time budget of %.1f minutes reached at iteration %lld.\n", o->time_budget_min, iter);
+            printf("Time budget of %g minutes reached at iteration %lld.\n", o->time_budget_min, iter);
             break;
         }
     }
     end_bar(&bar_shown);
-    /* Already at N_iters: a run interrupted on its last step saved it and left
-     * without the final test views; render them now. */
-    if (rc == 0 && !interrupted && start > 0 && start >= c->N_iters && s->n_test > 0) {
+    /* Already at N_iters or past the time budget: a run interrupted on its last
+     * step saved it and left without the final test views; render them now. */
+    if (rc == 0 && !interrupted && start > 0 && (start >= c->N_iters || budget_spent) && s->n_test > 0) {
         char dir[2600], last_png[2700];
         snprintf(dir, sizeof dir, "%s/testset_%06lld", e.dir, start);
         snprintf(last_png, sizeof last_png, "%s/%03d.png", dir, s->n_test - 1);
