@@ -35,6 +35,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
         for (size_t i = 0; i < ps.total; i++)
             if (ps.data[i] != 7 || adam.m[i] != 7 || adam.v[i] != 7) abort();
         if (adam.t != 7 || st.step != 7 || st.seed != 7 || st.epoch != 7 || st.batch_pos != 7 || st.train_s != 7) abort();
+    } else if (!(st.train_s >= 0 && st.train_s < 1e12)) {
+        abort(); /* a loaded run's seconds are always usable as a budget's */
     }
     return 0;
 }

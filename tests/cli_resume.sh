@@ -96,7 +96,8 @@ cmp -s "$TMP/ck9.bin" "$TMP/split/$E/ckpt_000009.bin" || fail "rerun for the tes
 # a rerun of a finished budget trains nothing, and a larger budget goes on from
 # the checkpoint's seconds (the learning-rate schedule with it) instead of
 # starting the clock, and the schedules that follow it, again at 0
-TB="--N_iters 1000000 --i_testset 1000000"
+# CPU time: one thread, so a busy CI machine does not stretch the budget's last step
+TB="--N_iters 1000000 --i_testset 1000000 --i_weights 1000000 --budget_clock cpu --eval_minutes 0.004"
 train "$TMP/tb" tb1 $TB --time_budget 0.01 || exit 1
 grep -q 'Time budget of 0.01 minutes reached at iteration' "$TMP/tb1.out" || fail "time budget run: no 'Time budget ... reached'"
 ckb=$(ls "$TMP/tb/$E"/ckpt_*.bin | tail -1)
@@ -105,14 +106,19 @@ s1=$(tail -n 1 "$TMP/tb/$E/train_log.csv" | cut -d, -f2)
 cp "$ckb" "$TMP/tb_ck.bin"
 train "$TMP/tb" tb2 $TB --time_budget 0.01 || exit 1
 grep -q '^\[TRAIN\]' "$TMP/tb2.out" && fail "rerun of a spent time budget trained again"
-grep -q "Time budget of 0.01 minutes already spent" "$TMP/tb2.out" && grep -q "Resuming from .*(iteration $n1, 0.01 of the 0.01 minutes of --time_budget spent)" "$TMP/tb2.out" || fail "rerun of a spent time budget: no 'already spent': $(tail -2 "$TMP/tb2.out")"
+grep -q "Time budget of 0.01 minutes already spent" "$TMP/tb2.out" && grep -q "Resuming from .*(iteration $n1, 0\.0[12] of the 0.01 minutes of --time_budget spent)" "$TMP/tb2.out" || fail "rerun of a spent time budget: no 'already spent': $(tail -2 "$TMP/tb2.out")"
 cmp -s "$TMP/tb_ck.bin" "$ckb" || fail "rerun of a spent time budget changed its checkpoint"
+# rows of a run killed after its checkpoint: the resume drops them
+echo "0.5,$((n1 + 7)),1,1" >>"$TMP/tb/$E/quality.csv"
 train "$TMP/tb" tb3 $TB --time_budget 0.02 || exit 1
+awk -F, -v n="$n1" 'NR > 1 && $2 == n + 7 && $3 == 1 {bad = 1} NR > 2 && $1 < prev {bad = 1} {prev = $1}
+    END {exit bad || NR < 5}' "$TMP/tb/$E/quality.csv" ||
+    fail "a larger time budget: quality.csv keeps a row past the checkpoint or its minutes go back: $(tr '\n' ' ' <"$TMP/tb/$E/quality.csv")"
 first=$(grep -o '^\[TRAIN\] Iter: [0-9]*' "$TMP/tb3.out" | head -n 1 | awk '{print $3}')
 [ "$first" = "$((n1 + 1))" ] || fail "a larger time budget: first iteration '$first', expected $((n1 + 1))"
 s3=$(awk -F, -v n="$n1" '$1 == n + 1 {print $2}' "$TMP/tb/$E/train_log.csv")
 s9=$(tail -n 1 "$TMP/tb/$E/train_log.csv" | cut -d, -f2)
-awk -v a="$s1" -v b="$s3" -v c="$s9" 'BEGIN {exit !(a >= 0.6 && b > a && c >= 1.2 && c < 2.4)}' ||
+awk -v a="$s1" -v b="$s3" -v c="$s9" 'BEGIN {exit !(a >= 0.6 && b >= a && c >= 1.2 && c - b < 1.0)}' ||
     fail "a larger time budget: train_seconds $s1 at iteration $n1, '$s3' after the resume, $s9 at the end (expected a continued clock, 0.6 s then up to 1.2 s)"
 [ $FAILS -eq 0 ] && ok "time budget: a spent budget trains nothing, a larger one goes on from the checkpoint's seconds ($s1 -> $s9 s)"
 

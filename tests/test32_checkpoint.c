@@ -111,9 +111,23 @@ int main(void) {
     for (int i = 0; i < ps.ntensors; i++) CHECK(adam2.tensor_t[i] == 4000 + 17 * i);
     CHECK(st2.step == st.step && st2.seed == st.seed && st2.epoch == st.epoch && st2.batch_pos == st.batch_pos);
     CHECK(st2.train_s == 1234.5625); /* exact: the double's bits are stored */
-    /* Parameters only (render/eval). */
+    /* Parameters only (render/eval): the seconds are read without the Adam counts before them. */
     memset(ps2.data, 0, nb);
+    st2.train_s = 0;
     CHECK(checkpoint_load(path, &ps2, NULL, &st2, &err) == 0 && memcmp(ps.data, ps2.data, nb) == 0);
+    CHECK(st2.train_s == 1234.5625);
+    /* Seconds that cannot be a run's (NaN, negative, 30 000 years) load as 0: the budget starts afresh. */
+    {
+        const double odd[3] = {NAN, -1, 1e12};
+        for (int q = 0; q < 3; q++) {
+            CkptState so = st;
+            so.train_s = odd[q];
+            CHECK(checkpoint_save(path, &ps, &adam, &so, &err) == 0);
+            st2.train_s = 5;
+            CHECK(checkpoint_load(path, &ps2, &adam2, &st2, &err) == 0 && st2.train_s == 0);
+        }
+        CHECK(checkpoint_save(path, &ps, &adam, &st, &err) == 0);
+    }
 
     size_t n = 0;
     unsigned char *file = slurp(path, &n);
@@ -201,9 +215,10 @@ int main(void) {
         spit(bad, v1, n1);
         Adam a1;
         CHECK(adam_init(&a1, ps.total) == 0);
+        st2.train_s = 99;
         rc = checkpoint_load(bad, &ps2, &a1, &st2, &err);
         if (rc) printf("v1 load: %s\n", err.msg);
-        CHECK(rc == 0 && a1.t == 4242 && memcmp(ps.data, ps2.data, nb) == 0);
+        CHECK(rc == 0 && a1.t == 4242 && st2.train_s == 0 && memcmp(ps.data, ps2.data, nb) == 0);
         CHECK(a1.tensor_t[0] == 4242 && a1.tensor_t[1] == 4242 && a1.tensor_t[2] == 0);
         v1[8] = 4; /* a future version is refused by name */
         spit(bad, v1, n1);

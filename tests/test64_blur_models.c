@@ -185,7 +185,7 @@ int main(void) {
     CHECK(blur_set_progress(&bm, 0.49) == 0 && blur_rays_per_pixel(&bm) == 5);
     CHECK(blur_set_progress(&bm, 0.5) == 1 && blur_rays_per_pixel(&bm) == 9 && bm.defocus.samples == 9);
     CHECK(blur_set_progress(&bm, 0.7) == 0 && blur_rays_per_pixel(&bm) == 9);
-    CHECK(blur_set_progress(&bm, 0.2) == 1 && blur_rays_per_pixel(&bm) == 5); /* a resumed budget starts again */
+    CHECK(blur_set_progress(&bm, 0.2) == 1 && blur_rays_per_pixel(&bm) == 5); /* progress can fall: a resumed run given a larger budget */
     bm.kind = BLUR_MOTION;
     bm.motion.samples = 5;
     CHECK(blur_set_progress(&bm, 1) == 1 && bm.motion.samples == 9 && blur_rays_per_pixel_max(&bm) == 9);

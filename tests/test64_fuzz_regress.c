@@ -57,7 +57,7 @@ static void check_ckpt(const char *path) {
     DnErr e = {{0}};
     CHECK(checkpoint_load(path, &ps, &adam, &st, &e) != 0);
     CHECK(one_line_naming(&e, path));
-    int same = st.step == 7 && adam.t == 0;
+    int same = st.step == 7 && st.train_s == 7 && adam.t == 0;
     for (size_t i = 0; i < ps.total; i++) same = same && ps.data[i] == 7 && adam.m[i] == 7 && adam.v[i] == 7;
     CHECK(same); /* a failed load leaves the model as it was */
     adam_free(&adam);

@@ -23,7 +23,7 @@ static const CommandHelp COMMANDS[] = {
      "  --config FILE          a config file in the published format (key = value, bare flags)\n"
      "  --KEY VALUE            any config key, overriding the file (--FLAG alone means True)\n"
      "  --time_budget MINUTES  train for this much training time, then save and render the test views\n"
-     "                         (the run's total: a resumed run goes on from its checkpoint's time)\n"
+     "                         (in total across resumes: a resumed run counts on from its checkpoint's time)\n"
      "  --eval_minutes M       score the test views every M minutes of training into quality.csv\n"
      "  --budget_clock cpu|wall  what the two above count (default wall)\n"
      "Ctrl-C / SIGTERM: the step in progress finishes, a checkpoint is saved; run again to resume.\n"},

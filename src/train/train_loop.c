@@ -67,10 +67,11 @@ static void format_eta(double s, char *out, size_t n) {
 }
 
 /* The seconds a checkpoint keeps: those of a --time_budget run (the budget is
- * the run's total, and its schedules follow the time); 0 otherwise, so that a
- * run of N_iters gives the same checkpoint bytes for the same seed and steps. */
-static double ckpt_seconds(const TrainOptions *o, double train_time) {
-    return o->time_budget_min > 0 ? train_time : 0;
+ * the run's total, and its schedules follow the time), or of a run resumed
+ * from such a checkpoint; 0 otherwise, so that a run of N_iters gives the same
+ * checkpoint bytes for the same seed and steps. */
+static double ckpt_seconds(const TrainOptions *o, double resumed_s, double train_time) {
+    return o->time_budget_min > 0 || resumed_s > 0 ? train_time : 0;
 }
 
 /* The grid first, then the checkpoint: a crash between the two leaves a
@@ -162,9 +163,9 @@ static int write_config(const Experiment *e, const Config *c, DnErr *err) {
 }
 
 /* A run killed after its last checkpoint logged iterations it will redo: drop
- * the rows past the resume point (first column) so the curves have no
- * duplicates. Best effort, through a temporary file. */
-static void drop_log_rows_after(const char *path, long long start) {
+ * the rows whose iteration (column col, 0 the first) is past the resume point,
+ * so the curves have no duplicates. Best effort, through a temporary file. */
+static void drop_log_rows_after(const char *path, long long start, int col) {
     FILE *in = fopen(path, "r");
     if (!in) return;
     char tmp[2700], line[512];
@@ -176,7 +177,9 @@ static void drop_log_rows_after(const char *path, long long start) {
     }
     int first = 1, dropped = 0;
     while (fgets(line, sizeof line, in)) {
-        if (!first && strtoll(line, NULL, 10) > start) {
+        const char *f = line;
+        for (int k = 0; k < col && f; k++) f = (f = strchr(f, ',')) ? f + 1 : NULL;
+        if (!first && f && strtoll(f, NULL, 10) > start) {
             dropped = 1;
             continue;
         }
@@ -310,10 +313,10 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             rc = 2;
             goto done;
         }
+        if (r == 1) resumed_s = st.train_s;
         /* ft_path (published: the checkpoint to start from): used when this
          * experiment has none yet, so that rerunning the command still resumes
          * the run's own newest checkpoint. */
-        if (r == 1) resumed_s = st.train_s;
         if (r == 0 && c->ft_path[0]) {
             if (load_checkpoint_file(c->ft_path, &m->ps, &opt, &st, m->has_hash ? &m->occ : NULL, &occ_missing,
                                      err) != 0) {
@@ -433,26 +436,29 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     double next_eval = o->eval_minutes > 0 ? eval_s * (floor(train_time / eval_s) + 1) : INFINITY;
     const int budget_spent = resumed && o->time_budget_min > 0 && train_time > 60.0 * o->time_budget_min;
     if (budget_spent)
-        printf("Time budget of %g minutes already spent (%.2f minutes of training to iteration %lld): nothing to "
-               "train; a larger --time_budget goes on from here\n",
+        printf("Time budget of %g minutes already spent (%.2f minutes of training, iteration %lld): nothing to "
+               "train; give a larger --time_budget to train on\n",
                o->time_budget_min, train_time / 60.0, start);
     if (o->eval_minutes > 0) {
         char qpath[2600];
         snprintf(qpath, sizeof qpath, "%s/quality.csv", e.dir);
-        quality = fopen(qpath, resumed ? "a" : "w");
+        /* a resume drops the rows past its checkpoint (a run killed after them) */
+        const int fresh = !resumed || access(qpath, F_OK) != 0;
+        if (!fresh) drop_log_rows_after(qpath, start, 1);
+        quality = fopen(qpath, fresh ? "w" : "a");
         if (!quality) {
             dn_fail(err, "%s: cannot write", qpath);
             rc = 1;
             goto done; /* free what is allocated */
         }
-        if (!resumed) fprintf(quality, "train_minutes,iteration,test_psnr,test_ssim\n");
+        if (fresh) fprintf(quality, "train_minutes,iteration,test_psnr,test_ssim\n");
     }
     /* train_log.csv: the curves of the report; every i_print iterations (10 when unset) */
     {
         char lpath[2600];
         snprintf(lpath, sizeof lpath, "%s/train_log.csv", e.dir);
         int fresh = !resumed || access(lpath, F_OK) != 0;
-        if (!fresh) drop_log_rows_after(lpath, start);
+        if (!fresh) drop_log_rows_after(lpath, start, 0);
         tlog = fopen(lpath, fresh ? "w" : "a");
         if (!tlog) {
             dn_fail(err, "%s: cannot write", lpath);
@@ -474,8 +480,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
 #define RENDER_FAILED(r, step)                                                                          \
     do {                                                                                                \
         if ((r) == EXPERIMENT_INTERRUPTED) {                                                            \
-            r = save_interrupted(&e, &opt, step, epoch, ibatch, ckpt_seconds(o, train_time), last_ckpt, \
-                                 sizeof last_ckpt, err);                                                \
+            r = save_interrupted(&e, &opt, step, epoch, ibatch, ckpt_seconds(o, resumed_s, train_time), \
+                                 last_ckpt, sizeof last_ckpt, err);                                     \
             interrupted = r == 0;                                                                       \
         } else {                                                                                        \
             r = 1;                                                                                      \
@@ -635,7 +641,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         if (train_signals_pending()) {
             /* the step is complete: save it, skip evaluation and renders */
             end_bar(&bar_shown);
-            rc = save_interrupted(&e, &opt, iter, epoch, ibatch, ckpt_seconds(o, train_time), last_ckpt,
+            rc = save_interrupted(&e, &opt, iter, epoch, ibatch, ckpt_seconds(o, resumed_s, train_time), last_ckpt,
                                   sizeof last_ckpt, err);
             interrupted = rc == 0;
             break;
@@ -655,8 +661,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         }
         int last = iter == c->N_iters || out_of_time;
         if ((c->i_weights > 0 && iter % c->i_weights == 0) || last) {
-            if (save_ckpt(&e, &opt, iter, epoch, ibatch, ckpt_seconds(o, train_time), last_ckpt, sizeof last_ckpt,
-                          err) != 0) {
+            if (save_ckpt(&e, &opt, iter, epoch, ibatch, ckpt_seconds(o, resumed_s, train_time), last_ckpt,
+                          sizeof last_ckpt, err) != 0) {
                 save_failed(err, last_ckpt);
                 rc = 1;
                 break;
@@ -704,7 +710,13 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             fflush(stdout);
         }
     }
-    if (rc == 0 && !interrupted) printf("Done: %.1f s of training (%.1f s in all).\n", train_time, dn_wall_s() - t_start);
+    if (rc == 0 && !interrupted) {
+        if (resumed_s > 0)
+            printf("Done: %.1f s of training since the start of the run, %.1f s of it in this one (%.1f s in all).\n",
+                   train_time, train_time - resumed_s, dn_wall_s() - t_start);
+        else
+            printf("Done: %.1f s of training (%.1f s in all).\n", train_time, dn_wall_s() - t_start);
+    }
 done:
     if (signals_on) train_signals_restore();
     if (lockfd >= 0) close(lockfd);
