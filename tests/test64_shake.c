@@ -13,6 +13,10 @@
  *     plain gradients (the same finite differences), and with a damping of
  *     1e6 the field's direction is the plain gradient / 1e6 (A^T (A A^T + mu)^-1 g
  *     = A^T g / mu + O(|A A^T| / mu^2)).
+ * (d) with shake_edge 0.5 the control poses' gradient against the finite
+ *     differences of the edge-predicted loss (ShakeWork.path_loss: the render
+ *     through its unsharp mask), every other tensor against those of the
+ *     step's own loss, and the paths' gradient differs from that without edge.
  * Tolerance: |g - fd| <= 1e-6 * max(|fd|, scale) with eps 1e-6, as test64_step_fd. */
 #include <math.h>
 #include <stdio.h>
@@ -24,6 +28,8 @@
 #include "testutil.h"
 
 enum { NIMG = 3, H = 40, W = 60 };
+static double g_edge;  /* shake_edge of the next case_build */
+static int g_path_loss; /* loss_at: 1 the paths' loss (ShakeWork.path_loss), 0 the step's */
 
 static void small_config(Config *c, double damping, const char *tm) {
     config_defaults(c);
@@ -47,6 +53,7 @@ static void small_config(Config *c, double damping, const char *tm) {
     c->shake_cg_iters = 8;
     c->shake_every = 1;
     c->shake_gn_damping = damping;
+    c->shake_edge = g_edge;
     snprintf(c->rgb_activate, sizeof c->rgb_activate, "sigmoid");
     snprintf(c->sigma_activate, sizeof c->sigma_activate, "relu");
 }
@@ -102,7 +109,7 @@ static void case_free(Case *k) {
 static double loss_at(Case *k) {
     StepStats st;
     if (train_step_shake(&k->m, &k->cam, &k->im, 3, 7, &k->w, &st) != 0) exit(1);
-    return st.loss;
+    return g_path_loss ? k->w.path_loss : st.loss;
 }
 
 /* FD of the tensors whose names start with one of the prefixes (NULL: all) */
@@ -233,5 +240,40 @@ int main(void) {
     CHECK(n > 100 && scale > 0 && worst < 1e-5);
     case_free(&a);
     case_free(&b);
+    /* edge prediction: the paths through the unsharp-masked render, the rest through the render */
+    const char *const paths[] = {"blur.", NULL}, *const rest[] = {"field", "mlp", "tonemapping.", NULL};
+    for (int q = 0; q < 2; q++) {
+        const char *tm = q ? "learn" : "gamma";
+        char label[40];
+        g_edge = 0.5;
+        case_build(&k, 0, tm);
+        g_path_loss = 1;
+        snprintf(label, sizeof label, "edge 0.5, %s, paths", tm);
+        fd_check(&k, label, paths);
+        g_path_loss = 0;
+        snprintf(label, sizeof label, "edge 0.5, %s", tm);
+        fd_check(&k, label, rest);
+        /* the mask changes the paths' gradient (the same step without it) */
+        StepStats se, s0;
+        CHECK(train_step_shake(&k.m, &k.cam, &k.im, 3, 7, &k.w, &se) == 0);
+        const MotionBlur *mb = &k.m.blur.motion;
+        const size_t np = (size_t)NIMG * mb->ctrl * 6;
+        real *ge = malloc(sizeof(real) * np);
+        memcpy(ge, k.m.ps.grad + mb->off, sizeof(real) * np);
+        const double le = k.w.path_loss;
+        k.m.shake.edge = 0;
+        CHECK(train_step_shake(&k.m, &k.cam, &k.im, 3, 7, &k.w, &s0) == 0);
+        double diff = 0, mag = 0;
+        for (size_t i = 0; i < np; i++) {
+            diff = fmax(diff, fabs(ge[i] - k.m.ps.grad[mb->off + i]));
+            mag = fmax(mag, fabs(k.m.ps.grad[mb->off + i]));
+        }
+        printf("  edge 0.5 against 0, %s: paths' loss %.6g against %.6g, gradient differs by %.2e of %.2e\n", tm, le,
+               k.w.path_loss, diff, mag);
+        CHECK(se.loss == s0.loss && le != k.w.path_loss && diff > 1e-3 * mag && mag > 0);
+        free(ge);
+        case_free(&k);
+    }
+    g_edge = 0;
     return tu_finish("test64_shake");
 }

@@ -210,6 +210,7 @@ static const Key KEYS[] = {
     {"shake_cg_iters", K_INT, F(shake_cg_iters), "10", NULL, NULL},
     {"shake_every", K_INT, F(shake_every), "2", NULL, NULL},
     {"shake_start_at", K_DBL, F(shake_start_at), "0.5", NULL, NULL},
+    {"shake_edge", K_DBL, F(shake_edge), "0", NULL, NULL},
     {"box_min", K_DBL, F(box_min), "-1.5", NULL, NULL},
     {"box_max", K_DBL, F(box_max), "1.5", NULL, NULL},
     /* Sampling bounds when not in NDC; -1: the dataset's (blender 2, 6 as
@@ -641,6 +642,8 @@ int config_validate(const Config *c, DnErr *err) {
              c->shake_every);
         NEED(c->shake_start_at >= 0 && c->shake_start_at <= 1, "%s: shake_start_at must be in [0, 1] (got %g)", src,
              c->shake_start_at);
+        NEED(c->shake_edge >= 0 && c->shake_edge <= 10, "%s: shake_edge must be in [0, 10] (0: off; got %g)", src,
+             c->shake_edge);
     }
     if (c->prop_samples == 0) {
         NEED(c->render_prop_samples == 0 && c->render_prop_fine == 0,

@@ -88,7 +88,7 @@ typedef struct {
      * renders (src/train/shake_step.h); shake_patches 0: off */
     int motion_rotation_only; /* the motion deltas' translations left out (on with shake_patches) */
     int shake_patches, shake_patch_size, shake_exposures, shake_cg_iters, shake_every;
-    double shake_gn_damping, shake_start_at;
+    double shake_gn_damping, shake_start_at, shake_edge;
     double box_min, box_max;              /* scene box for no_ndc scenes (a cube) */
     /* blender / instant-ngp scenes (issue 4) */
     int half_res, testskip;

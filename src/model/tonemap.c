@@ -32,6 +32,33 @@ size_t tonemap_act_floats(const Tonemap *t, int n) {
     return t->type == TONEMAP_LEARN ? (size_t)n * (3 * TM_W + 1) : 0;
 }
 
+size_t tonemap_param_floats(const Tonemap *t) {
+    size_t n = 0;
+    if (t->type == TONEMAP_LEARN)
+        for (int i = 0; i < 4; i++) n += (size_t)t->l[i].in * t->l[i].out + t->l[i].out;
+    return n;
+}
+
+void tonemap_param_grads_save(const Tonemap *t, const real *G, real *out) {
+    if (t->type != TONEMAP_LEARN) return;
+    for (int i = 0; i < 4; i++) {
+        const size_t nw = (size_t)t->l[i].in * t->l[i].out, nb = (size_t)t->l[i].out;
+        memcpy(out, G + t->l[i].w, sizeof(real) * nw);
+        memcpy(out + nw, G + t->l[i].b, sizeof(real) * nb);
+        out += nw + nb;
+    }
+}
+
+void tonemap_param_grads_restore(const Tonemap *t, real *G, const real *in) {
+    if (t->type != TONEMAP_LEARN) return;
+    for (int i = 0; i < 4; i++) {
+        const size_t nw = (size_t)t->l[i].in * t->l[i].out, nb = (size_t)t->l[i].out;
+        memcpy(G + t->l[i].w, in, sizeof(real) * nw);
+        memcpy(G + t->l[i].b, in + nw, sizeof(real) * nb);
+        in += nw + nb;
+    }
+}
+
 static double sigmoid(double z) { return 1.0 / (1.0 + exp(-z)); }
 
 void tonemap_forward(const Tonemap *t, const real *P, const real *x, int n, real *act, real *y) {

@@ -17,6 +17,12 @@ typedef struct {
 void tonemap_register(Tonemap *t, ParamSet *ps, TonemapType type);
 void tonemap_init(const Tonemap *t, real *P, unsigned long long seed, unsigned long long stream);
 size_t tonemap_act_floats(const Tonemap *t, int n);
+/* learn: the floats of its parameters (0 for none / gamma); save copies their
+ * gradients out of G, restore puts them back (a backward pass whose parameter
+ * gradients are not wanted, as the shake patches' edge pass). */
+size_t tonemap_param_floats(const Tonemap *t);
+void tonemap_param_grads_save(const Tonemap *t, const real *G, real *out);
+void tonemap_param_grads_restore(const Tonemap *t, real *G, const real *in);
 /* y = T(x) for n scalars; act keeps what backward needs (may be NULL for none/gamma). */
 void tonemap_forward(const Tonemap *t, const real *P, const real *x, int n, real *act, real *y);
 /* dx = dy * T'(x) (overwrites; dx may alias dy, not x); accumulates parameter gradients into G (learn). */

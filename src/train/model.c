@@ -181,6 +181,7 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
     m->shake.every = c->shake_every;
     m->shake.damping = c->shake_gn_damping;
     m->shake.start_at = c->shake_start_at;
+    m->shake.edge = c->shake_edge;
     m->render_rmnearplane = c->render_rmnearplane;
     m->render_prop_samples = c->render_prop_samples;
     m->render_prop_fine = c->render_prop_fine;

@@ -45,10 +45,11 @@ typedef struct {
     /* shake_*: every `every`-th step from kernel_start_iter and from `start_at`
      * of the run on is a shake-patch step (shake_step.h): `patches` patches of
      * size x size pixels, `exposures` times per exposure, damping and CG
-     * iterations of its Gauss-Newton direction; patches 0: off */
+     * iterations of its Gauss-Newton direction, the unsharp mask of the
+     * paths' sharp render (edge); patches 0: off */
     struct {
         int patches, size, exposures, cg_iters, every;
-        double damping, start_at;
+        double damping, start_at, edge;
     } shake;
     int render_rmnearplane;
     int render_prop_samples, render_prop_fine; /* 0: as in training */

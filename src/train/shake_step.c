@@ -31,6 +31,7 @@ int shake_work_alloc(ShakeWork *w, const Model *m, int Rc) {
 #define A(f, n) if (!(w->f = dn_alloc_real(n))) goto fail
     A(lin, B3); A(y, B3); A(dy, B3); A(dlin, B3); A(z, B3); A(r, B3); A(p, B3); A(q, B3);
     A(tm_act, tonemap_act_floats(&m->tm, (int)B3)); A(cfx, BT); A(cfy, BT);
+    A(tm_save, tonemap_param_floats(&m->tm));
 #undef A
     if (!(w->ci = malloc(sizeof(int) * BT)) || !(w->cut = malloc(BT))) goto fail;
     return 0;
@@ -44,7 +45,7 @@ static int shake_grow(ShakeWork *w, const Model *m, int nr) {
     if (nr <= w->maxr) return 0;
     const int nw = (nr + w->Rc - 1) / w->Rc;
     /* a longer path than the run started with: refuse what the machine cannot hold */
-    const double more = (nw - w->nwk) * mem_render_work_bytes(m, w->Rc) + (double)nr * 18 * sizeof(real),
+    const double more = (nw - w->nwk) * mem_render_work_bytes(m, w->Rc) + (double)nr * 21 * sizeof(real),
                  avail = mem_available_bytes();
     if (avail >= 0 && more > avail) return -1;
     RenderWork *rw = realloc(w->rw, sizeof *rw * nw);
@@ -54,7 +55,7 @@ static int shake_grow(ShakeWork *w, const Model *m, int nr) {
         memset(&w->rw[w->nwk], 0, sizeof w->rw[w->nwk]);
         if (render_work_alloc(&w->rw[w->nwk], &m->rs, w->Rc, 1) != 0) return -1;
     }
-    real **f[] = {&w->o, &w->d, &w->rgb, &w->drgb, &w->drgb0, &w->ts};
+    real **f[] = {&w->o, &w->d, &w->rgb, &w->drgb, &w->drgb0, &w->ts, &w->sp};
     dn_free_reals(f, sizeof f / sizeof f[0]);
     w->maxr = 0;
     const size_t R3 = (size_t)nr * 3;
@@ -70,8 +71,8 @@ void shake_work_free(ShakeWork *w) {
     free(w->rw);
     free(w->ci);
     free(w->cut);
-    real **f[] = {&w->o, &w->d, &w->rgb, &w->drgb, &w->drgb0, &w->ts, &w->lin, &w->y, &w->dy, &w->dlin,
-                  &w->tm_act, &w->z, &w->r, &w->p, &w->q, &w->cfx, &w->cfy};
+    real **f[] = {&w->o, &w->d, &w->rgb, &w->drgb, &w->drgb0, &w->ts, &w->sp, &w->lin, &w->y, &w->dy, &w->dlin,
+                  &w->tm_act, &w->z, &w->r, &w->p, &w->q, &w->cfx, &w->cfy, &w->tm_save};
     dn_free_reals(f, sizeof f / sizeof f[0]);
     memset(w, 0, sizeof *w);
 }
@@ -138,6 +139,24 @@ static void apply_At(const Patch *a, int Nb, int T, const real *in, real *out) {
                 out[3 * (i + 1) + c] += w01 * g;
                 out[3 * (i + GW) + c] += w10 * g;
                 out[3 * (i + GW + 1) + c] += w11 * g;
+            }
+        }
+}
+
+/* out (the patch's sharp grid) = in - alpha lap(in), clamped at 0; the grid's
+ * border keeps in (its Laplacian would need pixels outside the render) */
+static void edge_predict(const Patch *a, double alpha, const real *in, real *out) {
+    const int GW = a->GW, GH = a->GH;
+    for (int j = 0; j < GH; j++)
+        for (int i = 0; i < GW; i++) {
+            const size_t k = (size_t)j * GW + i;
+            const int inner = i > 0 && j > 0 && i < GW - 1 && j < GH - 1;
+            for (int c = 0; c < 3; c++) {
+                double v = in[3 * k + c];
+                if (inner)
+                    v -= alpha * (in[3 * (k - 1) + c] + in[3 * (k + 1) + c] + in[3 * (k - GW) + c] +
+                                  in[3 * (k + GW) + c] - 4 * v);
+                out[3 * k + c] = (real)(v > 0 ? v : 0);
             }
         }
 }
@@ -366,8 +385,42 @@ int train_step_shake(Model *m, const Cameras *cam, const ShakeImages *im, long l
     const double aux_w = blur_aux_weight(&m->blur, step + 1);
     real aux = 0;
     if (aux_w > 0) aux = (real)motion_aux(&m->blur.motion, P, G, (real)aux_w);
+    const real *Spath = w->rgb, *dpath = w->dlin; /* what the paths' gradient goes through */
+    w->path_loss = sse / (double)n3;
+    if (m->shake.edge > 0) {
+        /* the same loss through the edge-predicted render, for the paths only:
+         * z, r and p (free once the directions are solved) hold its blurry
+         * colours, their tone-mapped values and its gradient; the tone curve
+         * keeps the gradient of the render itself */
+        for (int n = 0; n < N; n++) {
+            const size_t o = 3 * (size_t)pt[n].r0;
+            edge_predict(&pt[n], m->shake.edge, w->rgb + o, w->sp + o);
+            apply_A(&pt[n], Nb, T, w->sp + o, w->z + (size_t)n * b3);
+        }
+        tonemap_forward(&m->tm, P, w->z, n3, w->tm_act, w->r);
+        double esse = 0;
+        for (int n = 0; n < N; n++) {
+            const Patch *a = &pt[n];
+            for (int p = 0; p < Nb; p++) {
+                const float *src = im->images + (((size_t)a->v * im->H + a->Y0 + p / S) * im->W + a->X0 + p % S) * 3;
+                for (int c = 0; c < 3; c++) {
+                    const size_t i = (size_t)n * b3 + 3 * p + c;
+                    const double e = w->r[i] - src[c];
+                    esse += e * e;
+                    w->p[i] = (real)(gscale * e);
+                }
+            }
+        }
+        tonemap_param_grads_save(&m->tm, G, w->tm_save);
+        tonemap_backward(&m->tm, P, G, w->z, n3, w->tm_act, w->p, w->p);
+        tonemap_param_grads_restore(&m->tm, G, w->tm_save);
+        Spath = w->sp;
+        dpath = w->p;
+        w->path_loss = esse / (double)n3;
+    }
+    if (aux_w > 0) w->path_loss += aux_w * aux;
     for (int n = 0; n < N; n++)
-        path_backward(m, cam, &pt[n], S, T, w->rgb + 3 * (size_t)pt[n].r0, w->dlin + (size_t)n * b3, G);
+        path_backward(m, cam, &pt[n], S, T, Spath + 3 * (size_t)pt[n].r0, dpath + (size_t)n * b3, G);
     /* the sharp renders' backward */
     for (int j = 0; j < nch; j++) {
         w->rw[j].dist_scale = (real)(m->distortion / (double)Ns);

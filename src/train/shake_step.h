@@ -22,6 +22,15 @@
  * mu 0: the plain gradient. The control poses and the tone curve always get
  * their plain gradients.
  *
+ * With edge alpha > 0 the control poses' gradient is that of the same loss
+ * with the sharp render replaced by its unsharp mask S - alpha lap(S) (the
+ * 4-neighbour Laplacian; inside the grid, clamped at 0): an edge prediction,
+ * as blind deconvolution sharpens its latent image before it estimates the
+ * kernel (Cho and Lee 2009). The field is softer than the scene while it
+ * learns, and a path fitted to a soft render comes out short; the mask undoes
+ * a Gaussian of variance about 2 alpha px^2. The field's and the tone curve's
+ * gradients are those of the render itself.
+ *
  * Every shake.every-th step from kernel_start_iter and shake.start_at of the
  * run on is one of these
  * (train_loop.c); the others are the ray model's steps on the pixel pool. */
@@ -41,11 +50,13 @@ typedef struct {
     int N, S, T, Rc;
     int maxr, nwk; /* sharp rays there is room for; render works allocated */
     RenderWork *rw;
-    real *o, *d, *rgb, *drgb, *drgb0, *ts;           /* maxr x 3 */
+    real *o, *d, *rgb, *drgb, *drgb0, *ts, *sp;      /* maxr x 3 (sp: the edge-predicted render) */
     real *lin, *y, *dy, *dlin, *tm_act, *z, *r, *p, *q; /* N x S x S x 3 */
     int *ci;                                          /* N x S x S x T: a lookup's top-left sharp pixel */
     real *cfx, *cfy;                                  /* its fractions */
     unsigned char *cut;                               /* 1: clamped into the grid */
+    real *tm_save;                                    /* the tone curve's gradients, kept across the edge pass */
+    double path_loss; /* the last step's loss whose gradient the paths got (the step's own without edge) */
 } ShakeWork;
 
 /* Whether step (0-based) is a shake-patch step; progress: the run's share done
