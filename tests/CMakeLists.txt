@@ -17,6 +17,15 @@ foreach(src ${T32})
   target_compile_definitions(${name} PRIVATE DN_GOLDEN_DIR="${DN_GOLDEN_DIR}" DN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endforeach()
+# The C tests' OpenMP threads sleep at barriers instead of spinning (the program
+# sets the same for itself, src/core/runtime.c): beside other work a spinning
+# thread holds the core its partner needs (test64_step_fd ran for over 20
+# minutes beside three training runs before it was stopped). Results do not
+# depend on it.
+foreach(src ${T64} ${T32})
+  get_filename_component(name ${src} NAME_WE)
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "OMP_WAIT_POLICY=passive")
+endforeach()
 # Command-line tests (shell scripts run against the built binary).
 file(GLOB TSH CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli_*.sh)
 foreach(src ${TSH})
