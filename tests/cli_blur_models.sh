@@ -31,7 +31,8 @@ declare -A PROP_CASE=([hash]="motion:--motion_ctrl:2:--prop_samples:16:--prop_fi
 # shake patches (every second step from kernel_start_iter and half of the run: 6, 8; the split's first
 # run stops before its start, as its progress is its own iteration / N_iters); one render pass on the mlp backbone
 SHAKE="motion:--motion_ctrl:4:--shake_patches:2:--shake_patch_size:4:--shake_exposures:3"
-declare -A SHAKE_CASE=([hash]="$SHAKE" [mlp]="$SHAKE:--N_importance:0")
+# and once with the paths through the edge prediction (shake_edge), in the float build
+declare -A SHAKE_CASE=([hash]="$SHAKE $SHAKE:--shake_edge:0.5" [mlp]="$SHAKE:--N_importance:0")
 for bb in hash mlp; do
     [ $bb = hash ] && B=$HASH E=demo_room1_motion || B=$MLP E=demo_room1_motion_mlp
     for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4 --motion_refine_pose 1" "defocus" \
@@ -76,6 +77,11 @@ for bb in hash mlp; do
                 "$K/view_001.csv" || fail "$tag: render --kernels 1: $(cat "$TMP/k.err")"
     done
 done
+# the edge prediction's run: in its report, and its last logged loss finite
+ET=$TMP/hash-motionmotion_ctrl4shake_patches2shake_patch_size4shake_exposures3shake_edge0.5-full/demo_room1_motion
+grep -q "shake patches.*the paths through an unsharp mask of 0.5 (shake_edge)" "$ET/report.html" &&
+    tail -n 1 "$ET/train_log.csv" | awk -F, '{exit !($3 + 0 > 0 && $3 + 0 < 1)}' &&
+    ok "shake_edge 0.5: trained (finite loss), the report says so" || fail "shake_edge 0.5: not in the report or no finite loss"
 # shake_start_at 0.5 of 8 iterations, every step: the first shake step is iteration 5 (progress 4 / 8)
 run "$TMP/shake-late" shake-late $HASH --kernel_type ${SHAKE//:/ } --shake_every 1 --N_iters 8 &&
     { grep -q "^Iteration 5: shake-patch steps from here on (shake_start_at 0.5)" "$TMP/shake-late.out" &&
@@ -110,6 +116,7 @@ bad "shake_patch_size 200 is larger" --kernel_type motion --shake_patches 2 --sh
 bad shake_gn_damping --kernel_type motion --shake_patches 2 --shake_gn_damping -1
 bad shake_every --kernel_type motion --shake_patches 2 --shake_every 0
 bad shake_start_at --kernel_type motion --shake_patches 2 --shake_start_at 1.5
+bad shake_edge --kernel_type motion --shake_patches 2 --shake_edge -1
 bad motion_pose_prior --kernel_type motion --motion_refine_pose 1 --motion_pose_prior -1
 bad "motion_refine_pose needs kernel_type motion" --kernel_type defocus --motion_refine_pose 1
 bad jitter_loss --kernel_type motion --jitter_loss double

@@ -13,10 +13,13 @@
  *     plain gradients (the same finite differences), and with a damping of
  *     1e6 the field's direction is the plain gradient / 1e6 (A^T (A A^T + mu)^-1 g
  *     = A^T g / mu + O(|A A^T| / mu^2)).
- * (d) with shake_edge 0.5 the control poses' gradient against the finite
- *     differences of the edge-predicted loss (ShakeWork.path_loss: the render
- *     through its unsharp mask), every other tensor against those of the
- *     step's own loss, and the paths' gradient differs from that without edge.
+ * (d) with shake_edge 0.5 (damping 0, and 0.01 where the mask's pass follows
+ *     the conjugate gradients in the same buffers) the control poses'
+ *     gradient against the finite differences of the edge-predicted loss
+ *     (ShakeWork.path_loss: the render through its unsharp mask, plus a path
+ *     prior's aux term), every other tensor against those of the step's own
+ *     loss (damping 0); the paths' gradient differs from that without edge
+ *     and every other gradient is the same, bit for bit.
  * Tolerance: |g - fd| <= 1e-6 * max(|fd|, scale) with eps 1e-6, as test64_step_fd. */
 #include <math.h>
 #include <stdio.h>
@@ -28,7 +31,7 @@
 #include "testutil.h"
 
 enum { NIMG = 3, H = 40, W = 60 };
-static double g_edge;  /* shake_edge of the next case_build */
+static double g_edge;  /* shake_edge of the next case_build (and with it a path prior: an aux term) */
 static int g_path_loss; /* loss_at: 1 the paths' loss (ShakeWork.path_loss), 0 the step's */
 
 static void small_config(Config *c, double damping, const char *tm) {
@@ -54,6 +57,7 @@ static void small_config(Config *c, double damping, const char *tm) {
     c->shake_every = 1;
     c->shake_gn_damping = damping;
     c->shake_edge = g_edge;
+    if (g_edge > 0) c->motion_path_prior = 1e-6; /* path_loss includes the aux term (its gradient about the data's) */
     snprintf(c->rgb_activate, sizeof c->rgb_activate, "sigmoid");
     snprintf(c->sigma_activate, sizeof c->sigma_activate, "relu");
 }
@@ -241,36 +245,49 @@ int main(void) {
     case_free(&a);
     case_free(&b);
     /* edge prediction: the paths through the unsharp-masked render, the rest through the render */
-    const char *const paths[] = {"blur.", NULL}, *const rest[] = {"field", "mlp", "tonemapping.", NULL};
-    for (int q = 0; q < 2; q++) {
-        const char *tm = q ? "learn" : "gamma";
-        char label[40];
+    const char *const paths[] = {"blur.", NULL}, *const rest[] = {"mlp", "tonemapping.", NULL};
+    for (int q = 0; q < 4; q++) {
+        const char *tm = q & 1 ? "learn" : "gamma";
+        const double damping = q & 2 ? 0.01 : 0;
+        char label[48];
         g_edge = 0.5;
-        case_build(&k, 0, tm);
+        case_build(&k, damping, tm);
+        int others = 0; /* every tensor not a path's is in rest (mlp backbone) */
+        for (int t = 0; t < k.m.ps.ntensors; t++)
+            others += strncmp(k.m.ps.t[t].name, "blur.", 5) != 0 && strncmp(k.m.ps.t[t].name, "mlp", 3) != 0 &&
+                      strncmp(k.m.ps.t[t].name, "tonemapping.", 12) != 0;
+        CHECK(others == 0);
         g_path_loss = 1;
-        snprintf(label, sizeof label, "edge 0.5, %s, paths", tm);
+        snprintf(label, sizeof label, "edge 0.5, %s, damping %g, paths", tm, damping);
         fd_check(&k, label, paths);
         g_path_loss = 0;
         snprintf(label, sizeof label, "edge 0.5, %s", tm);
-        fd_check(&k, label, rest);
+        if (damping == 0) fd_check(&k, label, rest);
         /* the mask changes the paths' gradient (the same step without it) */
         StepStats se, s0;
         CHECK(train_step_shake(&k.m, &k.cam, &k.im, 3, 7, &k.w, &se) == 0);
         const MotionBlur *mb = &k.m.blur.motion;
-        const size_t np = (size_t)NIMG * mb->ctrl * 6;
-        real *ge = malloc(sizeof(real) * np);
-        memcpy(ge, k.m.ps.grad + mb->off, sizeof(real) * np);
+        const size_t np = (size_t)NIMG * mb->ctrl * 6, all = k.m.ps.total;
+        real *ge = malloc(sizeof(real) * all);
+        memcpy(ge, k.m.ps.grad, sizeof(real) * all);
         const double le = k.w.path_loss;
         k.m.shake.edge = 0;
         CHECK(train_step_shake(&k.m, &k.cam, &k.im, 3, 7, &k.w, &s0) == 0);
         double diff = 0, mag = 0;
         for (size_t i = 0; i < np; i++) {
-            diff = fmax(diff, fabs(ge[i] - k.m.ps.grad[mb->off + i]));
+            diff = fmax(diff, fabs(ge[mb->off + i] - k.m.ps.grad[mb->off + i]));
             mag = fmax(mag, fabs(k.m.ps.grad[mb->off + i]));
         }
-        printf("  edge 0.5 against 0, %s: paths' loss %.6g against %.6g, gradient differs by %.2e of %.2e\n", tm, le,
-               k.w.path_loss, diff, mag);
-        CHECK(se.loss == s0.loss && le != k.w.path_loss && diff > 1e-3 * mag && mag > 0);
+        int same = 1; /* outside the paths (blur.* tensors) */
+        for (int t = 0; t < k.m.ps.ntensors; t++) {
+            const ParamTensor *T = &k.m.ps.t[t];
+            if (strncmp(T->name, "blur.", 5) == 0) continue;
+            same &= memcmp(ge + T->offset, k.m.ps.grad + T->offset, sizeof(real) * T->count) == 0;
+        }
+        printf("  edge 0.5 against 0, %s, damping %g: paths' loss %.6g against %.6g, their gradient differs by %.2e of "
+               "%.2e, the others the same: %d\n",
+               tm, damping, le, k.w.path_loss, diff, mag, same);
+        CHECK(se.loss == s0.loss && le != k.w.path_loss && diff > 1e-3 * mag && mag > 0 && same);
         free(ge);
         case_free(&k);
     }

@@ -570,10 +570,12 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
                  c->kernel_ptnum, c->kernel_start_iter, c->kernel_align_weight);
     kv(b, "kernel", v);
     if (!strcmp(c->kernel_type, "motion") && c->shake_patches > 0) {
-        snprintf(v, sizeof v,
-                 "%d of %d x %d px every %d steps from %g of the run, %d exposure times, damping %g, paths' edge %g",
+        char edge[80] = "";
+        if (c->shake_edge > 0)
+            snprintf(edge, sizeof edge, ", the paths through an unsharp mask of %g (shake_edge)", c->shake_edge);
+        snprintf(v, sizeof v, "%d of %d x %d px every %d steps from %g of the run, %d exposure times, damping %g%s",
                  c->shake_patches, c->shake_patch_size, c->shake_patch_size, c->shake_every, c->shake_start_at,
-                 c->shake_exposures, c->shake_gn_damping, c->shake_edge);
+                 c->shake_exposures, c->shake_gn_damping, edge);
         kv(b, "shake patches", v);
     }
     kv(b, "tone mapping", c->tone_mapping_type);

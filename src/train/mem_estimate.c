@@ -79,7 +79,8 @@ void mem_estimate_train(const Model *m, const Scene *s, int N_rand, int netchunk
         const double S = m->shake.size, nb = m->shake.patches * S * S, rays = m->shake.patches * (S + 16) * (S + 16);
         const double works = ceil(rays / Rc);
         f += works * render_work_floats(m, Rc) +
-             rays * 21 + nb * (27 + tonemap_act_floats(&m->tm, 3)) + nb * m->shake.exposures * 3;
+             rays * (m->shake.edge > 0 ? 21 : 18) + nb * (27 + tonemap_act_floats(&m->tm, 3)) +
+             nb * m->shake.exposures * 3;
     }
     e->step = f * rs;
 

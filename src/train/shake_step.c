@@ -45,7 +45,8 @@ static int shake_grow(ShakeWork *w, const Model *m, int nr) {
     if (nr <= w->maxr) return 0;
     const int nw = (nr + w->Rc - 1) / w->Rc;
     /* a longer path than the run started with: refuse what the machine cannot hold */
-    const double more = (nw - w->nwk) * mem_render_work_bytes(m, w->Rc) + (double)nr * 21 * sizeof(real),
+    const double more = (nw - w->nwk) * mem_render_work_bytes(m, w->Rc) +
+                        (double)nr * (m->shake.edge > 0 ? 21 : 18) * sizeof(real),
                  avail = mem_available_bytes();
     if (avail >= 0 && more > avail) return -1;
     RenderWork *rw = realloc(w->rw, sizeof *rw * nw);
@@ -58,8 +59,8 @@ static int shake_grow(ShakeWork *w, const Model *m, int nr) {
     real **f[] = {&w->o, &w->d, &w->rgb, &w->drgb, &w->drgb0, &w->ts, &w->sp};
     dn_free_reals(f, sizeof f / sizeof f[0]);
     w->maxr = 0;
-    const size_t R3 = (size_t)nr * 3;
-    for (size_t i = 0; i < sizeof f / sizeof f[0]; i++)
+    const size_t R3 = (size_t)nr * 3, nf = sizeof f / sizeof f[0] - (m->shake.edge > 0 ? 0 : 1); /* sp: edge only */
+    for (size_t i = 0; i < nf; i++)
         if (!(*f[i] = dn_alloc_real(R3))) return -1;
     memset(w->drgb0, 0, R3 * sizeof(real)); /* no coarse pass: its gradient stays zero */
     w->maxr = nr;
@@ -143,20 +144,23 @@ static void apply_At(const Patch *a, int Nb, int T, const real *in, real *out) {
         }
 }
 
-/* out (the patch's sharp grid) = in - alpha lap(in), clamped at 0; the grid's
- * border keeps in (its Laplacian would need pixels outside the render) */
+/* out (the patch's sharp grid) = in - alpha lap(in), clamped at 0. At the
+ * grid's edge a missing neighbour counts as the pixel itself (a replicated
+ * border): the extreme lookups of a path read the border, and a border left
+ * unsharpened beside a sharpened inside would bias the path's ends. A NaN
+ * render becomes 0 here; the field's own gradient still carries it. */
 static void edge_predict(const Patch *a, double alpha, const real *in, real *out) {
     const int GW = a->GW, GH = a->GH;
     for (int j = 0; j < GH; j++)
         for (int i = 0; i < GW; i++) {
             const size_t k = (size_t)j * GW + i;
-            const int inner = i > 0 && j > 0 && i < GW - 1 && j < GH - 1;
+            const size_t kl = i > 0 ? k - 1 : k, kr = i < GW - 1 ? k + 1 : k;
+            const size_t ku = j > 0 ? k - GW : k, kd = j < GH - 1 ? k + GW : k;
             for (int c = 0; c < 3; c++) {
-                double v = in[3 * k + c];
-                if (inner)
-                    v -= alpha * (in[3 * (k - 1) + c] + in[3 * (k + 1) + c] + in[3 * (k - GW) + c] +
-                                  in[3 * (k + GW) + c] - 4 * v);
-                out[3 * k + c] = (real)(v > 0 ? v : 0);
+                const double v = in[3 * k + c],
+                             lap = (double)in[3 * kl + c] + in[3 * kr + c] + in[3 * ku + c] + in[3 * kd + c] - 4 * v,
+                             e = v - alpha * lap;
+                out[3 * k + c] = (real)(e > 0 ? e : 0);
             }
         }
 }

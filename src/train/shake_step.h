@@ -20,16 +20,16 @@
  * the blur's response at that frequency (|H(f)|^2 against 1 / (|H(f)|^2 + mu)),
  * so that gradient descent through a long blur learns fine detail slowly.
  * mu 0: the plain gradient. The control poses and the tone curve always get
- * their plain gradients.
+ * plain gradients (the poses' through the edge prediction below, if on).
  *
  * With edge alpha > 0 the control poses' gradient is that of the same loss
  * with the sharp render replaced by its unsharp mask S - alpha lap(S) (the
- * 4-neighbour Laplacian; inside the grid, clamped at 0): an edge prediction,
- * as blind deconvolution sharpens its latent image before it estimates the
- * kernel (Cho and Lee 2009). The field is softer than the scene while it
- * learns, and a path fitted to a soft render comes out short; the mask undoes
- * a Gaussian of variance about 2 alpha px^2. The field's and the tone curve's
- * gradients are those of the render itself.
+ * 4-neighbour Laplacian, the grid's border replicated; the mask clamped at 0):
+ * an edge prediction, as blind deconvolution sharpens its latent image before
+ * it estimates the kernel (Cho and Lee 2009). The field is softer than the
+ * scene while it learns, and a path fitted to a soft render comes out short;
+ * the mask undoes a Gaussian of variance about 2 alpha px^2. The field's and
+ * the tone curve's gradients are those of the render itself.
  *
  * Every shake.every-th step from kernel_start_iter and shake.start_at of the
  * run on is one of these
@@ -50,13 +50,15 @@ typedef struct {
     int N, S, T, Rc;
     int maxr, nwk; /* sharp rays there is room for; render works allocated */
     RenderWork *rw;
-    real *o, *d, *rgb, *drgb, *drgb0, *ts, *sp;      /* maxr x 3 (sp: the edge-predicted render) */
+    real *o, *d, *rgb, *drgb, *drgb0, *ts, *sp;      /* maxr x 3 (sp: the edge-predicted render, edge > 0 only) */
     real *lin, *y, *dy, *dlin, *tm_act, *z, *r, *p, *q; /* N x S x S x 3 */
     int *ci;                                          /* N x S x S x T: a lookup's top-left sharp pixel */
     real *cfx, *cfy;                                  /* its fractions */
     unsigned char *cut;                               /* 1: clamped into the grid */
     real *tm_save;                                    /* the tone curve's gradients, kept across the edge pass */
-    double path_loss; /* the last step's loss whose gradient the paths got (the step's own without edge) */
+    double path_loss; /* the last step's loss whose gradient the paths got: the patches' mse (through the
+                       * edge-predicted render when edge > 0) plus the motion model's aux term; the step's
+                       * loss also has the distortion and interlevel terms, which do not see the paths */
 } ShakeWork;
 
 /* Whether step (0-based) is a shake-patch step; progress: the run's share done
