@@ -40,6 +40,13 @@ static void spit(const char *path, const unsigned char *b, size_t n) {
     fclose(f);
 }
 
+/* The file's last 8 bytes: the FNV-1a checksum of those before (an edited file made valid again). */
+static void put_checksum(unsigned char *b, size_t n) {
+    uint64_t h = 14695981039346656037ull;
+    for (size_t i = 0; i < n - 8; i++) h = (h ^ b[i]) * 1099511628211ull;
+    for (int i = 0; i < 8; i++) b[n - 8 + i] = (unsigned char)(h >> (8 * i));
+}
+
 static void touch(const char *dir, const char *name) {
     char p[512];
     snprintf(p, sizeof p, "%s/%s", dir, name);
@@ -182,9 +189,7 @@ int main(void) {
         unsigned char *v2 = malloc(n2);
         memcpy(v2, file, n - 16);
         v2[8] = 2, v2[9] = v2[10] = v2[11] = 0;
-        uint64_t h = 14695981039346656037ull;
-        for (size_t i = 0; i < n2 - 8; i++) h = (h ^ v2[i]) * 1099511628211ull;
-        for (int i = 0; i < 8; i++) v2[n2 - 8 + i] = (unsigned char)(h >> (8 * i));
+        put_checksum(v2, n2);
         spit(bad, v2, n2);
         Adam a2;
         CHECK(adam_init(&a2, ps.total) == 0);
@@ -209,9 +214,7 @@ int main(void) {
         const ParamTensor *t2 = &ps.t[2];
         for (int a = 1; a <= 2; a++)
             memset(v1 + (arrays + a * nb) + t2->offset * sizeof(real), 0, t2->count * sizeof(real));
-        uint64_t h = 14695981039346656037ull;
-        for (size_t i = 0; i < n1 - 8; i++) h = (h ^ v1[i]) * 1099511628211ull;
-        for (int i = 0; i < 8; i++) v1[n1 - 8 + i] = (unsigned char)(h >> (8 * i));
+        put_checksum(v1, n1);
         spit(bad, v1, n1);
         Adam a1;
         CHECK(adam_init(&a1, ps.total) == 0);

@@ -306,6 +306,28 @@ static void path_backward(const Model *m, const Cameras *cam, const Patch *a, in
     }
 }
 
+/* The patches' squared error against their blurry pixels: y (N x S x S x 3,
+ * tone-mapped) against the training images; dy = gscale x the error. Returns
+ * the sum of squares. */
+static double patch_error(const Patch *pt, int N, int S, const ShakeImages *im, const real *y, double gscale,
+                          real *dy) {
+    const int Nb = S * S, b3 = Nb * 3;
+    double sse = 0;
+    for (int n = 0; n < N; n++) {
+        const Patch *a = &pt[n];
+        for (int p = 0; p < Nb; p++) {
+            const float *src = im->images + (((size_t)a->v * im->H + a->Y0 + p / S) * im->W + a->X0 + p % S) * 3;
+            for (int c = 0; c < 3; c++) {
+                const size_t i = (size_t)n * b3 + 3 * p + c;
+                const double e = y[i] - src[c];
+                sse += e * e;
+                dy[i] = (real)(gscale * e);
+            }
+        }
+    }
+    return sse;
+}
+
 int train_step_shake(Model *m, const Cameras *cam, const ShakeImages *im, long long step, uint64_t seed, ShakeWork *w,
                      StepStats *st) {
     const real *P = m->ps.data;
@@ -358,19 +380,7 @@ int train_step_shake(Model *m, const Cameras *cam, const ShakeImages *im, long l
     for (int n = 0; n < N; n++) apply_A(&pt[n], Nb, T, w->rgb + 3 * (size_t)pt[n].r0, w->lin + (size_t)n * b3);
     tonemap_forward(&m->tm, P, w->lin, n3, w->tm_act, w->y);
     const double gscale = 2.0 / (double)n3;
-    double sse = 0;
-    for (int n = 0; n < N; n++) {
-        const Patch *a = &pt[n];
-        for (int p = 0; p < Nb; p++) {
-            const float *src = im->images + (((size_t)a->v * im->H + a->Y0 + p / S) * im->W + a->X0 + p % S) * 3;
-            for (int c = 0; c < 3; c++) {
-                const size_t i = (size_t)n * b3 + 3 * p + c;
-                const double e = w->y[i] - src[c];
-                sse += e * e;
-                w->dy[i] = (real)(gscale * e);
-            }
-        }
-    }
+    const double sse = patch_error(pt, N, S, im, w->y, gscale, w->dy);
     tonemap_backward(&m->tm, P, G, w->lin, n3, w->tm_act, w->dy, w->dlin);
     /* the sharp colours' direction: Gauss-Newton or the plain gradient */
     const double mu = m->shake.damping;
@@ -402,19 +412,7 @@ int train_step_shake(Model *m, const Cameras *cam, const ShakeImages *im, long l
             apply_A(&pt[n], Nb, T, w->sp + o, w->z + (size_t)n * b3);
         }
         tonemap_forward(&m->tm, P, w->z, n3, w->tm_act, w->r);
-        double esse = 0;
-        for (int n = 0; n < N; n++) {
-            const Patch *a = &pt[n];
-            for (int p = 0; p < Nb; p++) {
-                const float *src = im->images + (((size_t)a->v * im->H + a->Y0 + p / S) * im->W + a->X0 + p % S) * 3;
-                for (int c = 0; c < 3; c++) {
-                    const size_t i = (size_t)n * b3 + 3 * p + c;
-                    const double e = w->r[i] - src[c];
-                    esse += e * e;
-                    w->p[i] = (real)(gscale * e);
-                }
-            }
-        }
+        const double esse = patch_error(pt, N, S, im, w->r, gscale, w->p);
         tonemap_param_grads_save(&m->tm, G, w->tm_save);
         tonemap_backward(&m->tm, P, G, w->z, n3, w->tm_act, w->p, w->p);
         tonemap_param_grads_restore(&m->tm, G, w->tm_save);
