@@ -121,6 +121,18 @@ s9=$(tail -n 1 "$TMP/tb/$E/train_log.csv" | cut -d, -f2)
 awk -v a="$s1" -v b="$s3" -v c="$s9" 'BEGIN {exit !(a >= 0.6 && b >= a && c >= 1.2 && c - b < 1.0)}' ||
     fail "a larger time budget: train_seconds $s1 at iteration $n1, '$s3' after the resume, $s9 at the end (expected a continued clock, 0.6 s then up to 1.2 s)"
 [ $FAILS -eq 0 ] && ok "time budget: a spent budget trains nothing, a larger one goes on from the checkpoint's seconds ($s1 -> $s9 s)"
+# an interrupt on the step that crossed an evaluation time saves before that
+# evaluation: as if so, the last two rows (the final one and the last evaluation)
+# go, and the resume evaluates on its first step, then at the next times
+ck3=$(ls "$TMP/tb/$E"/ckpt_*.bin | tail -1)
+n3=$(basename "$ck3" .bin | sed 's/^ckpt_0*//')
+rows=$(($(wc -l <"$TMP/tb/$E/quality.csv") - 2))
+head -n "$rows" "$TMP/tb/$E/quality.csv" >"$TMP/q.csv" && mv "$TMP/q.csv" "$TMP/tb/$E/quality.csv"
+train "$TMP/tb" tb4 $TB --time_budget 0.03 || exit 1
+awk -F, -v n="$n3" 'NR > 1 && $2 == n + 1 {made = 1} NR > 1 && $2 > n + 1 {later++} END {exit !(made && later >= 2)}' \
+    "$TMP/tb/$E/quality.csv" ||
+    fail "a missed evaluation: no row at the resume's first iteration $((n3 + 1)) and two after it: $(tr '\n' ' ' <"$TMP/tb/$E/quality.csv")"
+[ $FAILS -eq 0 ] && ok "a missed evaluation is made up on the resume's first step (iteration $((n3 + 1)))"
 
 # resume with other model settings: exit 2, one line naming the checkpoint,
 # and config.txt still the one that matches the checkpoints

@@ -164,18 +164,21 @@ static int write_config(const Experiment *e, const Config *c, DnErr *err) {
 
 /* A run killed after its last checkpoint logged iterations it will redo: drop
  * the rows whose iteration (column col, 0 the first) is past the resume point,
- * so the curves have no duplicates. Best effort, through a temporary file. */
-static void drop_log_rows_after(const char *path, long long start, int col) {
+ * so the curves have no duplicates. Best effort, through a temporary file.
+ * Returns the first column of the last row kept (quality.csv: its training
+ * minutes), -1 when no row after the header is kept or the file is unreadable. */
+static double drop_log_rows_after(const char *path, long long start, int col) {
     FILE *in = fopen(path, "r");
-    if (!in) return;
+    if (!in) return -1;
     char tmp[2700], line[512];
     snprintf(tmp, sizeof tmp, "%s.tmp", path);
     FILE *out = fopen(tmp, "w");
     if (!out) {
         fclose(in);
-        return;
+        return -1;
     }
     int first = 1, dropped = 0;
+    double last = -1;
     while (fgets(line, sizeof line, in)) {
         const char *f = line;
         for (int k = 0; k < col && f; k++) f = (f = strchr(f, ',')) ? f + 1 : NULL;
@@ -183,12 +186,18 @@ static void drop_log_rows_after(const char *path, long long start, int col) {
             dropped = 1;
             continue;
         }
+        if (!first) {
+            char *end;
+            const double v = strtod(line, &end);
+            if (end != line && isfinite(v) && v >= 0) last = v;
+        }
         first = 0;
         fputs(line, out);
     }
     fclose(in);
     int bad = ferror(out);
     if (fclose(out) != 0 || bad || !dropped || rename(tmp, path) != 0) remove(tmp);
+    return last;
 }
 
 /* HEALTH_MAX_BAD_STEPS non-finite steps in a row: put the last good checkpoint
@@ -444,7 +453,14 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         snprintf(qpath, sizeof qpath, "%s/quality.csv", e.dir);
         /* a resume drops the rows past its checkpoint (a run killed after them) */
         const int fresh = !resumed || access(qpath, F_OK) != 0;
-        if (!fresh) drop_log_rows_after(qpath, start, 1);
+        if (!fresh) {
+            /* An interrupt on the step that crossed an evaluation time saved before
+             * that evaluation: the kept rows say which was the last done, and the
+             * first step of the resume makes up a missed one (one row, not more). */
+            const double last_min = drop_log_rows_after(qpath, start, 1);
+            const double k = last_min >= 0 ? floor(last_min * 60.0 / eval_s + 1e-9) : 0;
+            if (eval_s * (k + 1) < next_eval) next_eval = eval_s * (k + 1);
+        }
         quality = fopen(qpath, fresh ? "w" : "a");
         if (!quality) {
             dn_fail(err, "%s: cannot write", qpath);
@@ -657,7 +673,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             }
             fprintf(quality, "%.3f,%lld,%.4f,%.5f\n", train_time / 60.0, iter, ps, ss);
             fflush(quality);
-            next_eval += 60.0 * o->eval_minutes;
+            next_eval = eval_s * (floor(train_time / eval_s) + 1);
         }
         int last = iter == c->N_iters || out_of_time;
         if ((c->i_weights > 0 && iter % c->i_weights == 0) || last) {
