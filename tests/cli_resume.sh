@@ -114,6 +114,8 @@ train "$TMP/tb" tb3 $TB --time_budget 0.02 || exit 1
 awk -F, -v n="$n1" 'NR > 1 && $2 == n + 7 && $3 == 1 {bad = 1} NR > 2 && $1 < prev {bad = 1} {prev = $1}
     END {exit bad || NR < 5}' "$TMP/tb/$E/quality.csv" ||
     fail "a larger time budget: quality.csv keeps a row past the checkpoint or its minutes go back: $(tr '\n' ' ' <"$TMP/tb/$E/quality.csv")"
+awk -F, -v n="$n1" '$2 == n + 1 {bad = 1} END {exit bad}' "$TMP/tb/$E/quality.csv" ||
+    fail "a larger time budget: an evaluation at the resume's first iteration, though none was missed"
 first=$(grep -o '^\[TRAIN\] Iter: [0-9]*' "$TMP/tb3.out" | head -n 1 | awk '{print $3}')
 [ "$first" = "$((n1 + 1))" ] || fail "a larger time budget: first iteration '$first', expected $((n1 + 1))"
 s3=$(awk -F, -v n="$n1" '$1 == n + 1 {print $2}' "$TMP/tb/$E/train_log.csv")
@@ -129,10 +131,20 @@ n3=$(basename "$ck3" .bin | sed 's/^ckpt_0*//')
 rows=$(($(wc -l <"$TMP/tb/$E/quality.csv") - 2))
 head -n "$rows" "$TMP/tb/$E/quality.csv" >"$TMP/q.csv" && mv "$TMP/q.csv" "$TMP/tb/$E/quality.csv"
 train "$TMP/tb" tb4 $TB --time_budget 0.03 || exit 1
-awk -F, -v n="$n3" 'NR > 1 && $2 == n + 1 {made = 1} NR > 1 && $2 > n + 1 {later++} END {exit !(made && later >= 2)}' \
-    "$TMP/tb/$E/quality.csv" ||
-    fail "a missed evaluation: no row at the resume's first iteration $((n3 + 1)) and two after it: $(tr '\n' ' ' <"$TMP/tb/$E/quality.csv")"
-[ $FAILS -eq 0 ] && ok "a missed evaluation is made up on the resume's first step (iteration $((n3 + 1)))"
+awk -F, -v n="$n3" 'NR > 1 && $2 == n + 1 {made = 1} NR > 1 && $2 > n + 1 {later++; if (later == 1 && $1 < 0.024) bad = 1}
+    END {exit !(made && later >= 2 && !bad)}' "$TMP/tb/$E/quality.csv" ||
+    fail "a missed evaluation: not one row at the resume's first iteration $((n3 + 1)), then two from 0.024 minutes: $(tr '\n' ' ' <"$TMP/tb/$E/quality.csv")"
+# ... and an interrupt on the step that spent the budget: the rerun renders the
+# test views that run left out, and writes the run's last row
+ck4=$(ls "$TMP/tb/$E"/ckpt_*.bin | tail -1)
+n4=$(basename "$ck4" .bin | sed 's/^ckpt_0*//')
+rows=$(($(wc -l <"$TMP/tb/$E/quality.csv") - 1))
+head -n "$rows" "$TMP/tb/$E/quality.csv" >"$TMP/q.csv" && mv "$TMP/q.csv" "$TMP/tb/$E/quality.csv"
+rm -rf "$TMP/tb/$E/testset_$(printf %06d "$n4")"
+train "$TMP/tb" tb5 $TB --time_budget 0.03 || exit 1
+[ "$(tail -n 1 "$TMP/tb/$E/quality.csv" | cut -d, -f2)" = "$n4" ] && [ "$(wc -l <"$TMP/tb/$E/quality.csv")" -eq $((rows + 1)) ] ||
+    fail "a spent budget's missing test views: no last row at iteration $n4: $(tr '\n' ' ' <"$TMP/tb/$E/quality.csv")"
+[ $FAILS -eq 0 ] && ok "a missed evaluation is made up on the resume's first step (iteration $((n3 + 1))), a spent budget's last row with its test views"
 
 # resume with other model settings: exit 2, one line naming the checkpoint,
 # and config.txt still the one that matches the checkpoints

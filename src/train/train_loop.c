@@ -166,16 +166,17 @@ static int write_config(const Experiment *e, const Config *c, DnErr *err) {
  * the rows whose iteration (column col, 0 the first) is past the resume point,
  * so the curves have no duplicates. Best effort, through a temporary file.
  * Returns the first column of the last row kept (quality.csv: its training
- * minutes), -1 when no row after the header is kept or the file is unreadable. */
+ * minutes), -1 when no row after the header is kept, NAN when the file could
+ * not be read through. */
 static double drop_log_rows_after(const char *path, long long start, int col) {
     FILE *in = fopen(path, "r");
-    if (!in) return -1;
+    if (!in) return NAN;
     char tmp[2700], line[512];
     snprintf(tmp, sizeof tmp, "%s.tmp", path);
     FILE *out = fopen(tmp, "w");
     if (!out) {
         fclose(in);
-        return -1;
+        return NAN;
     }
     int first = 1, dropped = 0;
     double last = -1;
@@ -194,10 +195,11 @@ static double drop_log_rows_after(const char *path, long long start, int col) {
         first = 0;
         fputs(line, out);
     }
+    const int bad_in = ferror(in);
     fclose(in);
     int bad = ferror(out);
     if (fclose(out) != 0 || bad || !dropped || rename(tmp, path) != 0) remove(tmp);
-    return last;
+    return bad_in ? NAN : last;
 }
 
 /* HEALTH_MAX_BAD_STEPS non-finite steps in a row: put the last good checkpoint
@@ -456,10 +458,14 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         if (!fresh) {
             /* An interrupt on the step that crossed an evaluation time saved before
              * that evaluation: the kept rows say which was the last done, and the
-             * first step of the resume makes up a missed one (one row, not more). */
+             * first step of the resume makes up a missed one (one row, not more).
+             * The file's minutes have 3 decimals, rounded: + 0.0005 so that a row
+             * never counts for an earlier evaluation time than its own. */
             const double last_min = drop_log_rows_after(qpath, start, 1);
-            const double k = last_min >= 0 ? floor(last_min * 60.0 / eval_s + 1e-9) : 0;
-            if (eval_s * (k + 1) < next_eval) next_eval = eval_s * (k + 1);
+            if (isfinite(last_min)) {
+                const double k = last_min >= 0 ? floor((last_min + 0.0005) * 60.0 / eval_s + 1e-9) : 0;
+                if (eval_s * (k + 1) < next_eval) next_eval = eval_s * (k + 1);
+            }
         }
         quality = fopen(qpath, fresh ? "w" : "a");
         if (!quality) {
@@ -674,6 +680,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             fprintf(quality, "%.3f,%lld,%.4f,%.5f\n", train_time / 60.0, iter, ps, ss);
             fflush(quality);
             next_eval = eval_s * (floor(train_time / eval_s) + 1);
+            if (next_eval <= train_time) next_eval += eval_s;
         }
         int last = iter == c->N_iters || out_of_time;
         if ((c->i_weights > 0 && iter % c->i_weights == 0) || last) {
@@ -721,8 +728,12 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         snprintf(last_png, sizeof last_png, "%s/%03d.png", dir, s->n_test - 1);
         if (access(last_png, F_OK) != 0) {
             printf("Test views at iteration %lld (not rendered by the run that reached it) -> %s\n", start, dir);
-            if ((rc = experiment_eval_test(&e, start, dir, NULL, NULL, err)) != 0) RENDER_FAILED(rc, start);
+            double ps = 0, ss = 0;
+            if ((rc = experiment_eval_test(&e, start, dir, &ps, &ss, err)) != 0) RENDER_FAILED(rc, start);
 #undef RENDER_FAILED
+            /* the run's last row, which the interrupted run did not write */
+            if (rc == 0 && !interrupted && quality)
+                fprintf(quality, "%.3f,%lld,%.4f,%.5f\n", train_time / 60.0, start, ps, ss);
             fflush(stdout);
         }
     }
