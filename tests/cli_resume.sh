@@ -142,8 +142,14 @@ rows=$(($(wc -l <"$TMP/tb/$E/quality.csv") - 1))
 head -n "$rows" "$TMP/tb/$E/quality.csv" >"$TMP/q.csv" && mv "$TMP/q.csv" "$TMP/tb/$E/quality.csv"
 rm -rf "$TMP/tb/$E/testset_$(printf %06d "$n4")"
 train "$TMP/tb" tb5 $TB --time_budget 0.03 || exit 1
-[ "$(tail -n 1 "$TMP/tb/$E/quality.csv" | cut -d, -f2)" = "$n4" ] && [ "$(wc -l <"$TMP/tb/$E/quality.csv")" -eq $((rows + 1)) ] ||
-    fail "a spent budget's missing test views: no last row at iteration $n4: $(tr '\n' ' ' <"$TMP/tb/$E/quality.csv")"
+tail -n 1 "$TMP/tb/$E/quality.csv" | awk -F, -v n="$n4" '{exit !($2 == n && $1 >= 0.03)}' &&
+    [ "$(wc -l <"$TMP/tb/$E/quality.csv")" -eq $((rows + 1)) ] ||
+    fail "a spent budget's missing test views: no last row at iteration $n4 from 0.03 minutes: $(tr '\n' ' ' <"$TMP/tb/$E/quality.csv")"
+# the test views gone but their row kept: rendered again, no second row
+rm -rf "$TMP/tb/$E/testset_$(printf %06d "$n4")"
+train "$TMP/tb" tb6 $TB --time_budget 0.03 || exit 1
+[ "$(wc -l <"$TMP/tb/$E/quality.csv")" -eq $((rows + 1)) ] && [ -e "$TMP/tb/$E/testset_$(printf %06d "$n4")/000.png" ] ||
+    fail "test views rendered again for a kept row: not rendered, or a second row: $(tr '\n' ' ' <"$TMP/tb/$E/quality.csv")"
 [ $FAILS -eq 0 ] && ok "a missed evaluation is made up on the resume's first step (iteration $((n3 + 1))), a spent budget's last row with its test views"
 
 # resume with other model settings: exit 2, one line naming the checkpoint,

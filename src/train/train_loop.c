@@ -167,8 +167,10 @@ static int write_config(const Experiment *e, const Config *c, DnErr *err) {
  * so the curves have no duplicates. Best effort, through a temporary file.
  * Returns the first column of the last row kept (quality.csv: its training
  * minutes), -1 when no row after the header is kept, NAN when the file could
- * not be read through. */
-static double drop_log_rows_after(const char *path, long long start, int col) {
+ * not be read through or rewritten; *last_iter (if given): that row's column
+ * col, -1 when none. */
+static double drop_log_rows_after(const char *path, long long start, int col, long long *last_iter) {
+    if (last_iter) *last_iter = -1;
     FILE *in = fopen(path, "r");
     if (!in) return NAN;
     char tmp[2700], line[512];
@@ -191,15 +193,18 @@ static double drop_log_rows_after(const char *path, long long start, int col) {
             char *end;
             const double v = strtod(line, &end);
             if (end != line && isfinite(v) && v >= 0) last = v;
+            if (last_iter && f) *last_iter = strtoll(f, NULL, 10);
         }
         first = 0;
         fputs(line, out);
     }
     const int bad_in = ferror(in);
     fclose(in);
-    int bad = ferror(out);
-    if (fclose(out) != 0 || bad || !dropped || rename(tmp, path) != 0) remove(tmp);
-    return bad_in ? NAN : last;
+    int bad = ferror(out) != 0;
+    if (fclose(out) != 0) bad = 1;
+    const int kept = !bad && dropped && rename(tmp, path) == 0;
+    if (!kept) remove(tmp);
+    return bad_in || (dropped && !kept) ? NAN : last; /* not rewritten: the dropped rows are still there */
 }
 
 /* HEALTH_MAX_BAD_STEPS non-finite steps in a row: put the last good checkpoint
@@ -270,6 +275,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     int *img = NULL;
     real *px = NULL, *py = NULL, *tg = NULL;
     FILE *quality = NULL, *tlog = NULL;
+    long long q_last_iter = -1; /* the iteration of quality.csv's last row a resume keeps */
     char last_ckpt[2600] = ""; /* the newest checkpoint known good: loaded or written by this run */
     if (make_dirs(e.dir, err) != 0 || lock_dir(e.dir, &lockfd, err) != 0) {
         rc = 2;
@@ -461,7 +467,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
              * first step of the resume makes up a missed one (one row, not more).
              * The file's minutes have 3 decimals, rounded: + 0.0005 so that a row
              * never counts for an earlier evaluation time than its own. */
-            const double last_min = drop_log_rows_after(qpath, start, 1);
+            const double last_min = drop_log_rows_after(qpath, start, 1, &q_last_iter);
             if (isfinite(last_min)) {
                 const double k = last_min >= 0 ? floor((last_min + 0.0005) * 60.0 / eval_s + 1e-9) : 0;
                 if (eval_s * (k + 1) < next_eval) next_eval = eval_s * (k + 1);
@@ -480,7 +486,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         char lpath[2600];
         snprintf(lpath, sizeof lpath, "%s/train_log.csv", e.dir);
         int fresh = !resumed || access(lpath, F_OK) != 0;
-        if (!fresh) drop_log_rows_after(lpath, start, 0);
+        if (!fresh) drop_log_rows_after(lpath, start, 0, NULL);
         tlog = fopen(lpath, fresh ? "w" : "a");
         if (!tlog) {
             dn_fail(err, "%s: cannot write", lpath);
@@ -731,8 +737,9 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             double ps = 0, ss = 0;
             if ((rc = experiment_eval_test(&e, start, dir, &ps, &ss, err)) != 0) RENDER_FAILED(rc, start);
 #undef RENDER_FAILED
-            /* the run's last row, which the interrupted run did not write */
-            if (rc == 0 && !interrupted && quality)
+            /* the run's last row, which the interrupted run did not write (only with
+             * the training time from the checkpoint, and not twice) */
+            if (rc == 0 && !interrupted && quality && resumed_s > 0 && q_last_iter != start)
                 fprintf(quality, "%.3f,%lld,%.4f,%.5f\n", train_time / 60.0, start, ps, ss);
             fflush(stdout);
         }
