@@ -27,6 +27,10 @@ train() { # train BASEDIR LOG ARGS...
     return $rc
 }
 E=demo_room1_motion_mlp
+newest_iter() { basename "$(ls "$1"/ckpt_*.bin | tail -1)" .bin | sed 's/^ckpt_0*//'; } # newest_iter DIR
+drop_rows() { # drop_rows FILE N: the last N lines go
+    head -n "$(($(wc -l <"$1") - $2))" "$1" >"$TMP/q.csv" && mv "$TMP/q.csv" "$1"
+}
 
 train "$TMP/full" full --N_iters 9 || exit 1
 train "$TMP/split" first --N_iters 6 || exit 1
@@ -126,20 +130,17 @@ awk -v a="$s1" -v b="$s3" -v c="$s9" 'BEGIN {exit !(a >= 0.6 && b >= a && c >= 1
 # an interrupt on the step that crossed an evaluation time saves before that
 # evaluation: as if so, the last two rows (the final one and the last evaluation)
 # go, and the resume evaluates on its first step, then at the next times
-ck3=$(ls "$TMP/tb/$E"/ckpt_*.bin | tail -1)
-n3=$(basename "$ck3" .bin | sed 's/^ckpt_0*//')
-rows=$(($(wc -l <"$TMP/tb/$E/quality.csv") - 2))
-head -n "$rows" "$TMP/tb/$E/quality.csv" >"$TMP/q.csv" && mv "$TMP/q.csv" "$TMP/tb/$E/quality.csv"
+n3=$(newest_iter "$TMP/tb/$E")
+drop_rows "$TMP/tb/$E/quality.csv" 2
 train "$TMP/tb" tb4 $TB --time_budget 0.03 || exit 1
 awk -F, -v n="$n3" 'NR > 1 && $2 == n + 1 {made = 1} NR > 1 && $2 > n + 1 {later++; if (later == 1 && $1 < 0.024) bad = 1}
     END {exit !(made && later >= 2 && !bad)}' "$TMP/tb/$E/quality.csv" ||
     fail "a missed evaluation: not one row at the resume's first iteration $((n3 + 1)), then two from 0.024 minutes: $(tr '\n' ' ' <"$TMP/tb/$E/quality.csv")"
 # ... and an interrupt on the step that spent the budget: the rerun renders the
 # test views that run left out, and writes the run's last row
-ck4=$(ls "$TMP/tb/$E"/ckpt_*.bin | tail -1)
-n4=$(basename "$ck4" .bin | sed 's/^ckpt_0*//')
-rows=$(($(wc -l <"$TMP/tb/$E/quality.csv") - 1))
-head -n "$rows" "$TMP/tb/$E/quality.csv" >"$TMP/q.csv" && mv "$TMP/q.csv" "$TMP/tb/$E/quality.csv"
+n4=$(newest_iter "$TMP/tb/$E")
+drop_rows "$TMP/tb/$E/quality.csv" 1
+rows=$(wc -l <"$TMP/tb/$E/quality.csv")
 rm -rf "$TMP/tb/$E/testset_$(printf %06d "$n4")"
 train "$TMP/tb" tb5 $TB --time_budget 0.03 || exit 1
 tail -n 1 "$TMP/tb/$E/quality.csv" | awk -F, -v n="$n4" '{exit !($2 == n && $1 >= 0.03)}' &&

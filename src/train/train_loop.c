@@ -207,6 +207,12 @@ static double drop_log_rows_after(const char *path, long long start, int col, lo
     return bad_in || (dropped && !kept) ? NAN : last; /* not rewritten: the dropped rows are still there */
 }
 
+/* One quality.csv row; its minutes have 3 decimals (the resume's make-up
+ * evaluation reads them back, see drop_log_rows_after). */
+static void quality_row(FILE *q, double train_s, long long iter, double psnr, double ssim) {
+    fprintf(q, "%.3f,%lld,%.4f,%.5f\n", train_s / 60.0, iter, psnr, ssim);
+}
+
 /* HEALTH_MAX_BAD_STEPS non-finite steps in a row: put the last good checkpoint
  * (parameters, Adam, grid) back in memory, write nothing more, and say where
  * it went wrong. The run's files on disk are those of that checkpoint. */
@@ -683,7 +689,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
                 RENDER_FAILED(rc, iter);
                 break;
             }
-            fprintf(quality, "%.3f,%lld,%.4f,%.5f\n", train_time / 60.0, iter, ps, ss);
+            quality_row(quality, train_time, iter, ps, ss);
             fflush(quality);
             next_eval = eval_s * (floor(train_time / eval_s) + 1);
             if (next_eval <= train_time) next_eval += eval_s;
@@ -707,7 +713,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
                 RENDER_FAILED(rc, iter);
                 break;
             }
-            if (quality && last) fprintf(quality, "%.3f,%lld,%.4f,%.5f\n", train_time / 60.0, iter, ps, ss);
+            if (quality && last) quality_row(quality, train_time, iter, ps, ss);
             fflush(stdout);
         }
         if (c->i_video > 0 && iter % c->i_video == 0) {
@@ -740,7 +746,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             /* the run's last row, which the interrupted run did not write (only with
              * the training time from the checkpoint, and not twice) */
             if (rc == 0 && !interrupted && quality && resumed_s > 0 && q_last_iter != start)
-                fprintf(quality, "%.3f,%lld,%.4f,%.5f\n", train_time / 60.0, start, ps, ss);
+                quality_row(quality, train_time, start, ps, ss);
             fflush(stdout);
         }
     }
