@@ -56,6 +56,44 @@ head -c 300 "$SRC/tests/data/colmap_tiny/images/$(ls "$SRC/tests/data/colmap_tin
 cp_err "an image as the checkpoint" "$T/png.bin: not a readable checkpoint" "$T/scene" "$T/png.bin"
 cp_err "a missing scene" "$T/noscene/render_meta.json: " "$T/noscene" "$T/bad.bin"
 cp_err "a poses_bounds.npy that is not an array" "$T/junk/motion/poses_bounds.npy: " "$T/junk" "$T/bad.bin"
+# shake_photos.py with --poses and --images from two other folders (room1's layout): the
+# held-out view is the cropped photo, the others are blurred, the poses get the cropped size
+mkdir -p "$T/shk_in/imgs" "$T/shk_in/p" && out=$("$PY3" - "$SRC/tools/shake_photos.py" "$T/shk_in" <<'PY' 2>&1
+import importlib.util, sys
+import numpy as np
+spec = importlib.util.spec_from_file_location("sp", sys.argv[1]); sp = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(sp)
+y, x = np.mgrid[0:96, 0:128]
+for i in range(3):
+    img = np.stack([(x * 7 + i * 20) % 256, (y * 5) % 256, ((x + y) * 3) % 256], -1).astype(np.uint8)
+    sp.write_png(sys.argv[2] + '/imgs/%02d.png' % i, img)
+m = np.hstack([np.eye(3), np.zeros((3, 1)), [[96], [128], [100]]])
+np.save(sys.argv[2] + '/p/poses_bounds.npy', np.tile(np.concatenate([m.ravel(), [1, 10]]), (3, 1)))
+PY
+) || fail "shake_photos.py's test scene: $out"
+out=$("$PY3" "$SRC/tools/shake_photos.py" "$T/shk_in/nothing" "$T/shk" --poses "$T/shk_in/p/poses_bounds.npy" \
+    --images "$T/shk_in/imgs" --len 4 8 --crop 16 --hold 2 --subframes 8 2>&1) && out=$("$PY3" - "$SRC/tools/shake_photos.py" "$T" <<'PY' 2>&1
+import importlib.util, json, sys
+import numpy as np
+spec = importlib.util.spec_from_file_location("sp", sys.argv[1]); sp = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(sp)
+T = sys.argv[2]
+src = [sp.read_png(T + '/shk_in/imgs/%02d.png' % i)[16:80, 16:112] for i in range(3)]
+mot = [sp.read_png(T + '/shk/motion/images_1/%03d.png' % i) for i in range(3)]
+pb = np.load(T + '/shk/motion/poses_bounds.npy')
+meta = json.load(open(T + '/shk/render_meta.json'))
+checks = [("view 0 held out, the cropped photo", np.array_equal(mot[0], src[0])),
+          ("view 2 held out", np.array_equal(mot[2], src[2])),
+          ("view 1 blurred", mot[1].shape == src[1].shape and not np.array_equal(mot[1], src[1])),
+          ("view 1's streak in [4, 8] px", 4 <= meta['motion'][1]['streak_px'] <= 8),
+          ("hwf: the cropped size, the focal", np.allclose(pb[:, [4, 9, 14]], [64, 96, 100])),
+          ("the meta names the poses file", meta['poses'].endswith('/shk_in/p/poses_bounds.npy'))]
+print('; '.join('%s: %s' % c for c in checks))
+sys.exit(0 if all(c[1] for c in checks) else 1)
+PY
+) && ok "shake_photos.py --poses --images: $out" || fail "shake_photos.py --poses --images: $out"
+out=$("$PY3" "$SRC/tools/shake_photos.py" "$T/shk_in" "$T/shk2" --poses "$T/shk_in/none.npy" 2>&1); st=$?
+one_line_error "shake_photos.py, a missing --poses" "$T/shk_in/none.npy: not found" "$out" $st
 # a python3 without numpy (a numpy that fails to import first on the path): the tools say what they need
 mkdir -p "$T/nonumpy/numpy" && echo 'raise ImportError("no numpy here")' > "$T/nonumpy/numpy/__init__.py"
 for tool in tools/shake_photos.py tools/perturb_poses.py tools/blender/true_paths.py tools/blender/compare_paths.py \

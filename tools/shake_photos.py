@@ -24,6 +24,9 @@ Writes (the layout of make_blur_scene.py's scenes, which deblur-nerf reads):
                                 sub-frame times, its streak length in px (null: sharp)
 Usage: shake_photos.py SCENE OUT [--factor 8] [--len 12 30] [--crop 32] [--hold 8]
                        [--subframes 64] [--seed 7] [--pose_at middle|mean]
+                       [--poses FILE] [--images DIR]
+SCENE holds poses_bounds.npy and images_F (F = --factor; images for 1); --poses and --images
+take them from elsewhere (room1: the motion poses, the sharp_all renders).
 Needs python3-numpy only (PNG read and written here)."""
 import argparse, json, math, os, struct, sys, zlib
 try:
@@ -160,9 +163,11 @@ def main():
     ap.add_argument('--seed', type=int, default=7)
     ap.add_argument('--pose_at', choices=['middle', 'mean'], default='middle',
                     help="where the given pose lies on each path: its middle in time, or its time average")
+    ap.add_argument('--poses', help='poses_bounds.npy to use instead of SCENE/poses_bounds.npy')
+    ap.add_argument('--images', help='folder of sharp PNGs to use instead of SCENE/images_F')
     a = ap.parse_args()
-    src = os.path.join(a.scene, 'poses_bounds.npy')
-    imgdir = os.path.join(a.scene, 'images_%d' % a.factor if a.factor > 1 else 'images')
+    src = a.poses or os.path.join(a.scene, 'poses_bounds.npy')
+    imgdir = a.images or os.path.join(a.scene, 'images_%d' % a.factor if a.factor > 1 else 'images')
     if not os.path.isfile(src):
         sys.exit('%s: not found' % src)
     if not os.path.isdir(imgdir):
@@ -174,7 +179,8 @@ def main():
     rng = np.random.default_rng(a.seed)
     mot, sharp = os.path.join(a.out, 'motion', 'images_1'), os.path.join(a.out, 'sharp_all', 'images_1')
     os.makedirs(mot, exist_ok=True); os.makedirs(sharp, exist_ok=True)
-    meta = {'source': os.path.abspath(a.scene), 'factor': a.factor, 'crop': a.crop, 'hold': a.hold,
+    meta = {'source': os.path.abspath(a.scene), 'poses': os.path.abspath(src), 'images': os.path.abspath(imgdir),
+            'factor': a.factor, 'crop': a.crop, 'hold': a.hold,
             'subframes': a.subframes, 'seed': a.seed, 'len_px': a.len, 'roll': a.roll,
             'rotation': 'Rz Ry Rx about camera x right, y down, z forward; pixel = K R K^-1 x',
             'pose_at': a.pose_at, 'motion': []}
