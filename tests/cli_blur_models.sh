@@ -28,9 +28,10 @@ run() { # run BASEDIR LOG ARGS...
 }
 # the proposal sampler (hash only): a tiny proposal field placing 8 samples
 declare -A PROP_CASE=([hash]="motion:--motion_ctrl:2:--prop_samples:16:--prop_fine:8:--prop_levels:2:--prop_log2_size:10:--prop_finest_res:32" [mlp]="")
-# shake patches (every second step from kernel_start_iter and half of the run: 6, 8; the split's first
+# shake patches (every second step from kernel_start_iter and, set here, half of the run: 6, 8; the split's first
 # run stops before its start, as its progress is its own iteration / N_iters); one render pass on the mlp backbone
-SHAKE="motion:--motion_ctrl:4:--shake_patches:2:--shake_patch_size:4:--shake_exposures:3"
+SHAKE0="motion:--motion_ctrl:4:--shake_patches:2:--shake_patch_size:4:--shake_exposures:3"
+SHAKE="$SHAKE0:--shake_start_at:0.5"
 # and once with the paths through the edge prediction (shake_edge), in the float build
 declare -A SHAKE_CASE=([hash]="$SHAKE $SHAKE:--shake_edge:0.5" [mlp]="$SHAKE:--N_importance:0")
 for bb in hash mlp; do
@@ -78,16 +79,28 @@ for bb in hash mlp; do
     done
 done
 # the edge prediction's run: in its report, and its last logged loss finite
-ET=$TMP/hash-motionmotion_ctrl4shake_patches2shake_patch_size4shake_exposures3shake_edge0.5-full/demo_room1_motion
+ET=$TMP/hash-motionmotion_ctrl4shake_patches2shake_patch_size4shake_exposures3shake_start_at0.5shake_edge0.5-full/demo_room1_motion
 grep -q "shake patches.*the paths through an unsharp mask of 0.5 (shake_edge)" "$ET/report.html" &&
     tail -n 1 "$ET/train_log.csv" | awk -F, '{exit !($3 + 0 > 0 && $3 + 0 < 1)}' &&
     ok "shake_edge 0.5: trained (finite loss), the report says so" || fail "shake_edge 0.5: not in the report or no finite loss"
-# shake_start_at 0.5 of 8 iterations, every step: the first shake step is iteration 5 (progress 4 / 8)
-run "$TMP/shake-late" shake-late $HASH --kernel_type ${SHAKE//:/ } --shake_every 1 --N_iters 8 &&
-    { grep -q "^Iteration 5: shake-patch steps from here on (shake_start_at 0.5)" "$TMP/shake-late.out" &&
-        grep -q "shake patches.*2 of 4 x 4 px every 1 steps from 0.5 of the run" "$TMP/shake-late/demo_room1_motion/report.html" &&
-        ok "shake_start_at 0.5: the shake-patch steps start at iteration 5; the report says so" ||
-        fail "shake_start_at 0.5: no start at iteration 5 or not in the report: $(grep -m1 "shake-patch" "$TMP/shake-late.out")"; }
+# the default shake_start_at (0.2) of 10 iterations, every step: the first shake step is iteration 3 (progress 2 / 10)
+run "$TMP/shake-late" shake-late $HASH --kernel_type ${SHAKE0//:/ } --shake_every 1 --N_iters 10 &&
+    { grep -q "^Iteration 3: shake-patch steps from here on (shake_start_at 0.2)" "$TMP/shake-late.out" &&
+        grep -q "shake patches.*2 of 4 x 4 px every 1 steps from 0.2 of the run" "$TMP/shake-late/demo_room1_motion/report.html" &&
+        ok "shake_start_at's default 0.2: the shake-patch steps start at iteration 3; the report says so" ||
+        fail "shake_start_at 0.2: no start at iteration 3 or not in the report: $(grep -m1 "shake-patch" "$TMP/shake-late.out")"; }
+# configs/handheld_shake.txt is configs/room1_motion.txt with the motion settings of its
+# comments (the runs that README's figures come from): the same checkpoint, bit for bit
+TINYNET="--hash_levels 4 --hash_log2_size 12 --hash_finest_res 64 --density_hidden 16 --color_hidden 16 --prop_samples 0
+         --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16 --N_iters 10 --i_weights 10 --i_testset 1000
+         --datadir $SRC/demo/room1_motion --factor 2 --N_rand 32 --kernel_start_iter 2 --llffhold 100"
+"$BIN" train --config "$SRC/configs/room1_motion.txt" $TINYNET --kernel_type motion --motion_ctrl 8 \
+    --motion_samples 4 --motion_jitter --shake_patches 8 --basedir "$TMP/hh" --expname a >"$TMP/hh_a.out" 2>&1 &&
+    "$BIN" train --config "$SRC/configs/handheld_shake.txt" $TINYNET --basedir "$TMP/hh" --expname b \
+        >"$TMP/hh_b.out" 2>&1 && grep -q "shake-patch steps from here on" "$TMP/hh_b.out" &&
+    cmp -s "$TMP/hh/a/ckpt_000010.bin" "$TMP/hh/b/ckpt_000010.bin" &&
+    ok "configs/handheld_shake.txt: room1_motion.txt + motion ctrl 8, 4 + jitter, shake patches 8 (the same checkpoint)" ||
+    fail "configs/handheld_shake.txt: not room1_motion.txt + the motion settings: $(tail -n 1 "$TMP/hh_b.out")"
 bad() { # bad WANT ARGS...: exit 2, one line naming the key
     local want=$1
     shift

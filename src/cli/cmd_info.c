@@ -70,6 +70,12 @@ static void suggest_kernel(const Scene *s, const double *v, double med) {
         printf("suggest    kernel_type = %s: %s (dir %.2f in the blurrier half, %.2f in the %d sharp views; "
                "those %.1fx the median lap_var)\n",
                k, why, db, ds, ns, contrast);
+        /* the settings that README's "Which blur model to choose" gives for it */
+        if (!strcmp(k, "motion"))
+            printf("settings   --config configs/room1_motion.txt --kernel_type motion --motion_samples 4 --motion_jitter; "
+                   "hand-held photos (shake that mostly turns the camera): --config configs/handheld_shake.txt\n");
+        else if (!strcmp(k, "defocus"))
+            printf("settings   --config configs/room1_defocus.txt --kernel_type defocus\n");
     }
     free(dir_blur), free(dir_sharp), free(lap_sharp);
 }

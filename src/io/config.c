@@ -209,7 +209,7 @@ static const Key KEYS[] = {
     {"shake_gn_damping", K_DBL, F(shake_gn_damping), "0.01", NULL, NULL},
     {"shake_cg_iters", K_INT, F(shake_cg_iters), "10", NULL, NULL},
     {"shake_every", K_INT, F(shake_every), "2", NULL, NULL},
-    {"shake_start_at", K_DBL, F(shake_start_at), "0.5", NULL, NULL},
+    {"shake_start_at", K_DBL, F(shake_start_at), "0.2", NULL, NULL},
     {"shake_edge", K_DBL, F(shake_edge), "0", NULL, NULL},
     {"box_min", K_DBL, F(box_min), "-1.5", NULL, NULL},
     {"box_max", K_DBL, F(box_max), "1.5", NULL, NULL},
