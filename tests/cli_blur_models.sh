@@ -90,17 +90,29 @@ run "$TMP/shake-late" shake-late $HASH --kernel_type ${SHAKE0//:/ } --shake_ever
         ok "shake_start_at's default 0.2: the shake-patch steps start at iteration 3; the report says so" ||
         fail "shake_start_at 0.2: no start at iteration 3 or not in the report: $(grep -m1 "shake-patch" "$TMP/shake-late.out")"; }
 # configs/handheld_shake.txt is configs/room1_motion.txt with the motion settings of its
-# comments (the runs that README's figures come from): the same checkpoint, bit for bit
+# comments (the runs that README's figures come from): the same key lines but the DSK's and
+# the motion model's, and the same checkpoint, bit for bit, in a small run
+hh_keys() { # the key lines of a config, without its name, data and DSK architecture, sorted
+    grep -v -E '^[[:space:]]*(#|$)' "$1" | grep -v -E '^(expname|datadir|kernel_(type|ptnum|random_hwindow|random_mode|img_embed|rand_embed|spatial_embed|depth_embed|num_hidden|num_wide|shortcut|spatialvariant_trans))\b' | sort
+}
+{ hh_keys "$SRC/configs/room1_motion.txt"; printf '%s\n' "motion_ctrl = 8" "motion_samples = 4" motion_jitter "shake_patches = 8"; } |
+    sort >"$TMP/hh_want" && grep -v -E '^[[:space:]]*(#|$)' "$SRC/configs/handheld_shake.txt" | grep -v -E '^(expname|datadir)\b' |
+    sort >"$TMP/hh_got" && { echo "kernel_type = motion"; cat "$TMP/hh_want"; } | sort | diff - "$TMP/hh_got" >"$TMP/hh_diff" &&
+    ok "configs/handheld_shake.txt: room1_motion.txt's keys + kernel_type motion, ctrl 8, 4 + jitter, shake patches 8" ||
+    fail "configs/handheld_shake.txt: its keys are not room1_motion.txt's + the motion settings: $(cat "$TMP/hh_diff")"
 TINYNET="--hash_levels 4 --hash_log2_size 12 --hash_finest_res 64 --density_hidden 16 --color_hidden 16 --prop_samples 0
          --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16 --N_iters 10 --i_weights 10 --i_testset 1000
          --datadir $SRC/demo/room1_motion --factor 2 --N_rand 32 --kernel_start_iter 2 --llffhold 100"
-"$BIN" train --config "$SRC/configs/room1_motion.txt" $TINYNET --kernel_type motion --motion_ctrl 8 \
-    --motion_samples 4 --motion_jitter --shake_patches 8 --basedir "$TMP/hh" --expname a >"$TMP/hh_a.out" 2>&1 &&
-    "$BIN" train --config "$SRC/configs/handheld_shake.txt" $TINYNET --basedir "$TMP/hh" --expname b \
-        >"$TMP/hh_b.out" 2>&1 && grep -q "shake-patch steps from here on" "$TMP/hh_b.out" &&
-    cmp -s "$TMP/hh/a/ckpt_000010.bin" "$TMP/hh/b/ckpt_000010.bin" &&
-    ok "configs/handheld_shake.txt: room1_motion.txt + motion ctrl 8, 4 + jitter, shake patches 8 (the same checkpoint)" ||
+if ! "$BIN" train --config "$SRC/configs/room1_motion.txt" $TINYNET --kernel_type motion --motion_ctrl 8 \
+    --motion_samples 4 --motion_jitter --shake_patches 8 --basedir "$TMP/hh" --expname a >"$TMP/hh_a.out" 2>&1; then
+    fail "room1_motion.txt with the motion settings: $(tail -n 1 "$TMP/hh_a.out")"
+elif "$BIN" train --config "$SRC/configs/handheld_shake.txt" $TINYNET --basedir "$TMP/hh" --expname b \
+    >"$TMP/hh_b.out" 2>&1 && grep -q "shake-patch steps from here on" "$TMP/hh_b.out" &&
+    cmp -s "$TMP/hh/a/ckpt_000010.bin" "$TMP/hh/b/ckpt_000010.bin"; then
+    ok "configs/handheld_shake.txt trains the checkpoint of room1_motion.txt + the motion settings"
+else
     fail "configs/handheld_shake.txt: not room1_motion.txt + the motion settings: $(tail -n 1 "$TMP/hh_b.out")"
+fi
 bad() { # bad WANT ARGS...: exit 2, one line naming the key
     local want=$1
     shift

@@ -24,7 +24,7 @@ grep -q '34, 210x140' "$TMP/info.out" && grep -q 'test views 0 8 16 24 32' "$TMP
 # the demo's views are camera shake with every 8th sharp (the sharp views: the 6 within 2x of the sharpest)
 grep -q 'suggest    kernel_type = motion: the blurrier views.*in the 6 sharp views' "$TMP/info.out" ||
     { fail "info: expected kernel_type = motion from the 6 sharp views:"; grep suggest "$TMP/info.out"; }
-grep -q '^settings   --config configs/room1_motion.txt --kernel_type motion .*--config configs/handheld_shake.txt$' \
+grep -q "^settings   --config configs/room1_motion.txt --datadir $SCENE --factor 2 --kernel_type motion .*--config configs/handheld_shake.txt --datadir $SCENE --factor 2\$" \
     "$TMP/info.out" && [ -f "$SRC/configs/handheld_shake.txt" ] && [ -f "$SRC/configs/room1_motion.txt" ] ||
     { fail "info: expected the motion settings line, naming configs that exist:"; grep settings "$TMP/info.out"; }
 

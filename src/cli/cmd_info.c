@@ -32,7 +32,9 @@ static int is_dir(const char *dir, const char *sub) {
  * 0.37 / 0.29, defocus 0.13 / 0.29; images_2 motion 0.42 / 0.21, defocus
  * 0.18 / 0.21; fern with rotational shake (tools/shake_photos.py) 0.27 / 0.11;
  * fern (sharp photos) 0.14 / 0.14. */
-static void suggest_kernel(const Scene *s, const double *v, double med) {
+/* scene_args: the datadir and factor to train on it (LLFF; NULL for Blender
+ * scenes, which the LLFF configs do not fit: no settings line) */
+static void suggest_kernel(const Scene *s, const double *v, double med, const char *scene_args) {
     double *dir_blur = malloc(sizeof(double) * s->n), *dir_sharp = malloc(sizeof(double) * s->n);
     double *lap_sharp = malloc(sizeof(double) * s->n);
     if (!dir_blur || !dir_sharp || !lap_sharp) {
@@ -71,17 +73,19 @@ static void suggest_kernel(const Scene *s, const double *v, double med) {
                "those %.1fx the median lap_var)\n",
                k, why, db, ds, ns, contrast);
         /* the settings that README's "Which blur model to choose" gives for it */
-        if (!strcmp(k, "motion"))
-            printf("settings   --config configs/room1_motion.txt --kernel_type motion --motion_samples 4 --motion_jitter; "
-                   "hand-held photos (shake that mostly turns the camera): --config configs/handheld_shake.txt\n");
-        else if (!strcmp(k, "defocus"))
-            printf("settings   --config configs/room1_defocus.txt --kernel_type defocus\n");
+        if (scene_args && !strcmp(k, "motion"))
+            printf("settings   --config configs/room1_motion.txt %s --kernel_type motion --motion_samples 4 "
+                   "--motion_jitter; hand-held photos (shake that mostly turns the camera): --config "
+                   "configs/handheld_shake.txt %s\n",
+                   scene_args, scene_args);
+        else if (scene_args && !strcmp(k, "defocus"))
+            printf("settings   --config configs/room1_defocus.txt %s --kernel_type defocus\n", scene_args);
     }
     free(dir_blur), free(dir_sharp), free(lap_sharp);
 }
 
 /* Per-view blur estimate (variance of the Laplacian), ranked against the median. */
-static int print_blur(const Scene *s) {
+static int print_blur(const Scene *s, const char *scene_args) {
     double *v = malloc(sizeof(double) * (size_t)s->n * 2);
     char *is_test = calloc((size_t)s->n, 1);
     if (!v || !is_test) {
@@ -120,7 +124,7 @@ static int print_blur(const Scene *s) {
     printf("blur       %d of %d views marked likely blurry (< %.2f x median); sharpest view %d (%.2f), blurriest view "
            "%d (%.2f)\n",
            marked, s->n, BLUR_MARK_RATIO, sharpest, v[sharpest], blurriest, v[blurriest]);
-    suggest_kernel(s, v, med);
+    suggest_kernel(s, v, med, scene_args);
     free(v);
     free(is_test);
     return 0;
@@ -171,7 +175,7 @@ int cmd_info(int argc, char **argv) {
         printf("views      %d, %dx%d, fx %.3f fy %.3f cx %.2f cy %.2f px\n", s.n, s.W, s.H, s.fx, s.fy, s.cx, s.cy);
         if (s.near >= 0) printf("near/far   %.4f .. %.4f\n", s.near, s.far);
         printf("test views %d, train %d views\n", s.n_test, s.n_train);
-        int rcb = print_blur(&s);
+        int rcb = print_blur(&s, NULL);
         scene_free(&s);
         return rcb;
     }
@@ -192,7 +196,9 @@ int cmd_info(int argc, char **argv) {
     printf("test views");
     for (int i = 0; i < s.n_test; i++) printf(" %d", s.i_test[i]);
     printf("  (llffhold %d)\ntrain      %d views\n", lo.llffhold, s.n_train);
-    int rc2 = print_blur(&s);
+    char scene_args[CFG_STR + 64];
+    snprintf(scene_args, sizeof scene_args, "--datadir %s --factor %d", c.datadir, c.factor);
+    int rc2 = print_blur(&s, scene_args);
     scene_free(&s);
     return rc2;
 }
