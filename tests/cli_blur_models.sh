@@ -11,9 +11,10 @@ TMP=$(mktemp -d "${TMPDIR:-/tmp}/cli_blur.XXXXXX")
 trap 'rm -rf "$TMP"' EXIT
 export OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 # bit-identity holds for a fixed thread count
 . "$SRC/tests/lib/cli_common.sh"
-HASH="--config $SRC/configs/demo_room1_motion.txt --hash_levels 4 --hash_log2_size 12 --hash_finest_res 64
-      --density_hidden 16 --color_hidden 16 --prop_samples 0 --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16
-      --hash_anneal_iters 12"
+# a tiny hash field (also for the configs' own runs below)
+HASHNET="--hash_levels 4 --hash_log2_size 12 --hash_finest_res 64 --density_hidden 16 --color_hidden 16 --prop_samples 0
+         --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16"
+HASH="--config $SRC/configs/demo_room1_motion.txt $HASHNET --hash_anneal_iters 12"
 MLP="--config $SRC/configs/demo_room1_motion_mlp.txt --N_samples 4 --N_importance 4 --netdepth 2 --netdepth_fine 2
      --netwidth 16 --netwidth_fine 16"
 COMMON="--datadir $SRC/demo/room1_motion --N_rand 32 --kernel_start_iter 2 --llffhold 100 --i_print 1 --i_weights 4
@@ -95,13 +96,13 @@ run "$TMP/shake-late" shake-late $HASH --kernel_type ${SHAKE0//:/ } --shake_ever
 hh_keys() { # the key lines of a config, without its name, data and DSK architecture, sorted
     grep -v -E '^[[:space:]]*(#|$)' "$1" | grep -v -E '^(expname|datadir|kernel_(type|ptnum|random_hwindow|random_mode|img_embed|rand_embed|spatial_embed|depth_embed|num_hidden|num_wide|shortcut|spatialvariant_trans))\b' | sort
 }
-{ hh_keys "$SRC/configs/room1_motion.txt"; printf '%s\n' "motion_ctrl = 8" "motion_samples = 4" motion_jitter "shake_patches = 8"; } |
+{ hh_keys "$SRC/configs/room1_motion.txt"
+    printf '%s\n' "kernel_type = motion" "motion_ctrl = 8" "motion_samples = 4" motion_jitter "shake_patches = 8"; } |
     sort >"$TMP/hh_want" && grep -v -E '^[[:space:]]*(#|$)' "$SRC/configs/handheld_shake.txt" | grep -v -E '^(expname|datadir)\b' |
-    sort >"$TMP/hh_got" && { echo "kernel_type = motion"; cat "$TMP/hh_want"; } | sort | diff - "$TMP/hh_got" >"$TMP/hh_diff" &&
+    sort | diff "$TMP/hh_want" - >"$TMP/hh_diff" &&
     ok "configs/handheld_shake.txt: room1_motion.txt's keys + kernel_type motion, ctrl 8, 4 + jitter, shake patches 8" ||
     fail "configs/handheld_shake.txt: its keys are not room1_motion.txt's + the motion settings: $(cat "$TMP/hh_diff")"
-TINYNET="--hash_levels 4 --hash_log2_size 12 --hash_finest_res 64 --density_hidden 16 --color_hidden 16 --prop_samples 0
-         --march_step 0.03125 --occ_warmup 2 --occ_update_every 2 --occ_res 16 --N_iters 10 --i_weights 10 --i_testset 1000
+TINYNET="$HASHNET --N_iters 10 --i_weights 10 --i_testset 1000
          --datadir $SRC/demo/room1_motion --factor 2 --N_rand 32 --kernel_start_iter 2 --llffhold 100"
 if ! "$BIN" train --config "$SRC/configs/room1_motion.txt" $TINYNET --kernel_type motion --motion_ctrl 8 \
     --motion_samples 4 --motion_jitter --shake_patches 8 --basedir "$TMP/hh" --expname a >"$TMP/hh_a.out" 2>&1; then
