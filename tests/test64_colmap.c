@@ -416,6 +416,67 @@ static void test_compare(void) {
     CHECK(compare_poses_bounds(A, B, 2, &rel, &deg, &sc, &err) == -1);
 }
 
+/* The bounds from the points 3 or more images see. Three cameras looking down
+ * +z from (0,0,0), (-1,0,0), (-2,0,0) (identity rotations), so every depth is
+ * the point's z. ntr points at z = 10, 11, ... are seen by all three, and one
+ * point at z = 2 by b and c only (its track lists b twice: still 2 images).
+ *   ntr = 25: every view's bounds from the 25: 10 + 24 * 0.001 = 10.024 and
+ *     10 + 24 * 0.999 = 33.976 (all 26 points would give b and c
+ *     2 + 25 * 0.001 * 8 = 2.2); one note, naming b.png and 2 views.
+ *   ntr = 19, fewer than 20: LLFF's rule over all points: a 10 + 18 * 0.001
+ *     and 10 + 18 * 0.999; b and c 2 + 19 * 0.001 * 8 = 2.152 and
+ *     27 + (19 * 0.999 - 18) = 27.981; no note. */
+static void test_bounds_trusted(int ntr) {
+    static char names[3][8] = {"a.png", "b.png", "c.png"};
+    ColmapCamera c = cam(COLMAP_SIMPLE_PINHOLE, (const double[]){10, 50, 40});
+    ColmapImage im[3];
+    memset(im, 0, sizeof im);
+    for (int i = 0; i < 3; i++) {
+        im[i].id = i + 1;
+        im[i].qvec[0] = 1;
+        im[i].tvec[0] = i;
+        im[i].camera_id = 1;
+        im[i].name = names[i];
+    }
+    ColmapPoint pt[26];
+    int32_t tr[26][6];
+    memset(pt, 0, sizeof pt);
+    for (int k = 0; k <= ntr; k++) {
+        pt[k].id = k + 1;
+        pt[k].track = tr[k];
+        pt[k].track_len = 3;
+        if (k < ntr) {
+            pt[k].xyz[2] = 10 + k;
+            for (int i = 0; i < 3; i++) tr[k][2 * i] = i + 1, tr[k][2 * i + 1] = k;
+        } else {
+            pt[k].xyz[2] = 2;
+            const int32_t t2[6] = {2, 40, 3, 40, 2, 41};
+            memcpy(tr[k], t2, sizeof t2);
+        }
+    }
+    ColmapModel m = {1, 3, ntr + 1, &c, im, pt, 0};
+    LlffPoses lp;
+    DnErr err;
+    int rc = colmap_to_llff(&m, "mem", &lp, &err);
+    CHECK(rc == 0);
+    if (rc) { fprintf(stderr, "%s\n", err.msg); return; }
+    const double far = 10 + (ntr - 1) * 0.999, far_bc = ntr >= 20 ? far : 10 + ntr - 1 - ntr * 0.001;
+    const double near_a = 10 + (ntr - 1) * 0.001, near_bc = ntr >= 20 ? near_a : 2 + ntr * 0.001 * 8;
+    double worst = fabs(lp.rows[15] - near_a);
+    for (int i = 0; i < 3; i++) {
+        double e = fabs(lp.rows[i * 17 + 16] - (i ? far_bc : far));
+        if (i) e = fmax(e, fabs(lp.rows[i * 17 + 15] - near_bc));
+        worst = fmax(worst, e);
+    }
+    printf("bounds with %d 3-view points: near %.6g %.6g %.6g, max abs error %.3g\n", ntr, lp.rows[15], lp.rows[32],
+           lp.rows[49], worst);
+    CHECK(worst < 1e-12);
+    const char *note = strstr(lp.notes, "3 or more images");
+    if (ntr >= 20) CHECK(note && strstr(note, "of 2 views") && strstr(note, "b.png: 2.2 instead of 10.02"));
+    else CHECK(note == NULL);
+    llff_poses_free(&lp);
+}
+
 int main(void) {
     snprintf(g_tmp, sizeof g_tmp, "test64_colmap.XXXXXX");
     if (!mkdtemp(g_tmp)) { perror("mkdtemp"); return 1; }
@@ -423,6 +484,8 @@ int main(void) {
     test_convert(FIX "/sparse_bin");
     test_convert(FIX "/sparse_txt");
     test_percentile();
+    test_bounds_trusted(25);
+    test_bounds_trusted(19);
     test_focal();
     test_errors();
     test_compare();

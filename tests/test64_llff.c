@@ -429,10 +429,32 @@ static void test_fern_rows(void) {
     rm_tree(dir);
 }
 
+/* llff_near_outlier: the median of the near bounds 2.2, 2.0, 1.9, 2.1, x is
+ * 2.0 (for x below it), so x = 0.9 (0.45 x) is flagged as view 4, x = 1.1
+ * (0.55 x) is not; no bounds (Blender) never is. */
+static void test_near_outlier(void) {
+    double bds[10] = {2.2, 8, 2.0, 8, 1.9, 8, 2.1, 8, 0.9, 8};
+    Scene s;
+    memset(&s, 0, sizeof s);
+    s.n = 5;
+    s.bds = bds;
+    int v = -1;
+    double r = 0;
+    CHECK(llff_near_outlier(&s, &v, &r) == 1 && v == 4 && fabs(r - 0.45) < 1e-12);
+    printf("near outlier: view %d, %.3f x the median\n", v, r);
+    bds[8] = 1.1;
+    v = -1;
+    CHECK(llff_near_outlier(&s, &v, &r) == 0 && v == -1);
+    CHECK(bds[0] == 2.2 && bds[4] == 1.9); /* the bounds are left as they were */
+    s.bds = NULL;
+    CHECK(llff_near_outlier(&s, &v, &r) == 0);
+}
+
 int main(void) {
     test_room1();
     test_fern_and_errors();
     test_fern_rows();
     test_spherify();
+    test_near_outlier();
     return tu_finish("test64_llff");
 }

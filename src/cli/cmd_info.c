@@ -193,6 +193,13 @@ int cmd_info(int argc, char **argv) {
     printf("scene      %s (LLFF, factor %d)\n", c.datadir, c.factor);
     printf("views      %d, %dx%d, focal %.3f px\n", s.n, s.W, s.H, s.focal);
     printf("bounds     %.4f .. %.4f (after rescaling)\n", bmin, bmax);
+    int nv;
+    double nratio;
+    if (llff_near_outlier(&s, &nv, &nratio))
+        printf("bounds     view %d's near bound is %.2f x the median view's; the smallest sets the NDC scale, so the "
+               "scene fills only the far end of its depth range (a stray 3-D point?). From COLMAP: `deblur-nerf "
+               "colmap --convert SPARSE_DIR %s` again (its bounds leave out the 2-view points)\n",
+               nv, nratio, c.datadir);
     printf("test views");
     for (int i = 0; i < s.n_test; i++) printf(" %d", s.i_test[i]);
     printf("  (llffhold %d)\ntrain      %d views\n", lo.llffhold, s.n_train);

@@ -1,5 +1,6 @@
 /* COLMAP -> LLFF conversion, following LLFF's pose_utils.py (load_colmap_data,
- * save_poses) but with images looked up by id rather than by position
+ * save_poses) but with the bounds from well-seen points (colmap_to_llff.h),
+ * and with images looked up by id rather than by position
  * (pose_utils indexes cams[image_id - 1], which is only right when the ids are
  * 1..N in file order, as COLMAP's mapper writes them). */
 #include "colmap_to_llff.h"
@@ -107,6 +108,23 @@ static int cmp_idpos(const void *a, const void *b) {
     return (x > y) - (x < y);
 }
 
+/* The near/far bounds come from the points this many images see ... */
+#define BOUNDS_MIN_VIEWS 3
+/* ... where a view has at least this many of them (else from all its points) */
+#define BOUNDS_MIN_TRUSTED 20
+
+/* how many distinct images a point's track holds (it may list one twice) */
+static int track_images(const ColmapPoint *pt) {
+    int c = 0;
+    for (long k = 0; k < pt->track_len; k++) {
+        int dup = 0;
+        for (long j = 0; j < k && !dup; j++) dup = pt->track[2 * j] == pt->track[2 * k];
+        c += !dup;
+        if (c >= BOUNDS_MIN_VIEWS) break;
+    }
+    return c;
+}
+
 int colmap_to_llff(const ColmapModel *m, const char *model_name, LlffPoses *out, DnErr *err) {
     memset(out, 0, sizeof *out);
     int n = m->n_images;
@@ -117,11 +135,13 @@ int colmap_to_llff(const ColmapModel *m, const char *model_name, LlffPoses *out,
     out->image_index = malloc((size_t)n * sizeof *out->image_index);
     double *c2w = malloc((size_t)n * 12 * sizeof *c2w); /* COLMAP axes, model order */
     long *nz = calloc((size_t)n, sizeof *nz), *last = malloc((size_t)n * sizeof *last);
-    double **z = calloc((size_t)n, sizeof *z);
+    long *nzt = calloc((size_t)n, sizeof *nzt);
+    double **z = calloc((size_t)n, sizeof *z), **zt = calloc((size_t)n, sizeof *zt);
     IdPos *ids = malloc((size_t)n * sizeof *ids);
     double *hwf = malloc((size_t)n * 3 * sizeof *hwf);
-    int rc = -1;
-    if (!out->rows || !out->names || !out->image_index || !c2w || !nz || !last || !z || !ids || !hwf) {
+    int rc = -1, moved = 0, first_moved = 0; /* views whose near the 2-view points would pull in */
+    double moved_from = 0, moved_to = 0;
+    if (!out->rows || !out->names || !out->image_index || !c2w || !nz || !nzt || !last || !z || !zt || !ids || !hwf) {
         dn_fail(err, "%s: out of memory", model_name);
         goto done;
     }
@@ -176,10 +196,12 @@ int colmap_to_llff(const ColmapModel *m, const char *model_name, LlffPoses *out,
     qsort(ids, (size_t)n, sizeof *ids, cmp_idpos);
 
     /* Depths: pose_utils' zvals = sum(-(X - c) * back) = (X - c) . forward,
-     * for each image that sees the point (once per image, as its 0/1 mask). */
+     * for each image that sees the point (once per image, as its 0/1 mask);
+     * zt keeps those of the points that 3 or more images see. */
     for (int pass = 0; pass < 2; pass++) {
         for (long p = 0; p < m->n_points; p++) {
             const ColmapPoint *pt = &m->points[p];
+            const int trusted = track_images(pt) >= BOUNDS_MIN_VIEWS;
             for (long k = 0; k < pt->track_len; k++) {
                 IdPos key = {pt->track[2 * k], 0};
                 IdPos *hit = bsearch(&key, ids, (size_t)n, sizeof *ids, cmp_idpos);
@@ -191,11 +213,16 @@ int colmap_to_llff(const ColmapModel *m, const char *model_name, LlffPoses *out,
                 int i = hit->idx;
                 if (last[i] == p) continue;
                 last[i] = p;
-                if (pass == 0) { nz[i]++; continue; }
+                if (pass == 0) {
+                    nz[i]++;
+                    nzt[i] += trusted;
+                    continue;
+                }
                 const double *q = c2w + i * 12;
                 double d = 0;
                 for (int r = 0; r < 3; r++) d += (pt->xyz[r] - q[r * 4 + 3]) * q[r * 4 + 2];
                 z[i][nz[i]++] = d;
+                if (trusted) zt[i][nzt[i]++] = d;
             }
         }
         if (pass == 0) {
@@ -207,8 +234,10 @@ int colmap_to_llff(const ColmapModel *m, const char *model_name, LlffPoses *out,
                     goto done;
                 }
                 z[i] = malloc((size_t)nz[i] * sizeof **z);
-                if (!z[i]) { dn_fail(err, "%s: out of memory", model_name); goto done; }
+                zt[i] = malloc((size_t)(nzt[i] > 0 ? nzt[i] : 1) * sizeof **zt);
+                if (!z[i] || !zt[i]) { dn_fail(err, "%s: out of memory", model_name); goto done; }
                 nz[i] = 0;
+                nzt[i] = 0;
                 last[i] = -1;
             }
         }
@@ -235,8 +264,23 @@ int colmap_to_llff(const ColmapModel *m, const char *model_name, LlffPoses *out,
             row[r * 5 + 3] = q[r * 4 + 3];
             row[r * 5 + 4] = hwf[i * 3 + r];
         }
-        double zn = dn_percentile(z[i], nz[i], 0.1);
-        double zf = dn_percentile(z[i], nz[i], 99.9);
+        /* LLFF's percentiles, over the points 3 or more images see where
+         * the view has enough of them: a sparse model (blurry photos) has a
+         * few hundred points a view, so the 0.1 percentile is its nearest
+         * point, and a 2-view point triangulated with little parallax can sit
+         * at a third of the scene's depth; the scene's smallest near sets the
+         * NDC scale, and would squash the whole scene into a sliver of it. */
+        const int use_t = nzt[i] >= BOUNDS_MIN_TRUSTED;
+        double *zz = use_t ? zt[i] : z[i];
+        const long nn = use_t ? nzt[i] : nz[i];
+        double zn = dn_percentile(zz, nn, 0.1);
+        double zf = dn_percentile(zz, nn, 99.9);
+        if (use_t) {
+            const double zn_all = dn_percentile(z[i], nz[i], 0.1);
+            if (zn_all < 0.9 * zn) {
+                if (!moved++) first_moved = j, moved_from = zn_all, moved_to = zn;
+            }
+        }
         if (!(zn > 0) || !(zf > 0)) {
             dn_fail(err, "%s: image %d (%s): near/far depths %g, %g are not positive (points behind the camera)",
                     model_name, m->images[i].id, m->images[i].name, zn, zf);
@@ -245,11 +289,20 @@ int colmap_to_llff(const ColmapModel *m, const char *model_name, LlffPoses *out,
         row[15] = zn;
         row[16] = zf;
     }
+    if (moved)
+        note_add(out->notes, sizeof out->notes,
+                 "near/far bounds from the 3D points that 3 or more images see: the 2-view points would put the "
+                 "near bound of %d view%s closer by 10%% or more (%s: %.4g instead of %.4g)",
+                 moved, moved > 1 ? "s" : "", out->names[first_moved], moved_from, moved_to);
     rc = 0;
 done:
     if (z)
         for (int i = 0; i < n; i++) free(z[i]);
+    if (zt)
+        for (int i = 0; i < n; i++) free(zt[i]);
     free(z);
+    free(zt);
+    free(nzt);
     free(c2w);
     free(nz);
     free(last);

@@ -25,7 +25,11 @@ int colmap_camera_focal(const ColmapCamera *c, double *focal, char *note, size_t
 /* w2c = [R(qvec) | tvec] -> c2w = inv(w2c), columns reordered to LLFF's
  * [down, right, back] (COLMAP's [y, x, -z]) + [centre] + [h, w, focal];
  * near/far of image i = 0.1 / 99.9 percentiles (numpy 'linear') of the
- * camera-space depths of the 3D points whose tracks contain image i.
+ * camera-space depths of the 3D points whose tracks contain image i and 2
+ * other images, when image i has 20 or more such points (else of all its
+ * points, as LLFF): sparse models of blurry photos have poorly triangulated
+ * 2-view points far nearer than the scene. A note says when that moved a
+ * near bound by 10% or more.
  * model_name names the model in messages. Fails (naming it) if an image is
  * observed by no 3D point, or if the images' cameras differ in size. */
 int colmap_to_llff(const ColmapModel *m, const char *model_name, LlffPoses *out, DnErr *err);

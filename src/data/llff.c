@@ -429,3 +429,20 @@ fail:
     scene_free(s);
     return -1;
 }
+
+int llff_near_outlier(const Scene *s, int *view, double *ratio) {
+    if (!s->bds || s->n < 1) return 0;
+    double *nr = malloc((size_t)s->n * sizeof *nr);
+    if (!nr) return 0;
+    int lo = 0;
+    for (int i = 0; i < s->n; i++) {
+        nr[i] = s->bds[i * 2];
+        if (nr[i] < nr[lo]) lo = i;
+    }
+    const double med = dn_percentile(nr, s->n, 50);
+    free(nr);
+    if (!(med > 0) || !(s->bds[lo * 2] < 0.5 * med)) return 0;
+    *view = lo;
+    *ratio = s->bds[lo * 2] / med;
+    return 1;
+}

@@ -16,4 +16,11 @@ typedef struct {
 
 int llff_load(const char *datadir, const LlffOptions *opt, Scene *s, DnErr *err);
 
+/* 1 when the smallest near bound is below half the median view's: the
+ * smallest sets the NDC scale (bd_factor), so one view's stray near point
+ * squashes the whole scene into the far end of the NDC depth range (COLMAP's
+ * 2-view points on blurry photos). *view and *ratio (near / median near) say
+ * which; 0 and nothing set otherwise. */
+int llff_near_outlier(const Scene *s, int *view, double *ratio);
+
 #endif

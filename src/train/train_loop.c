@@ -15,6 +15,7 @@
 #include "adam.h"
 #include "checkpoint.h"
 #include "experiment.h"
+#include "../data/llff.h"
 #include "health.h"
 #include "mem_estimate.h"
 #include "occ_file.h"
@@ -447,6 +448,12 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
            c->expname, s->n, s->n_train, s->n_test, s->W, s->H, s->focal, kname, net, B,
            (long long)c->N_iters, resumed ? " (resumed)" : "", memtxt);
     model_note_unused_keys(c, stdout);
+    int nv;
+    double nratio;
+    if (!e.cfg.no_ndc && llff_near_outlier(s, &nv, &nratio))
+        printf("Note: view %d's near bound is %.2f x the median view's; it sets the NDC scale, so the scene fills "
+               "only the far end of the depth range (`deblur-nerf info %s` says more)\n",
+               nv, nratio, c->datadir);
     fflush(stdout);
 
     const double t_start = dn_wall_s();
