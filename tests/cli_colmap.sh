@@ -48,13 +48,15 @@ mkdir -p "$TMP/inplace/images" && cp "$FIX/images/"*.png "$TMP/inplace/images/"
 # near bounds; the fixture has too few 3-view points for the conversion to
 # leave it out): info and train say that it sets the NDC scale
 mkdir -p "$TMP/stray_m" "$TMP/stray/images" && cp "$FIX/images/"*.png "$TMP/stray/images/" && cp "$FIX/sparse_txt/cameras.txt" "$TMP/stray_m/"
-sed -e '/ a.png$/{n;s/$/ 4.0 3.0 40/}' -e '/ b.png$/{n;s/$/ 4.0 3.0 40/}' "$FIX/sparse_txt/images.txt" >"$TMP/stray_m/images.txt"
+sed -e '/ a.png$/{n;s/$/ 4.0 3.0 40/;}' -e '/ b.png$/{n;s/$/ 4.0 3.0 40/;}' "$FIX/sparse_txt/images.txt" >"$TMP/stray_m/images.txt"
 { sed "s/Number of points: 6,/Number of points: 7,/" "$FIX/sparse_txt/points3D.txt"; echo "40 0.0 0.0 0.1 9 9 9 0.5 2 8 1 5"; } >"$TMP/stray_m/points3D.txt"
 if "$BIN" colmap --convert "$TMP/stray_m" "$TMP/stray" >"$TMP/st.out" 2>&1; then
     "$BIN" info "$TMP/stray" >"$TMP/sti.out" 2>&1
     grep -q "^bounds     view 0's near bound is 0.05 x the median view's; the smallest sets the NDC scale" "$TMP/sti.out" &&
-        ! grep -q "near bound is" "$TMP/info.out" && ok "info names a view whose near bound is a stray (0.05 x the median), and not on the fixture" ||
-        fail "info on a stray near bound: $(cat "$TMP/sti.out")"
+        ok "info names a view whose near bound is a stray (0.05 x the median)" || fail "info on a stray near bound: $(cat "$TMP/sti.out")"
+    # the fixture itself is not flagged, though narrowly: a.png's near is 0.5009 x the median
+    [ -s "$TMP/info.out" ] && ! grep -q "near bound is" "$TMP/info.out" && ok "info flags no near bound on the fixture" ||
+        fail "info on the fixture: $(cat "$TMP/info.out" 2>&1)"
     "$BIN" train --datadir "$TMP/stray" --dataset_type llff --factor 0 --N_iters 1 --N_rand 8 --N_samples 4 --netdepth 1 \
         --netwidth 8 --netdepth_fine 1 --netwidth_fine 8 --N_importance 0 --multires 1 --multires_views 1 --i_weights 100 \
         --i_testset 100 --i_video 100 --basedir "$TMP/stray_runs" --expname e >"$TMP/stt.out" 2>&1

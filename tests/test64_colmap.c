@@ -420,9 +420,10 @@ static void test_compare(void) {
  * +z from (0,0,0), (-1,0,0), (-2,0,0) (identity rotations), so every depth is
  * the point's z. ntr points at z = 10, 11, ... are seen by all three, and one
  * point at z = 2 by b and c only (its track lists b twice: still 2 images).
- *   ntr = 25: every view's bounds from the 25: 10 + 24 * 0.001 = 10.024 and
- *     10 + 24 * 0.999 = 33.976 (all 26 points would give b and c
- *     2 + 25 * 0.001 * 8 = 2.2); one note, naming b.png and 2 views.
+ *   ntr = 20, the least that counts: every view's bounds from the 20:
+ *     10 + 19 * 0.001 = 10.019 and 10 + 19 * 0.999 = 28.981 (all 21 points
+ *     would give b and c 2 + 20 * 0.001 * 8 = 2.16); one note, naming b.png
+ *     (b and c tie; the first) and 2 views.
  *   ntr = 19, fewer than 20: LLFF's rule over all points: a 10 + 18 * 0.001
  *     and 10 + 18 * 0.999; b and c 2 + 19 * 0.001 * 8 = 2.152 and
  *     27 + (19 * 0.999 - 18) = 27.981; no note. */
@@ -472,7 +473,7 @@ static void test_bounds_trusted(int ntr) {
            lp.rows[49], worst);
     CHECK(worst < 1e-12);
     const char *note = strstr(lp.notes, "3 or more images");
-    if (ntr >= 20) CHECK(note && strstr(note, "of 2 views") && strstr(note, "b.png: 2.2 instead of 10.02"));
+    if (ntr >= 20) CHECK(note && strstr(note, "of 2 views") && strstr(note, "b.png: 2.16 instead of 10.02"));
     else CHECK(note == NULL);
     llff_poses_free(&lp);
 }
@@ -484,7 +485,7 @@ int main(void) {
     test_convert(FIX "/sparse_bin");
     test_convert(FIX "/sparse_txt");
     test_percentile();
-    test_bounds_trusted(25);
+    test_bounds_trusted(20);
     test_bounds_trusted(19);
     test_focal();
     test_errors();

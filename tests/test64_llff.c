@@ -446,6 +446,15 @@ static void test_near_outlier(void) {
     v = -1;
     CHECK(llff_near_outlier(&s, &v, &r) == 0 && v == -1);
     CHECK(bds[0] == 2.2 && bds[4] == 1.9); /* the bounds are left as they were */
+    /* an even count: the median is the mean of the middle two, (2.0 + 2.1) / 2
+     * = 2.05 for 2.2, 2.0, 2.1, x: x = 1.0 is 0.4878 x it, x = 1.03 (0.5024 x)
+     * is not flagged (the upper middle alone, 2.1, would flag it) */
+    double b4[8] = {2.2, 8, 2.0, 8, 2.1, 8, 1.0, 8};
+    s.n = 4;
+    s.bds = b4;
+    CHECK(llff_near_outlier(&s, &v, &r) == 1 && v == 3 && fabs(r - 1.0 / 2.05) < 1e-12);
+    b4[6] = 1.03;
+    CHECK(llff_near_outlier(&s, &v, &r) == 0);
     s.bds = NULL;
     CHECK(llff_near_outlier(&s, &v, &r) == 0);
 }

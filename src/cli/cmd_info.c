@@ -197,8 +197,9 @@ int cmd_info(int argc, char **argv) {
     double nratio;
     if (llff_near_outlier(&s, &nv, &nratio))
         printf("bounds     view %d's near bound is %.2f x the median view's; the smallest sets the NDC scale, so the "
-               "scene fills only the far end of its depth range (a stray 3-D point?). From COLMAP: `deblur-nerf "
-               "colmap --convert SPARSE_DIR %s` again (its bounds leave out the 2-view points)\n",
+               "scene fills only the far end of its depth range (a stray 3-D point?). A COLMAP model converted by "
+               "LLFF's imgs2poses.py or an older deblur-nerf: `deblur-nerf colmap --convert SPARSE_DIR %s` leaves out "
+               "the 2-view points (in views that 20 or more 3-view points see)\n",
                nv, nratio, c.datadir);
     printf("test views");
     for (int i = 0; i < s.n_test; i++) printf(" %d", s.i_test[i]);

@@ -139,8 +139,8 @@ int colmap_to_llff(const ColmapModel *m, const char *model_name, LlffPoses *out,
     double **z = calloc((size_t)n, sizeof *z), **zt = calloc((size_t)n, sizeof *zt);
     IdPos *ids = malloc((size_t)n * sizeof *ids);
     double *hwf = malloc((size_t)n * 3 * sizeof *hwf);
-    int rc = -1, moved = 0, first_moved = 0; /* views whose near the 2-view points would pull in */
-    double moved_from = 0, moved_to = 0;
+    int rc = -1, moved = 0, worst_moved = 0; /* views whose near the 2-view points would pull in */
+    double moved_from = INFINITY, moved_to = 0;
     if (!out->rows || !out->names || !out->image_index || !c2w || !nz || !nzt || !last || !z || !zt || !ids || !hwf) {
         dn_fail(err, "%s: out of memory", model_name);
         goto done;
@@ -268,7 +268,7 @@ int colmap_to_llff(const ColmapModel *m, const char *model_name, LlffPoses *out,
          * the view has enough of them: a sparse model (blurry photos) has a
          * few hundred points a view, so the 0.1 percentile is its nearest
          * point, and a 2-view point triangulated with little parallax can sit
-         * at a third of the scene's depth; the scene's smallest near sets the
+         * at a fifth of the scene's depth; the scene's smallest near sets the
          * NDC scale, and would squash the whole scene into a sliver of it. */
         const int use_t = nzt[i] >= BOUNDS_MIN_TRUSTED;
         double *zz = use_t ? zt[i] : z[i];
@@ -278,7 +278,9 @@ int colmap_to_llff(const ColmapModel *m, const char *model_name, LlffPoses *out,
         if (use_t) {
             const double zn_all = dn_percentile(z[i], nz[i], 0.1);
             if (zn_all < 0.9 * zn) {
-                if (!moved++) first_moved = j, moved_from = zn_all, moved_to = zn;
+                moved++;
+                /* the note names the nearest: the one that would set the NDC scale */
+                if (zn_all < moved_from) worst_moved = j, moved_from = zn_all, moved_to = zn;
             }
         }
         if (!(zn > 0) || !(zf > 0)) {
@@ -293,7 +295,7 @@ int colmap_to_llff(const ColmapModel *m, const char *model_name, LlffPoses *out,
         note_add(out->notes, sizeof out->notes,
                  "near/far bounds from the 3D points that 3 or more images see: the 2-view points would put the "
                  "near bound of %d view%s closer by 10%% or more (%s: %.4g instead of %.4g)",
-                 moved, moved > 1 ? "s" : "", out->names[first_moved], moved_from, moved_to);
+                 moved, moved > 1 ? "s" : "", out->names[worst_moved], moved_from, moved_to);
     rc = 0;
 done:
     if (z)

@@ -13,7 +13,7 @@ typedef struct {
     int *image_index;       /* n: index into the model's images */
     long width, height;     /* of the camera of the first image (LLFF's one hwf) */
     double focal;
-    char notes[1024];       /* what was not carried over (distortion, fx != fy, ...), one line per note */
+    char notes[4096];       /* what was not carried over (distortion, fx != fy, ...), one line per note */
 } LlffPoses;
 
 /* The single focal length LLFF keeps: params[0] (f or fx), as pose_utils.
