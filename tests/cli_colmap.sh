@@ -122,6 +122,9 @@ rc=$?
     cmp -s "$TMP/s_bin/poses_bounds.npy" "$TMP/fake_scene/poses_bounds.npy" &&
     ok "pipeline (stand-in colmap): 3 of 4 photos registered, the 4th named; the scene matches --convert's" ||
     fail "pipeline with a stand-in colmap: exit $rc: $(cat "$TMP/f.err") $(cat "$TMP/f.out")"
+PATH="$TMP/fake_ok:$PATH" "$BIN" colmap "$TMP/photos" "$TMP/sp_scene" --camera SIMPLE_PINHOLE >"$TMP/f.out" 2>&1 &&
+    grep -q -- '--ImageReader.camera_model SIMPLE_PINHOLE' "$TMP/sp_scene/colmap.log" &&
+    ok "--camera SIMPLE_PINHOLE reaches COLMAP's feature extractor" || fail "--camera SIMPLE_PINHOLE: $(cat "$TMP/f.out")"
 PATH="$TMP/fake_fail:$PATH" TMPDIR="$TMP" "$BIN" colmap "$TMP/photos" "$TMP/fail_scene" >"$TMP/f.out" 2>"$TMP/f.err"
 rc=$?
 kept=$(sed -n "s/^deblur-nerf colmap: colmap's output is in //p" "$TMP/f.err")

@@ -48,9 +48,9 @@ static int parse_pos_double(const char *s, double *out) {
 
 static int usage_err(const char *msg, const char *arg) {
     fprintf(stderr, PFX "%s%s%s (usage: colmap IMAGES_DIR|VIDEO SCENE_DIR [--frames N | --fps F] [--factor N] "
-                    "[--camera SIMPLE_RADIAL|PINHOLE] [--matcher exhaustive|sequential] | colmap --convert SPARSE_DIR "
-                    "SCENE_DIR [--images DIR] [--factor N] | colmap --compare-poses A B [--names LIST] [--tol_pos X] "
-                    "[--tol_deg D])\n",
+                    "[--camera SIMPLE_RADIAL|SIMPLE_PINHOLE|PINHOLE] [--matcher exhaustive|sequential] | colmap "
+                    "--convert SPARSE_DIR SCENE_DIR [--images DIR] [--factor N] | colmap --compare-poses A B [--names "
+                    "LIST] [--tol_pos X] [--tol_deg D])\n",
             msg, arg ? " " : "", arg ? arg : "");
     return 2;
 }
@@ -95,8 +95,8 @@ static int parse_opts(int argc, char **argv, Opts *o) {
         if (!strcmp(a, "--factor")) {
             if (parse_int(v, 1, &o->factor)) return usage_err("--factor needs an integer >= 1, got", v);
         } else if (!strcmp(a, "--camera")) {
-            if (strcmp(v, "SIMPLE_RADIAL") && strcmp(v, "PINHOLE"))
-                return usage_err("--camera takes SIMPLE_RADIAL or PINHOLE, got", v);
+            if (strcmp(v, "SIMPLE_RADIAL") && strcmp(v, "PINHOLE") && strcmp(v, "SIMPLE_PINHOLE"))
+                return usage_err("--camera takes SIMPLE_RADIAL, SIMPLE_PINHOLE or PINHOLE, got", v);
             o->camera = v;
         } else if (!strcmp(a, "--matcher")) {
             if (strcmp(v, "exhaustive") && strcmp(v, "sequential"))

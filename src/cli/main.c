@@ -67,7 +67,8 @@ static const CommandHelp COMMANDS[] = {
      "         write EXPDIR/report.html: settings, curves, test metrics and views (train writes it too)\n",
      "EXPDIR is basedir/expname of a run; --config FILE finds it from the config's basedir and expname.\n"},
     {"colmap",
-     "  colmap IMAGES_DIR SCENE_DIR [--factor N] [--camera SIMPLE_RADIAL|PINHOLE] [--matcher exhaustive|sequential]\n"
+     "  colmap IMAGES_DIR SCENE_DIR [--factor N] [--camera SIMPLE_RADIAL|SIMPLE_PINHOLE|PINHOLE]\n"
+     "         [--matcher exhaustive|sequential]\n"
      "         run COLMAP on photos and write an LLFF scene (poses_bounds.npy, images/, images_N/)\n"
      "  colmap VIDEO SCENE_DIR [--frames 40 | --fps F] [--factor N] [...]\n"
      "         the same on frames spread evenly over a video (ffmpeg), frame_0001.png ... in time order\n"
@@ -77,7 +78,7 @@ static const CommandHelp COMMANDS[] = {
      "         align A's cameras onto B's; RMS centre error / scene size, max rotation error\n",
      "options:\n"
      "  --factor N             also write images_N/ downscaled by N (default 1)\n"
-     "  --camera MODEL         SIMPLE_RADIAL (default) or PINHOLE\n"
+     "  --camera MODEL         SIMPLE_RADIAL (default), SIMPLE_PINHOLE (one focal, no distortion) or PINHOLE\n"
      "  --matcher M            exhaustive (default) or sequential\n"
      "  --max_image_size N, --max_features N   COLMAP's SIFT extraction limits\n"
      "  --threads N            COLMAP's threads (default: all)\n"
