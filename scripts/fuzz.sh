@@ -27,7 +27,7 @@ declare -A src=(
   [checkpoint]="fuzz/fuzz_checkpoint.c $ckpt_src"
 )
 # Parsers that other work adds: fuzzed once their headers exist.
-[ -f src/io/colmap_model.h ] && src[colmap]="fuzz/fuzz_colmap.c src/io/colmap_model.c src/io/read_file.c src/core/err.c"
+[ -f src/io/colmap_model.h ] && src[colmap]="fuzz/fuzz_colmap.c src/io/colmap_model.c src/data/colmap_to_llff.c src/io/read_file.c src/core/err.c src/core/cmp.c"
 [ -f src/data/blender.h ] && src[blender]="fuzz/fuzz_blender.c src/data/blender.c src/data/llff.c src/data/scene_folder.c src/io/image.c src/io/read_file.c
   src/io/npy.c src/core/err.c src/core/cmp.c fuzz/stb_impl.c"
 cjinc=$(for d in /usr/include/cjson /usr/local/include/cjson; do [ -f $d/cJSON.h ] && echo $d && break; done)
