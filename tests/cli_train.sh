@@ -24,6 +24,11 @@ grep -q '34, 210x140' "$TMP/info.out" && grep -q 'test views 0 8 16 24 32' "$TMP
 # the demo's views are camera shake with every 8th sharp (the sharp views: the 6 within 2x of the sharpest)
 grep -q 'suggest    kernel_type = motion: the blurrier views.*in the 6 sharp views' "$TMP/info.out" ||
     { fail "info: expected kernel_type = motion from the 6 sharp views:"; grep suggest "$TMP/info.out"; }
+# the marks against the sharp views' median (the scene's median is a blurry view): 27 of the 29
+# blurry views (the two lightest blurs, 2.5x and 3.0x the median, stay unmarked), no held-out view
+grep -q '^blur       27 of 34 views marked likely blurry (< 0.50 x the median of the 6 sharp views' "$TMP/info.out" &&
+    ! grep -q ' test .*likely blurry' "$TMP/info.out" ||
+    { fail "info: expected 27 of 34 views marked against the 6 sharp views, none of them a test view:"; grep 'blurry' "$TMP/info.out"; }
 grep -q "^settings   --config configs/room1_motion.txt --datadir $SCENE --factor 2 --kernel_type motion .*--config configs/handheld_shake.txt --datadir $SCENE --factor 2\$" \
     "$TMP/info.out" && [ -f "$SRC/configs/handheld_shake.txt" ] && [ -f "$SRC/configs/room1_motion.txt" ] ||
     { fail "info: expected the motion settings line, naming configs that exist:"; grep settings "$TMP/info.out"; }

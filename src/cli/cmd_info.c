@@ -17,10 +17,15 @@ static int is_dir(const char *dir, const char *sub) {
 }
 
 
-/* Views whose estimate is below this fraction of the scene's median are marked.
- * On room1/motion (images_2) the 5 sharp views score 500-580 and the blurry ones
- * 45-320 (median 108): the median is a blurry view there, so only the strongest
- * blur is marked, while a mostly sharp scene marks its few blurry views. */
+/* Views whose estimate is below this fraction of a reference are marked. The
+ * reference is the median of the sharp views (those within 2x of the sharpest)
+ * when there are 2 or more of them and they are clearly sharper than the
+ * scene's median (1.5x, as suggest_kernel's contrast): scenes of blurry photos
+ * with a few sharp held-out ones (fern_shake: 3 sharp views 35x the median,
+ * the median a blurry view) then mark their blurry views, as the median alone
+ * marked none. Otherwise the reference is the scene's median, so a mostly
+ * sharp scene marks its few blurry views. On room1/motion (images_2) the 5
+ * sharp views score 500-580 and the blurry ones 45-320. */
 #define BLUR_MARK_RATIO 0.5
 
 /* Which kernel_type to try, from the blur estimates v (n) and their median:
@@ -107,23 +112,34 @@ static int print_blur(const Scene *s, const char *scene_args) {
         v[s->n + i] = v[i];
     }
     double med = dn_percentile(v + s->n, s->n, 50);
-    int sharpest = 0, blurriest = 0, marked = 0;
+    int sharpest = 0, blurriest = 0, marked = 0, ns = 0;
     for (int i = 1; i < s->n; i++) {
         if (v[i] > v[sharpest]) sharpest = i;
         if (v[i] < v[blurriest]) blurriest = i;
     }
+    /* the sharp views' median: their values go into v's second half, free once the scene's median is taken */
+    for (int i = 0; i < s->n; i++)
+        if (v[i] >= 0.5 * v[sharpest]) v[s->n + ns++] = v[i];
+    const double sharp_med = ns > 0 ? dn_percentile(v + s->n, ns, 50) : 0;
+    const int by_sharp = ns >= 2 && med > 0 && sharp_med >= 1.5 * med;
+    const double ref = by_sharp ? sharp_med : med;
     printf("blur       variance of the Laplacian of the gray image (higher = sharper), median %.2f\n", med);
     printf("  %-4s %-24s %-5s %12s %8s %6s\n", "view", "image", "split", "lap_var", "/median", "dir");
     for (int i = 0; i < s->n; i++) {
         double r = med > 0 ? v[i] / med : 1;
-        int mark = med > 0 && r < BLUR_MARK_RATIO;
+        int mark = ref > 0 && v[i] < BLUR_MARK_RATIO * ref;
         marked += mark;
         printf("  %-4d %-24s %-5s %12.2f %8.3f %6.3f%s\n", i, s->names[i], is_test[i] ? "test" : "train", v[i], r,
                blur_directionality(s->images + (size_t)i * npix * 3, s->W, s->H), mark ? "  likely blurry" : "");
     }
-    printf("blur       %d of %d views marked likely blurry (< %.2f x median); sharpest view %d (%.2f), blurriest view "
+    char refs[96];
+    if (by_sharp)
+        snprintf(refs, sizeof refs, "the median of the %d sharp views, %.2f", ns, sharp_med);
+    else
+        snprintf(refs, sizeof refs, "median");
+    printf("blur       %d of %d views marked likely blurry (< %.2f x %s); sharpest view %d (%.2f), blurriest view "
            "%d (%.2f)\n",
-           marked, s->n, BLUR_MARK_RATIO, sharpest, v[sharpest], blurriest, v[blurriest]);
+           marked, s->n, BLUR_MARK_RATIO, refs, sharpest, v[sharpest], blurriest, v[blurriest]);
     suggest_kernel(s, v, med, scene_args);
     free(v);
     free(is_test);
