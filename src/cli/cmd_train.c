@@ -15,13 +15,14 @@ int cmd_train(int argc, char **argv) {
         fprintf(stderr, "deblur-nerf train: %s\n", err.msg);
         return 2;
     }
-    TrainOptions o = {0, 0, 0, 0};
+    TrainOptions o = {0};
     if (vals[2]) {
         if (strcmp(vals[2], "cpu") && strcmp(vals[2], "wall")) {
             fprintf(stderr, "deblur-nerf train: --budget_clock: expected cpu or wall, got '%s'\n", vals[2]);
             return 2;
         }
         o.cpu_clock = !strcmp(vals[2], "cpu");
+        o.clock_given = 1;
     }
     if (vals[0]) {
         char *end;

@@ -13,6 +13,9 @@ typedef struct {
      * benchmark on a machine shared with other work measures the same thing
      * (meant for --threads 1, where CPU time = compute time) */
     int cpu_clock;
+    /* 1: --budget_clock was given; else a resumed --time_budget run counts on
+     * the clock its budget_clock.txt names (budget_clock.h) */
+    int clock_given;
 } TrainOptions;
 
 /* Returns 0 on success (also after SIGINT / SIGTERM: the step in progress is
