@@ -93,7 +93,9 @@ ls -A "$TMP" | grep -q '^\.out1' && fail "a failed --convert left a temporary fo
 expect2 "no model" "no COLMAP model" --convert "$FIX/images" "$TMP/out2"
 expect2 "existing scene" "already exists" --convert "$FIX/sparse_bin" "$TMP/s_bin" --images "$FIX/images"
 expect2 "missing photos" "registered image is missing" --convert "$FIX/sparse_bin" "$TMP/out3" --images "$TMP/bad"
+expect2 "--factor larger than the photos" "a.png: --factor 9 is larger than the image (8x6)" --convert "$FIX/sparse_bin" "$TMP/out6" --images "$FIX/images" --factor 9
 [ -e "$TMP/out3" ] && fail "a failed --convert left $TMP/out3"
+[ -e "$TMP/out6" ] && fail "a failed --convert left $TMP/out6"
 expect2 "bad option" "unknown option" --convert "$FIX/sparse_bin" "$TMP/out4" --bogus 1
 expect2 "bad camera model" "--camera takes" "$FIX/images" "$TMP/out5" --camera OPENCV_FISHEYE
 expect2 "compare different counts" "has 3 poses but" --compare-poses "$TMP/s_bin/poses_bounds.npy" "$SRC/demo/room1_motion/poses_bounds.npy"
@@ -125,6 +127,20 @@ rc=$?
 PATH="$TMP/fake_ok:$PATH" "$BIN" colmap "$TMP/photos" "$TMP/sp_scene" --camera SIMPLE_PINHOLE >"$TMP/f.out" 2>&1 &&
     grep -q -- '--ImageReader.camera_model SIMPLE_PINHOLE' "$TMP/sp_scene/colmap.log" &&
     ok "--camera SIMPLE_PINHOLE reaches COLMAP's feature extractor" || fail "--camera SIMPLE_PINHOLE: $(cat "$TMP/f.out")"
+# photos the scene writer could not use fail before COLMAP runs (a log of the
+# stand-in would show it ran): a TIFF, and a --factor larger than the photos
+mkdir -p "$TMP/photos_tif" && cp "$FIX/images/"*.png "$TMP/photos_tif/" && printf 'II*\0garbage' >"$TMP/photos_tif/d.tif"
+PATH="$TMP/fake_ok:$PATH" "$BIN" colmap "$TMP/photos_tif" "$TMP/tif_scene" >"$TMP/f.out" 2>"$TMP/f.err"
+rc=$?
+[ $rc -eq 2 ] && cli_one_line "$TMP/f.err" && grep -q 'photos_tif/d.tif: cannot decode image: not a PNG or JPEG file' "$TMP/f.err" &&
+    ! grep -q '^colmap ' "$TMP/f.out" && [ ! -e "$TMP/tif_scene" ] &&
+    ok "a photo the loader cannot read: exit 2 before COLMAP runs: $(cat "$TMP/f.err")" ||
+    fail "a TIFF among the photos: exit $rc: $(cat "$TMP/f.err") $(cat "$TMP/f.out")"
+PATH="$TMP/fake_ok:$PATH" "$BIN" colmap "$TMP/photos" "$TMP/f9_scene" --factor 9 >"$TMP/f.out" 2>"$TMP/f.err"
+rc=$?
+[ $rc -eq 2 ] && cli_one_line "$TMP/f.err" && grep -q 'photos/a.png: --factor 9 is larger than the image (8x6)' "$TMP/f.err" &&
+    ! grep -q '^colmap ' "$TMP/f.out" && [ ! -e "$TMP/f9_scene" ] &&
+    ok "--factor larger than the photos: exit 2 before COLMAP runs" || fail "--factor 9 on 8x6 photos: exit $rc: $(cat "$TMP/f.err")"
 PATH="$TMP/fake_fail:$PATH" TMPDIR="$TMP" "$BIN" colmap "$TMP/photos" "$TMP/fail_scene" >"$TMP/f.out" 2>"$TMP/f.err"
 rc=$?
 kept=$(sed -n "s/^deblur-nerf colmap: colmap's output is in //p" "$TMP/f.err")

@@ -54,6 +54,16 @@ expect_err "--config twice" "--config" \
 expect_err "stray argument" "stray" \
     "$BIN" train --config "$CFG" --datadir "$SCENE" --basedir "$OUT" stray
 expect_err "unknown subcommand" "frobnicate" "$BIN" frobnicate --config "$CFG"
+expect_err "a switch given a value" "--train takes no value \(got '--train=False'\)" \
+    "$BIN" render --config "$CFG" --datadir "$SCENE" --basedir "$OUT" --train=False
+expect_err "--lrate nan" "lrate.*expected a finite number" \
+    "$BIN" train --config "$CFG" --datadir "$SCENE" --basedir "$OUT" --lrate nan
+expect_err "--render_radius_scale inf" "render_radius_scale.*expected a finite number" \
+    "$BIN" train --config "$CFG" --datadir "$SCENE" --basedir "$OUT" --render_radius_scale inf
+expect_err "no training views (llffhold 1)" "$SCENE: no training views: llffhold 1 holds out all 34 views" \
+    "$BIN" train --config "$CFG" --datadir "$SCENE" --basedir "$OUT" --llffhold 1
+expect_err "no training views, hash backbone" "no training views: llffhold 1" \
+    "$BIN" train --config "$SRC/configs/demo_room1_motion.txt" --datadir "$SCENE" --basedir "$OUT" --llffhold 1
 
 # --- scene -----------------------------------------------------------------
 expect_err "missing datadir" "$TMP/no_scene" \

@@ -153,6 +153,30 @@ train "$TMP/tb" tb6 $TB --time_budget 0.03 || exit 1
     fail "test views rendered again for a kept row: not rendered, or a second row: $(tr '\n' ' ' <"$TMP/tb/$E/quality.csv")"
 [ $FAILS -eq 0 ] && ok "a missed evaluation is made up on the resume's first step (iteration $((n3 + 1))), a spent budget's last row with its test views"
 
+# the budget's clock is kept beside the checkpoints: a resume without
+# --budget_clock goes on counting CPU seconds (the tb runs above), one with
+# --budget_clock wall says that the rest counts wall seconds
+[ "$(cat "$TMP/tb/$E/budget_clock.txt" 2>/dev/null)" = cpu ] || fail "budget_clock.txt of a --budget_clock cpu run: '$(cat "$TMP/tb/$E/budget_clock.txt" 2>/dev/null)'"
+grep -q '^Note: the time budget goes on' "$TMP/tb2.out" "$TMP/tb6.out" && fail "a resume with the same --budget_clock printed the clock note"
+TBW=$(echo "$TB" | sed 's/ --budget_clock cpu//')
+train "$TMP/tb" tb7 $TBW --time_budget 0.04 || exit 1
+grep -q '^Note: the time budget goes on counting CPU time, as the run.s first 0\.0[34] minutes did (budget_clock.txt); --budget_clock wall counts the rest otherwise$' "$TMP/tb7.out" &&
+    [ "$(cat "$TMP/tb/$E/budget_clock.txt")" = cpu ] || fail "a resume without --budget_clock: no note that it goes on counting CPU time: $(grep Note "$TMP/tb7.out")"
+train "$TMP/tb" tb8 $TBW --budget_clock wall --time_budget 0.05 || exit 1
+grep -q '^Note: the run.s first 0\.0[45] minutes were counted as CPU time (budget_clock.txt), the rest as wall time (--budget_clock wall)$' "$TMP/tb8.out" &&
+    [ "$(cat "$TMP/tb/$E/budget_clock.txt")" = wall ] || fail "a resume with --budget_clock wall: no note, or budget_clock.txt not wall: $(grep Note "$TMP/tb8.out")"
+[ $FAILS -eq 0 ] && ok "the budget's clock goes on across a resume without --budget_clock; with another one a note says so"
+
+# a checkpoint whose place in the data order lies past a smaller pool (llffhold
+# 100: 33 training views, then 2: 17): a new epoch starts, with a note
+SMALL="--N_samples 2 --N_importance 0 --netdepth 1 --netdepth_fine 1 --netwidth 8 --netwidth_fine 8 --multires 2
+       --multires_views 1 --N_rand 65536 --kernel_type none --i_testset 1000 --i_video 1000 --i_weights 1000"
+"$BIN" train --config "$CFG" --datadir "$SCENE" --basedir "$TMP/pool" $SMALL --llffhold 100 --N_iters 9 >"$TMP/pool1.out" 2>&1 &&
+    "$BIN" train --config "$CFG" --datadir "$SCENE" --basedir "$TMP/pool" $SMALL --llffhold 2 --N_iters 10 >"$TMP/pool2.out" 2>&1 &&
+    grep -q "ckpt_000009.bin's place in the data order (pixel 589824) is past this scene's pool of 499800 pixels" "$TMP/pool2.out" &&
+    [ -f "$TMP/pool/$E/ckpt_000010.bin" ] && ok "a data order past a smaller pool: a new epoch starts" ||
+    fail "a data order past a smaller pool: $(tail -n 3 "$TMP/pool2.out" "$TMP/pool1.out")"
+
 # resume with other model settings: exit 2, one line naming the checkpoint,
 # and config.txt still the one that matches the checkpoints
 cp "$TMP/split/$E/config.txt" "$TMP/config_9.txt"

@@ -180,8 +180,15 @@ static void errors(void) {
     expect_load("kernel_start_iter = 1e3\n",
                 "cfgtest_case.txt:1: bad value '1e3' for kernel_start_iter (expected an integer)");
     expect_load("align_end_iter = 1.5\n", "cfgtest_case.txt:1: bad value '1.5' for align_end_iter (expected an integer)");
-    expect_load("lrate = fast\n", "cfgtest_case.txt:1: bad value 'fast' for lrate (expected a number)");
-    expect_load("lrate = 0x10\n", "cfgtest_case.txt:1: bad value '0x10' for lrate (expected a number)");
+    expect_load("lrate = fast\n", "cfgtest_case.txt:1: bad value 'fast' for lrate (expected a finite number)");
+    expect_load("lrate = 0x10\n", "cfgtest_case.txt:1: bad value '0x10' for lrate (expected a finite number)");
+    /* strtod reads these; no key means anything by them */
+    expect_load("render_radius_scale = nan\n",
+                "cfgtest_case.txt:1: bad value 'nan' for render_radius_scale (expected a finite number)");
+    expect_load("hash_finest_res = inf\n",
+                "cfgtest_case.txt:1: bad value 'inf' for hash_finest_res (expected a finite number)");
+    expect_load("lr_tables = -Infinity\n",
+                "cfgtest_case.txt:1: bad value '-Infinity' for lr_tables (expected a finite number)");
     expect_load("kernel_type = sparsekernel\n",
                 "cfgtest_case.txt:1: bad value 'sparsekernel' for kernel_type (expected one of: deformablesparsekernel, none, motion, defocus)");
     expect_load("tone_mapping_type = Gamma\n",
@@ -224,6 +231,8 @@ static void validation(void) {
         {"llffhold", "-1", "llffhold"},                       {"lrate_decay", "0", "lrate_decay"},
         {"datadir", "", "datadir"},                           {"expname", "", "expname"},
         {"i_embed", "-1", "i_embed"},                         {"netwidth", "0", "netwidth"},
+        {"multires", "33", "multires must be in [0, 32]"},   {"multires_views", "1024", "multires_views"},
+        {"threads", "1025", "threads must be in [0, 1024]"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         Config c = base;
@@ -239,6 +248,8 @@ static void validation(void) {
     config_set(&c, "kernel_random_hwindow", "0", "t", NULL, &err); /* no noise: published runs fine */
     config_set(&c, "netdepth", "1", "t", NULL, &err);
     config_set(&c, "llffhold", "0", "t", NULL, &err);
+    config_set(&c, "multires", "32", "t", NULL, &err);
+    config_set(&c, "threads", "1024", "t", NULL, &err);
     CHECK(config_validate(&c, &err) == 0);
     /* The kernel checks apply only with the DSK. */
     c = base;

@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 #include <stb_image_write.h>
 #include "../src/io/image.h"
 #include "testutil.h"
@@ -112,6 +113,12 @@ static void errors(void) {
     CHECK(image_save_png("no_such_dir/x.png", one, 1, 1, &err) != 0);
     CHECK(strstr(err.msg, "no_such_dir/x.png") != NULL);
     printf("unwritable: %s\n", err.msg);
+    /* over IMAGE_MAX_PIXELS (a kernel picture drawn too large): refused before
+     * the pixels are read, so a one-pixel buffer stands in; nothing written */
+    CHECK(image_save_png("imgtest_huge.png", one, 16385, 8192, &err) != 0);
+    CHECK(strstr(err.msg, "imgtest_huge.png: 16385x8192 is too large to write") != NULL);
+    CHECK(access("imgtest_huge.png", F_OK) != 0 && access("imgtest_huge.png.tmp", F_OK) != 0);
+    printf("too large: %s\n", err.msg);
 }
 
 /* The JPEG table checks (image.c) refuse only broken files: baseline,

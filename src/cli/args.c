@@ -41,6 +41,8 @@ int parse_config_args(int argc, char **argv, int start, Config *c, const char *c
         }
         int k;
         if ((k = find(extra_flags, key)) >= 0) {
+            /* the command's own switches take no value: --train=False must not switch --train on */
+            if (val) return dn_fail(err, "--%s takes no value (got '%s')", key, a);
             extra_set[k] = 1;
             continue;
         }

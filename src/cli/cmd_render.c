@@ -7,6 +7,7 @@
 #include "../train/checkpoint.h"
 #include "../train/resume.h"
 #include "../train/experiment.h"
+#include "../io/image.h"
 #include "../train/kernel_viz.h"
 #include "../train/optim.h"
 #include "../train/render_train.h"
@@ -41,7 +42,7 @@ static int check_view(const Experiment *e, const char *opt, int v) {
 }
 
 /* --kernels / --multipoints for the loaded checkpoint at step. Returns 0, 1 on
- * failure, or KV_STOPPED (SIGINT / SIGTERM during --multipoints: nothing written). */
+ * failure, 2 for a --kernel_scale too large for the view, or KV_STOPPED (SIGINT / SIGTERM during --multipoints: nothing written). */
 static int render_kernels(Experiment *e, long long step, int kview, int grid, int scale, int mview, DnErr *err) {
     Cameras cam = experiment_cameras(e);
     const Scene *s = &e->scene;
@@ -51,6 +52,12 @@ static int render_kernels(Experiment *e, long long step, int kview, int grid, in
         snprintf(png, sizeof png, "%s/view_%03d.png", dir, kview);
         snprintf(csv, sizeof csv, "%s/view_%03d.csv", dir, kview);
         if (scale <= 0) scale = kv_default_scale(s->W);
+        /* the picture is the view drawn scale x larger: keep it within what a PNG of ours may hold */
+        if ((double)s->W * scale * s->H * scale > (double)IMAGE_MAX_PIXELS) {
+            dn_fail(err, "--kernel_scale %d: the kernel picture of a %dx%d view would have %.0f pixels (at most %ld)",
+                    scale, s->W, s->H, (double)s->W * scale * s->H * scale, (long)IMAGE_MAX_PIXELS);
+            return 2;
+        }
         if (make_dirs(dir, err) != 0 ||
             kernel_picture(&e->model, &cam, s->images + (size_t)kview * 3 * s->H * s->W, kview, grid, scale, png,
                            csv, err) != 0)
@@ -220,6 +227,13 @@ int cmd_render(int argc, char **argv) {
     } else {
         if (c.render_factor > 1)
             printf("Note: render_factor applies to --path only (test views are scored at full size)\n");
+        if (e.scene.n_test == 0) { /* bad input, not a failure to render */
+            fprintf(stderr, "deblur-nerf render: %s: the scene has no held-out views (--path renders the spiral)\n",
+                    c.datadir);
+            train_signals_restore();
+            experiment_close(&e);
+            return 2;
+        }
         snprintf(dir, sizeof dir, "%s/renderonly_test_%06lld", e.dir, (long long)st.step);
         printf("Rendering the %d held-out views from %s -> %s\n", e.scene.n_test, ck, dir);
         fflush(stdout);

@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 #include "../io/colmap_model.h"
+#include "../io/image.h"
 #include "../core/clock.h"
 #include "../core/interrupt.h"
 #include "../io/find_program.h"
@@ -234,6 +235,22 @@ int colmap_pipeline_run(const ColmapPipelineOptions *o, char *kept_log, size_t c
         return 2;
     }
     qsort(photos, (size_t)nph, sizeof *photos, cmp_str);
+    /* what the scene writer will need of every photo, before COLMAP runs for minutes: a PNG or JPEG the
+     * loader reads, and large enough for --factor */
+    for (int i = 0; i < nph; i++) {
+        char p[8400];
+        int w, h;
+        snprintf(p, sizeof p, "%s/%s", o->images_dir, photos[i]);
+        int bad = image_info(p, &w, &h, err) != 0;
+        if (!bad && o->factor > 1 && (w / o->factor < 1 || h / o->factor < 1)) {
+            dn_fail(err, "%s: --factor %d is larger than the image (%dx%d)", p, o->factor, w, h);
+            bad = 1;
+        }
+        if (bad) {
+            free_names(photos, nph);
+            return 2;
+        }
+    }
 
     char tmp[4200], sparse[4300], log[4300], db[4300];
     if (scene_temp_beside(o->scene_dir, tmp, sizeof tmp)) {

@@ -100,6 +100,11 @@ int llff_write_images(const char *src_dir, const LlffPoses *lp, int factor, cons
             rc = -2;
             goto done;
         }
+        if (factor > 1 && (w / factor < 1 || h / factor < 1)) {
+            dn_fail(err, "%s: --factor %d is larger than the image (%dx%d)", sp, factor, w, h);
+            rc = -2;
+            goto done;
+        }
         snprintf(dp, sizeof dp, "%s/%s", d1, o1[i]);
         float *rgb = NULL;
         int need_pixels = factor > 1 || !llff_ext(lp->names[i]);

@@ -331,8 +331,10 @@ static int set_key(Config *c, const Key *k, const char *value, const char *where
         if (k->off >= 0) *(long long *)(base + k->off) = ll;
         break;
     case K_DBL:
-        if (parse_double_text(value, &d) != 0)
-            return dn_fail(err, "%s: bad value '%s' for %s (expected a number)", where, value, k->key);
+        /* nan and inf: no key means anything by them (they would only turn the
+         * training or the render poses to NaN) */
+        if (parse_double_text(value, &d) != 0 || !isfinite(d))
+            return dn_fail(err, "%s: bad value '%s' for %s (expected a finite number)", where, value, k->key);
         if (k->off >= 0) *(double *)(base + k->off) = d;
         break;
     case K_FLAG:
@@ -534,8 +536,10 @@ int config_validate(const Config *c, DnErr *err) {
     /* decay_steps = lrate_decay * 1000 divides the step in the published schedule. */
     NEED(c->lrate_decay > 0, "%s: lrate_decay must be positive (got %d)", src, c->lrate_decay);
     NEED(c->lrate_final > 0 && c->lrate_final <= 1, "%s: lrate_final must be in (0, 1] (got %g)", src, c->lrate_final);
-    NEED(c->multires >= 0, "%s: multires must be >= 0 (got %d)", src, c->multires);
-    NEED(c->multires_views >= 0, "%s: multires_views must be >= 0 (got %d)", src, c->multires_views);
+    /* frequencies 2^0 .. 2^(L-1): beyond 2^31 a float's sin carries no information (and 2^128 is inf) */
+    NEED(c->multires >= 0 && c->multires <= 32, "%s: multires must be in [0, 32] (got %d)", src, c->multires);
+    NEED(c->multires_views >= 0 && c->multires_views <= 32, "%s: multires_views must be in [0, 32] (got %d)", src,
+         c->multires_views);
     /* The published -1 (identity embedding) is not implemented by the model. */
     NEED(c->i_embed == 0, "%s: i_embed = %d is not supported (only 0, the positional encoding)", src, c->i_embed);
     NEED(c->perturb >= 0 && isfinite(c->perturb), "%s: perturb must be >= 0 (got %g)", src, c->perturb);
@@ -550,7 +554,8 @@ int config_validate(const Config *c, DnErr *err) {
     NEED(c->i_print > 0 && c->i_weights > 0 && c->i_testset > 0 && c->i_video > 0,
          "%s: i_print, i_weights, i_testset and i_video must be positive", src);
     NEED(c->seed >= 0, "%s: seed must be >= 0 (got %lld)", src, c->seed);
-    NEED(c->threads >= 0, "%s: threads must be >= 0 (0 = all cores) (got %d)", src, c->threads);
+    NEED(c->threads >= 0 && c->threads <= 1024, "%s: threads must be in [0, 1024] (0 = all cores) (got %d)", src,
+         c->threads);
     NEED(c->adapt_threads == 0 || c->adapt_threads == 1, "%s: adapt_threads must be 0 or 1 (got %d)", src,
          c->adapt_threads);
     NEED(c->testskip >= 0, "%s: testskip must be >= 0 (got %d)", src, c->testskip);
@@ -564,8 +569,10 @@ int config_validate(const Config *c, DnErr *err) {
              c->hash_features);
         NEED(c->hash_log2_size >= 8 && c->hash_log2_size <= 24, "%s: hash_log2_size must be in [8, 24] (got %d)", src,
              c->hash_log2_size);
-        NEED(c->hash_base_res >= 2 && c->hash_finest_res >= c->hash_base_res,
-             "%s: need 2 <= hash_base_res <= hash_finest_res (got %g, %g)", src, c->hash_base_res, c->hash_finest_res);
+        /* 2^20 cells a side: the grid's coordinates stay far inside int (the encoding's cell index) */
+        NEED(c->hash_base_res >= 2 && c->hash_finest_res >= c->hash_base_res && c->hash_finest_res <= 1048576,
+             "%s: need 2 <= hash_base_res <= hash_finest_res <= 1048576 (got %g, %g)", src, c->hash_base_res,
+             c->hash_finest_res);
         NEED(c->density_hidden > 0 && c->color_hidden > 0 && c->density_layers >= 1 && c->color_layers >= 1 &&
                  c->density_layers < 8 && c->color_layers < 8,
              "%s: density/colour MLP sizes must be positive (layers 1..7)", src);
@@ -601,8 +608,8 @@ int config_validate(const Config *c, DnErr *err) {
                  c->prop_levels);
             NEED(c->prop_log2_size >= 8 && c->prop_log2_size <= 24, "%s: prop_log2_size must be in [8, 24] (got %d)",
                  src, c->prop_log2_size);
-            NEED(c->prop_finest_res >= c->hash_base_res,
-                 "%s: prop_finest_res must be >= hash_base_res (got %g, %g)", src, c->prop_finest_res,
+            NEED(c->prop_finest_res >= c->hash_base_res && c->prop_finest_res <= 1048576,
+                 "%s: prop_finest_res must be in [hash_base_res, 1048576] (got %g, %g)", src, c->prop_finest_res,
                  c->hash_base_res);
             NEED(c->prop_hidden >= 1 && c->prop_hidden <= 64, "%s: prop_hidden must be in [1, 64] (got %d)", src,
                  c->prop_hidden);

@@ -194,6 +194,8 @@ int image_load(const char *path, int white_bkgd, float **rgb, int *W, int *H, Dn
 
 static int save_png(const char *path, const float *v, int W, int H, int comp, DnErr *err) {
     if (W <= 0 || H <= 0) return dn_fail(err, "%s: bad image size %dx%d", path, W, H);
+    if ((double)W * H > (double)IMAGE_MAX_PIXELS)
+        return dn_fail(err, "%s: %dx%d is too large to write (at most %ld pixels)", path, W, H, (long)IMAGE_MAX_PIXELS);
     size_t n = (size_t)W * (size_t)H * (size_t)comp;
     unsigned char *b = malloc(n);
     if (!b) return dn_fail(err, "%s: out of memory", path);

@@ -13,7 +13,11 @@ int image_info(const char *path, int *W, int *H, DnErr *err);
  * Free with image_free_rgba8. */
 int image_load_rgba8(const char *path, unsigned char **px, int *W, int *H, DnErr *err);
 void image_free_rgba8(unsigned char *px);
-/* Saves 8-bit PNG (clamp to [0,1], round(x * 255)), atomically (temp + rename). */
+/* The most pixels image_save_png writes: stb's writer sizes its buffer in int
+ * ((W x 3 + 1) x H), which this keeps far from overflowing. */
+#define IMAGE_MAX_PIXELS (1L << 27)
+/* Saves 8-bit PNG (clamp to [0,1], round(x * 255)), atomically (temp + rename);
+ * fails for more than IMAGE_MAX_PIXELS pixels. */
 int image_save_png(const char *path, const float *rgb, int W, int H, DnErr *err);
 /* Saves a single-channel map as 8-bit grey PNG (values clamped to [0,1]). */
 int image_save_png_gray(const char *path, const float *v, int W, int H, DnErr *err);

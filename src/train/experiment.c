@@ -222,7 +222,7 @@ int experiment_eval_test(Experiment *e, long long iter, const char *outdir, doub
                          DnErr *err) {
     const Scene *s = &e->scene;
     const int H = s->H, W = s->W, nt = s->n_test;
-    if (nt == 0) return dn_fail(err, "%s: no held-out views (llffhold = 0)", e->cfg.datadir);
+    if (nt == 0) return dn_fail(err, "%s: the scene has no held-out views", e->cfg.datadir);
     double *poses = calloc((size_t)12 * nt, sizeof(double)); /* calloc: quiets a false -Wmaybe-uninitialized */
     float *rgb = malloc(sizeof(float) * 3 * H * W * (size_t)nt);
     if (!poses || !rgb) {

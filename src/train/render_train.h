@@ -25,7 +25,7 @@ typedef struct {
  * into trainset_<iter>.tmp/ first and is renamed into place when complete (an
  * older trainset_<iter>/ is replaced then). outdir (cap bytes, may be NULL) gets
  * the folder's path; means (may be NULL) the means.
- * Returns 0; RENDER_TRAIN_BAD_INPUT (gt_dir not a folder, not one image per
+ * Returns 0; RENDER_TRAIN_BAD_INPUT (no training views and no gt_dir, gt_dir not a folder, not one image per
  * view, an image unreadable or of another size than the views: err names the
  * file and the problem; nothing written); -1 on failure to render or write; or
  * EXPERIMENT_INTERRUPTED (SIGINT / SIGTERM, polled between chunks of rays).

@@ -13,6 +13,7 @@
 #include <unistd.h>
 #include "../core/rng.h"
 #include "adam.h"
+#include "budget_clock.h"
 #include "checkpoint.h"
 #include "experiment.h"
 #include "../data/llff.h"
@@ -256,9 +257,9 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     if (experiment_open(&e, c, 1, err) != 0) return 2;
     const Scene *s = &e.scene;
     Model *m = &e.model;
-    if (m->shake.patches > 0 && s->n_train < 1) {
-        dn_fail(err, "%s: shake_patches needs training views (llffhold %d holds out every view)",
-                c->config[0] ? c->config : "config", c->llffhold);
+    if (s->n_train < 1) { /* every batch would be empty: nothing to train on */
+        dn_fail(err, "%s: no training views: llffhold %d holds out all %d view%s", c->datadir, c->llffhold, s->n,
+                s->n == 1 ? "" : "s");
         experiment_close(&e);
         return 2;
     }
@@ -405,6 +406,16 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     for (int t = 0; t < s->n_train; t++)
         for (long long p = 0; p < HW; p++) pool.base[t * HW + p] = (long long)s->i_train[t] * HW + p;
     pool_shuffle(&pool, seed, epoch);
+    if (ibatch < 0 || ibatch >= pool.n) {
+        /* a checkpoint of a larger pool (another factor, llffhold or scene, e.g. by ft_path): its place in the
+         * data order does not exist here, so a new epoch starts (a batch would otherwise run past the pool) */
+        printf("Note: %s's place in the data order (pixel %lld) is past this scene's pool of %lld pixels (other "
+               "images, factor or llffhold?): a new epoch starts\n",
+               last_ckpt, ibatch, pool.n);
+        epoch++;
+        pool_shuffle(&pool, seed, epoch);
+        ibatch = 0;
+    }
 
     if (step_work_alloc(&w, m, B, netchunk) != 0) {
         dn_fail(err, "out of memory for a batch of %d rays (netchunk %d)", B, netchunk);
@@ -456,6 +467,26 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
                nv, nratio, c->datadir);
     fflush(stdout);
 
+    /* the budget's clock: a resume goes on with the one its seconds were counted
+     * on, unless --budget_clock says otherwise (then the note says so) */
+    int cpu_clock = o->cpu_clock;
+    if (o->time_budget_min > 0) {
+        const int was = resumed_s > 0 ? budget_clock_read(e.dir) : -1;
+        if (was >= 0 && was != cpu_clock && !o->clock_given) {
+            cpu_clock = was;
+            printf("Note: the time budget goes on counting %s time, as the run's first %.2f minutes did (%s); "
+                   "--budget_clock %s counts the rest otherwise\n",
+                   cpu_clock ? "CPU" : "wall", resumed_s / 60.0, BUDGET_CLOCK_FILE, cpu_clock ? "wall" : "cpu");
+        } else if (was >= 0 && was != cpu_clock) {
+            printf("Note: the run's first %.2f minutes were counted as %s time (%s), the rest as %s time "
+                   "(--budget_clock %s)\n",
+                   resumed_s / 60.0, was ? "CPU" : "wall", BUDGET_CLOCK_FILE, cpu_clock ? "CPU" : "wall",
+                   cpu_clock ? "cpu" : "wall");
+        }
+        DnErr cerr;
+        if (was != cpu_clock && budget_clock_write(e.dir, cpu_clock, &cerr) != 0)
+            printf("Note: %s (a resume would count the budget on --budget_clock's clock)\n", cerr.msg);
+    }
     const double t_start = dn_wall_s();
     /* seconds spent in steps only (not in evaluation or saving), on the budget
      * clock; a resume goes on from the checkpoint's, so that --time_budget is
@@ -584,7 +615,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             printf("Iteration %lld: %d threads%s (%s; other processes keep %d of %d cores busy)\n", it + 1, tadapt.cur,
                    tadapt.pack ? " packed onto fewer CPUs" : "", what, (int)(tadapt.ema + 0.5), tadapt.cores);
         }
-        double (*clk)(void) = o->cpu_clock ? dn_cpu_s : dn_wall_s;
+        double (*clk)(void) = cpu_clock ? dn_cpu_s : dn_wall_s;
         const double wall0 = dn_wall_s(), t_step = clk(); /* the step's own time, not the controller's */
         if (!shake) {
             train_step_grad(m, &cam, &pb, it, seed, 1, &w, &st);
