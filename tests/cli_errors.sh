@@ -56,6 +56,8 @@ expect_err "stray argument" "stray" \
 expect_err "unknown subcommand" "frobnicate" "$BIN" frobnicate --config "$CFG"
 expect_err "a switch given a value" "--train takes no value \(got '--train=False'\)" \
     "$BIN" render --config "$CFG" --datadir "$SCENE" --basedir "$OUT" --train=False
+expect_err "--time_budget inf" "--time_budget: expected minutes > 0, got 'inf'" \
+    "$BIN" train --config "$CFG" --datadir "$SCENE" --basedir "$OUT" --time_budget inf
 expect_err "--lrate nan" "lrate.*expected a finite number" \
     "$BIN" train --config "$CFG" --datadir "$SCENE" --basedir "$OUT" --lrate nan
 expect_err "--render_radius_scale inf" "render_radius_scale.*expected a finite number" \

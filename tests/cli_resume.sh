@@ -160,9 +160,14 @@ train "$TMP/tb" tb6 $TB --time_budget 0.03 || exit 1
 grep -q '^Note: the time budget goes on' "$TMP/tb2.out" "$TMP/tb6.out" && fail "a resume with the same --budget_clock printed the clock note"
 TBW=$(echo "$TB" | sed 's/ --budget_clock cpu//')
 train "$TMP/tb" tb7 $TBW --time_budget 0.04 || exit 1
-grep -q '^Note: the time budget goes on counting CPU time, as the run.s first 0\.0[34] minutes did (budget_clock.txt); --budget_clock wall counts the rest otherwise$' "$TMP/tb7.out" &&
+grep -q '^Note: training time goes on being counted as CPU time, as the run.s first 0\.0[34] minutes were (budget_clock.txt); --budget_clock wall counts the rest otherwise$' "$TMP/tb7.out" &&
     [ "$(cat "$TMP/tb/$E/budget_clock.txt")" = cpu ] || fail "a resume without --budget_clock: no note that it goes on counting CPU time: $(grep Note "$TMP/tb7.out")"
-train "$TMP/tb" tb8 $TBW --budget_clock wall --time_budget 0.05 || exit 1
+# ... also without --time_budget (the checkpoints keep counting the seconds)
+n7=$(newest_iter "$TMP/tb/$E")
+train "$TMP/tb" tb7b --i_testset 1000000 --i_weights 1000000 --N_iters $((n7 + 2)) || exit 1
+grep -q '^Note: training time goes on being counted as CPU time' "$TMP/tb7b.out" && [ -f "$TMP/tb/$E/ckpt_$(printf %06d $((n7 + 2))).bin" ] ||
+    fail "a resume without --time_budget or --budget_clock: no note that it goes on counting CPU time: $(grep Note "$TMP/tb7b.out")"
+train "$TMP/tb" tb8 $TBW --budget_clock wall --time_budget 0.06 || exit 1
 grep -q '^Note: the run.s first 0\.0[45] minutes were counted as CPU time (budget_clock.txt), the rest as wall time (--budget_clock wall)$' "$TMP/tb8.out" &&
     [ "$(cat "$TMP/tb/$E/budget_clock.txt")" = wall ] || fail "a resume with --budget_clock wall: no note, or budget_clock.txt not wall: $(grep Note "$TMP/tb8.out")"
 [ $FAILS -eq 0 ] && ok "the budget's clock goes on across a resume without --budget_clock; with another one a note says so"

@@ -232,7 +232,7 @@ static void validation(void) {
         {"datadir", "", "datadir"},                           {"expname", "", "expname"},
         {"i_embed", "-1", "i_embed"},                         {"netwidth", "0", "netwidth"},
         {"multires", "33", "multires must be in [0, 32]"},   {"multires_views", "1024", "multires_views"},
-        {"threads", "1025", "threads must be in [0, 1024]"},
+        {"threads", "1025", "threads must be in [0, 1024]"}, {"N_rand", "16777217", "N_rand must be in [1, 16777216]"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         Config c = base;

@@ -1,4 +1,5 @@
 #include <errno.h>
+#include <math.h>
 #include <omp.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -54,8 +55,11 @@ static int render_kernels(Experiment *e, long long step, int kview, int grid, in
         if (scale <= 0) scale = kv_default_scale(s->W);
         /* the picture is the view drawn scale x larger: keep it within what a PNG of ours may hold */
         if ((double)s->W * scale * s->H * scale > (double)IMAGE_MAX_PIXELS) {
-            dn_fail(err, "--kernel_scale %d: the kernel picture of a %dx%d view would have %.0f pixels (at most %ld)",
-                    scale, s->W, s->H, (double)s->W * scale * s->H * scale, (long)IMAGE_MAX_PIXELS);
+            const int most = (int)floor(sqrt((double)IMAGE_MAX_PIXELS / ((double)s->W * s->H)));
+            char fix[64] = "the view is too large to draw";
+            if (most >= 1) snprintf(fix, sizeof fix, "give --kernel_scale %d or less", most);
+            dn_fail(err, "the kernel picture of a %dx%d view drawn %dx would have %.0f pixels (at most %ld): %s",
+                    s->W, s->H, scale, (double)s->W * scale * s->H * scale, (long)IMAGE_MAX_PIXELS, fix);
             return 2;
         }
         if (make_dirs(dir, err) != 0 ||

@@ -1,3 +1,4 @@
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -27,7 +28,7 @@ int cmd_train(int argc, char **argv) {
     if (vals[0]) {
         char *end;
         o.time_budget_min = strtod(vals[0], &end);
-        if (*end || !(o.time_budget_min > 0)) {
+        if (*end || !(o.time_budget_min > 0) || !isfinite(o.time_budget_min)) {
             fprintf(stderr, "deblur-nerf train: --time_budget: expected minutes > 0, got '%s'\n", vals[0]);
             return 2;
         }
@@ -35,7 +36,7 @@ int cmd_train(int argc, char **argv) {
     if (vals[1]) {
         char *end;
         o.eval_minutes = strtod(vals[1], &end);
-        if (*end || !(o.eval_minutes > 0)) {
+        if (*end || !(o.eval_minutes > 0) || !isfinite(o.eval_minutes)) {
             fprintf(stderr, "deblur-nerf train: --eval_minutes: expected minutes > 0, got '%s'\n", vals[1]);
             return 2;
         }

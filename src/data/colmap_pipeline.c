@@ -230,7 +230,7 @@ int colmap_pipeline_run(const ColmapPipelineOptions *o, char *kept_log, size_t c
     int nph = 0, cap_ph = 0;
     list_photos(o->images_dir, "", &photos, &nph, &cap_ph);
     if (nph < 2) {
-        dn_fail(err, "%s: found %d photos (jpg, png, tif, bmp); COLMAP needs at least 2", o->images_dir, nph);
+        dn_fail(err, "%s: found %d photos (png, jpg); COLMAP needs at least 2", o->images_dir, nph);
         free_names(photos, nph);
         return 2;
     }
@@ -243,7 +243,11 @@ int colmap_pipeline_run(const ColmapPipelineOptions *o, char *kept_log, size_t c
         snprintf(p, sizeof p, "%s/%s", o->images_dir, photos[i]);
         int bad = image_info(p, &w, &h, err) != 0;
         if (!bad && o->factor > 1 && (w / o->factor < 1 || h / o->factor < 1)) {
-            dn_fail(err, "%s: --factor %d is larger than the image (%dx%d)", p, o->factor, w, h);
+            /* a video's frames lie in a temporary folder: name the video */
+            if (o->source)
+                dn_fail(err, "%s: --factor %d is larger than its frames (%dx%d)", o->source, o->factor, w, h);
+            else
+                dn_fail(err, "%s: --factor %d is larger than the image (%dx%d)", p, o->factor, w, h);
             bad = 1;
         }
         if (bad) {

@@ -523,7 +523,8 @@ int config_validate(const Config *c, DnErr *err) {
     NEED(c->datadir[0], "%s: datadir is not set", src);
     NEED(c->expname[0], "%s: expname is not set", src);
     NEED(c->basedir[0], "%s: basedir is empty", src);
-    NEED(c->N_rand > 0, "%s: N_rand must be positive (got %d)", src, c->N_rand);
+    /* 2^24 pixels a step: far past any memory here, and the batch's ray counts (x kernel rays) stay in int */
+    NEED(c->N_rand > 0 && c->N_rand <= 16777216, "%s: N_rand must be in [1, 16777216] (got %d)", src, c->N_rand);
     NEED(c->N_samples > 0, "%s: N_samples must be positive (got %d)", src, c->N_samples);
     NEED(c->N_importance >= 0, "%s: N_importance must be >= 0 (got %d)", src, c->N_importance);
     NEED(c->N_iters > 0, "%s: N_iters must be positive (got %d)", src, c->N_iters);

@@ -83,7 +83,7 @@ static double ckpt_seconds(const TrainOptions *o, double resumed_s, double train
  * later iterations of another run must not prune its own). On success `out`
  * gets the checkpoint's path. */
 static int save_ckpt(const Experiment *e, const Adam *opt, long long step, uint64_t epoch, long long ibatch,
-                     double train_s, char *out, size_t n, DnErr *err) {
+                     double train_s, int cpu_clock, char *out, size_t n, DnErr *err) {
     char path[2600], occ[2600];
     checkpoint_path(e->dir, step, path, sizeof path);
     occ_file_path(e->dir, step, occ, sizeof occ);
@@ -98,6 +98,10 @@ static int save_ckpt(const Experiment *e, const Adam *opt, long long step, uint6
         if (e->model.has_hash) remove(occ);
         return -1;
     }
+    /* the clock of train_s, for a resume (budget_clock.h); the checkpoint stands without it */
+    DnErr cerr;
+    if (train_s > 0 && budget_clock_read(e->dir) != cpu_clock && budget_clock_write(e->dir, cpu_clock, &cerr) != 0)
+        printf("Note: %s (a resume counts its training time on --budget_clock's clock)\n", cerr.msg);
     int count;
     long long *steps = ckpt_list_steps(e->dir, &count);
     if (count > 0 && steps[0] == step) {
@@ -120,10 +124,11 @@ static void save_failed(DnErr *err, const char *last_ckpt) {
 /* SIGINT / SIGTERM: save step iter (unless its checkpoint is the last one
  * written) and say how to go on. 0, or 1 if the save failed (err says why). */
 static int save_interrupted(const Experiment *e, const Adam *opt, long long iter, uint64_t epoch, long long ibatch,
-                            double train_s, char *last_ckpt, size_t n, DnErr *err) {
+                            double train_s, int cpu_clock, char *last_ckpt, size_t n, DnErr *err) {
     char path[2600];
     checkpoint_path(e->dir, iter, path, sizeof path);
-    if (strcmp(path, last_ckpt) != 0 && save_ckpt(e, opt, iter, epoch, ibatch, train_s, last_ckpt, n, err) != 0) {
+    if (strcmp(path, last_ckpt) != 0 &&
+        save_ckpt(e, opt, iter, epoch, ibatch, train_s, cpu_clock, last_ckpt, n, err) != 0) {
         save_failed(err, last_ckpt);
         return 1;
     }
@@ -467,14 +472,16 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
                nv, nratio, c->datadir);
     fflush(stdout);
 
-    /* the budget's clock: a resume goes on with the one its seconds were counted
-     * on, unless --budget_clock says otherwise (then the note says so) */
+    /* the clock of the checkpoints' training seconds (kept whenever a budget
+     * was ever given, ckpt_seconds): a resume goes on with the one they were
+     * counted on, unless --budget_clock says otherwise (a note says so);
+     * save_ckpt writes it to budget_clock.txt beside each checkpoint */
     int cpu_clock = o->cpu_clock;
-    if (o->time_budget_min > 0) {
-        const int was = resumed_s > 0 ? budget_clock_read(e.dir) : -1;
+    if (resumed_s > 0) {
+        const int was = budget_clock_read(e.dir);
         if (was >= 0 && was != cpu_clock && !o->clock_given) {
             cpu_clock = was;
-            printf("Note: the time budget goes on counting %s time, as the run's first %.2f minutes did (%s); "
+            printf("Note: training time goes on being counted as %s time, as the run's first %.2f minutes were (%s); "
                    "--budget_clock %s counts the rest otherwise\n",
                    cpu_clock ? "CPU" : "wall", resumed_s / 60.0, BUDGET_CLOCK_FILE, cpu_clock ? "wall" : "cpu");
         } else if (was >= 0 && was != cpu_clock) {
@@ -482,10 +489,11 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
                    "(--budget_clock %s)\n",
                    resumed_s / 60.0, was ? "CPU" : "wall", BUDGET_CLOCK_FILE, cpu_clock ? "CPU" : "wall",
                    cpu_clock ? "cpu" : "wall");
+        } else if (was < 0) {
+            printf("Note: no %s beside the checkpoints (an older build's run): its %.2f minutes of training are "
+                   "taken to be %s time, as the rest\n",
+                   BUDGET_CLOCK_FILE, resumed_s / 60.0, cpu_clock ? "CPU" : "wall");
         }
-        DnErr cerr;
-        if (was != cpu_clock && budget_clock_write(e.dir, cpu_clock, &cerr) != 0)
-            printf("Note: %s (a resume would count the budget on --budget_clock's clock)\n", cerr.msg);
     }
     const double t_start = dn_wall_s();
     /* seconds spent in steps only (not in evaluation or saving), on the budget
@@ -553,7 +561,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     do {                                                                                                \
         if ((r) == EXPERIMENT_INTERRUPTED) {                                                            \
             r = save_interrupted(&e, &opt, step, epoch, ibatch, ckpt_seconds(o, resumed_s, train_time), \
-                                 last_ckpt, sizeof last_ckpt, err);                                     \
+                                 cpu_clock, last_ckpt, sizeof last_ckpt, err);                          \
             interrupted = r == 0;                                                                       \
         } else {                                                                                        \
             r = 1;                                                                                      \
@@ -713,8 +721,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         if (train_signals_pending()) {
             /* the step is complete: save it, skip evaluation and renders */
             end_bar(&bar_shown);
-            rc = save_interrupted(&e, &opt, iter, epoch, ibatch, ckpt_seconds(o, resumed_s, train_time), last_ckpt,
-                                  sizeof last_ckpt, err);
+            rc = save_interrupted(&e, &opt, iter, epoch, ibatch, ckpt_seconds(o, resumed_s, train_time), cpu_clock,
+                                  last_ckpt, sizeof last_ckpt, err);
             interrupted = rc == 0;
             break;
         }
@@ -734,8 +742,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         }
         int last = iter == c->N_iters || out_of_time;
         if ((c->i_weights > 0 && iter % c->i_weights == 0) || last) {
-            if (save_ckpt(&e, &opt, iter, epoch, ibatch, ckpt_seconds(o, resumed_s, train_time), last_ckpt,
-                          sizeof last_ckpt, err) != 0) {
+            if (save_ckpt(&e, &opt, iter, epoch, ibatch, ckpt_seconds(o, resumed_s, train_time), cpu_clock,
+                          last_ckpt, sizeof last_ckpt, err) != 0) {
                 save_failed(err, last_ckpt);
                 rc = 1;
                 break;
