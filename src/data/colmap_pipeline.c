@@ -230,7 +230,7 @@ int colmap_pipeline_run(const ColmapPipelineOptions *o, char *kept_log, size_t c
     int nph = 0, cap_ph = 0;
     list_photos(o->images_dir, "", &photos, &nph, &cap_ph);
     if (nph < 2) {
-        dn_fail(err, "%s: found %d photos (png, jpg); COLMAP needs at least 2", o->images_dir, nph);
+        dn_fail(err, "%s: found %d photos (jpg, png, tif, bmp); COLMAP needs at least 2", o->images_dir, nph);
         free_names(photos, nph);
         return 2;
     }
