@@ -93,11 +93,12 @@ else
 fi
 
 # --- memory: an absurd N_rand is refused before anything is allocated --------
-"$BIN" train $(args "$TMP/mem") --N_rand 2000000000 --N_iters 2 >"$TMP/mem.out" 2>"$TMP/mem.err"
+"$BIN" train $(args "$TMP/mem") --N_rand 16000000 --N_iters 2 >"$TMP/mem.out" 2>"$TMP/mem.err"
 rc=$?
 [ $rc -eq 2 ] && cli_one_line "$TMP/mem.err" && grep -q 'needs about [0-9.]* GiB.*GiB available; lower N_rand' "$TMP/mem.err" ||
     fail "absurd N_rand: status $rc: $(cat "$TMP/mem.err")"
 [ -e "$TMP/mem/$E/config.txt" ] && fail "absurd N_rand: config.txt written for a run that was refused"
+[ -e "$TMP/mem" ] && fail "absurd N_rand: the refused run left its folders: $(find "$TMP/mem" | head -3)"
 [ $FAILS -eq 0 ] && ok "absurd N_rand: exit 2: $(cat "$TMP/mem.err")"
 # the estimate is in the start line; a limit below it refuses a normal run
 grep -q 'memory about [0-9.]* GiB' "$TMP/ok.out" || fail "no memory estimate in the start line"

@@ -17,6 +17,7 @@
 #include "checkpoint.h"
 #include "experiment.h"
 #include "../data/llff.h"
+#include "../data/scene_folder.h"
 #include "health.h"
 #include "mem_estimate.h"
 #include "occ_file.h"
@@ -290,6 +291,8 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     FILE *quality = NULL, *tlog = NULL;
     long long q_last_iter = -1; /* the iteration of quality.csv's last row a resume keeps */
     char last_ckpt[2600] = ""; /* the newest checkpoint known good: loaded or written by this run */
+    /* a run refused before it trains (memory, bad resume) takes away the folders it made */
+    const int dir_existed = fs_is_dir(e.dir), base_existed = fs_is_dir(c->basedir);
     if (make_dirs(e.dir, err) != 0 || lock_dir(e.dir, &lockfd, err) != 0) {
         rc = 2;
         goto done;
@@ -805,6 +808,13 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     }
 done:
     if (signals_on) train_signals_restore();
+    if (rc == 2 && lockfd >= 0 && !dir_existed) {
+        char lp[2600];
+        snprintf(lp, sizeof lp, "%s/train.lock", e.dir);
+        unlink(lp);
+        rmdir(e.dir); /* only if empty: nothing else was written */
+        if (!base_existed) rmdir(c->basedir);
+    }
     if (lockfd >= 0) close(lockfd);
     if (quality) fclose(quality);
     if (tlog) fclose(tlog);
