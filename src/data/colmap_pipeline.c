@@ -241,16 +241,8 @@ int colmap_pipeline_run(const ColmapPipelineOptions *o, char *kept_log, size_t c
         char p[8400];
         int w, h;
         snprintf(p, sizeof p, "%s/%s", o->images_dir, photos[i]);
-        int bad = image_info(p, &w, &h, err) != 0;
-        if (!bad && o->factor > 1 && (w / o->factor < 1 || h / o->factor < 1)) {
-            /* a video's frames lie in a temporary folder: name the video */
-            if (o->source)
-                dn_fail(err, "%s: --factor %d is larger than its frames (%dx%d)", o->source, o->factor, w, h);
-            else
-                dn_fail(err, "%s: --factor %d is larger than the image (%dx%d)", p, o->factor, w, h);
-            bad = 1;
-        }
-        if (bad) {
+        /* a video's frames lie in a temporary folder: name the video */
+        if (image_info(p, &w, &h, err) != 0 || llff_factor_fits(o->source ? o->source : p, w, h, o->factor, err) != 0) {
             free_names(photos, nph);
             return 2;
         }

@@ -53,6 +53,12 @@ static int check_order(char **names, int n, const char *dir, DnErr *err) {
     return 0;
 }
 
+int llff_factor_fits(const char *what, int w, int h, int factor, DnErr *err) {
+    if (factor > 1 && (w / factor < 1 || h / factor < 1))
+        return dn_fail(err, "%s: --factor %d is larger than the image (%dx%d)", what, factor, w, h);
+    return 0;
+}
+
 int llff_write_images(const char *src_dir, const LlffPoses *lp, int factor, const char *dst, DnErr *err) {
     int n = lp->n, rc = -1;
     char **o1 = calloc((size_t)n, sizeof *o1), **of = calloc((size_t)n, sizeof *of);
@@ -100,8 +106,7 @@ int llff_write_images(const char *src_dir, const LlffPoses *lp, int factor, cons
             rc = -2;
             goto done;
         }
-        if (factor > 1 && (w / factor < 1 || h / factor < 1)) {
-            dn_fail(err, "%s: --factor %d is larger than the image (%dx%d)", sp, factor, w, h);
+        if (llff_factor_fits(sp, w, h, factor, err) != 0) {
             rc = -2;
             goto done;
         }

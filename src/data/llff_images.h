@@ -13,4 +13,9 @@
  * size, or names that would not list in the poses' order); -1 otherwise. */
 int llff_write_images(const char *src_dir, const LlffPoses *lp, int factor, const char *dst, DnErr *err);
 
+/* 0 when a w x h image (called `what` in the message) leaves at least one
+ * pixel each way after a factor x factor box (factor <= 1: always); else -1,
+ * err naming it and --factor. */
+int llff_factor_fits(const char *what, int w, int h, int factor, DnErr *err);
+
 #endif

@@ -97,6 +97,13 @@ int experiment_open(Experiment *e, const Config *c, int load_images, DnErr *err)
     return 0;
 }
 
+int experiment_need_train_views(const Experiment *e, DnErr *err) {
+    const Scene *s = &e->scene;
+    if (s->n_train > 0) return 0;
+    return dn_fail(err, "%s: no training views: llffhold %d holds out all %d view%s", e->cfg.datadir, e->cfg.llffhold,
+                   s->n, s->n == 1 ? "" : "s");
+}
+
 void experiment_close(Experiment *e) {
     model_free(&e->model);
     scene_free(&e->scene);

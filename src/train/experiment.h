@@ -40,6 +40,8 @@ int experiment_eval_test(Experiment *e, long long iter, const char *outdir, doub
                          DnErr *err);
 
 /* mkdir -p. */
+/* 0 when the split leaves training views; else -1, err naming the datadir and llffhold */
+int experiment_need_train_views(const Experiment *e, DnErr *err);
 int make_dirs(const char *path, DnErr *err);
 
 #endif

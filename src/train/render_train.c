@@ -112,11 +112,7 @@ int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, c
     if (!views || !rgb || !psnr || !ssim || !sh) rc = dn_fail(err, "out of memory for rendering");
     for (int v = 0; rc == 0 && v < s->n; v++)
         if (gt || !is_test_view(s, v)) views[nv++] = v;
-    if (rc == 0 && nv == 0) {
-        dn_fail(err, "%s: no training views: llffhold %d holds out all %d view%s", e->cfg.datadir, e->cfg.llffhold,
-                s->n, s->n == 1 ? "" : "s");
-        rc = RENDER_TRAIN_BAD_INPUT;
-    }
+    if (rc == 0 && nv == 0 && experiment_need_train_views(e, err) != 0) rc = RENDER_TRAIN_BAD_INPUT;
     if (rc == 0) {
         fs_rm_rf(tmp); /* left by a run that was killed */
         if (make_dirs(tmp, err) != 0) rc = -1;

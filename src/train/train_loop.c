@@ -263,9 +263,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     if (experiment_open(&e, c, 1, err) != 0) return 2;
     const Scene *s = &e.scene;
     Model *m = &e.model;
-    if (s->n_train < 1) { /* every batch would be empty: nothing to train on */
-        dn_fail(err, "%s: no training views: llffhold %d holds out all %d view%s", c->datadir, c->llffhold, s->n,
-                s->n == 1 ? "" : "s");
+    if (experiment_need_train_views(&e, err) != 0) { /* every batch would be empty: nothing to train on */
         experiment_close(&e);
         return 2;
     }
