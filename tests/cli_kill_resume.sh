@@ -119,6 +119,20 @@ mkdir -p "$TMP/ob" && mv "$TMP/occbad" "$TMP/ob/$E" && rm -rf "$TMP/ob/$E"/tests
 grep -q 'Resuming from .*(iteration 50)' "$TMP/o.out" && cmp -s "$REF/ckpt_000060.bin" "$TMP/ob/$E/ckpt_000060.bin" ||
     fail "corrupt ckpt_000060.occ: expected a resume from 50 reaching the same final checkpoint: $(cat "$TMP/o.err")"
 
+# --- another occ_res: a changed setting, not damage --------------------------
+# (before: both pairs renamed *.corrupt and training started over from 0)
+cp -r "$REF" "$TMP/or" && rm -rf "$TMP/or"/testset_* && mkdir -p "$TMP/orb" && mv "$TMP/or" "$TMP/orb/$E"
+cp -r "$TMP/orb/$E" "$TMP/or_before"
+for cmd in train render; do
+    "$BIN" $cmd $(args "$TMP/orb") --occ_res 32 >"$TMP/or.out" 2>"$TMP/or.err"
+    rc=$?
+    [ $rc -eq 2 ] && [ "$(wc -l <"$TMP/or.err")" -eq 1 ] &&
+        grep -q 'ckpt_000060.occ: the occupancy grid was saved with occ_res 16, this run has occ_res 32' "$TMP/or.err" &&
+        diff -r "$TMP/or_before" "$TMP/orb/$E" >/dev/null ||
+        fail "$cmd with another occ_res: status $rc (want 2, one line, nothing renamed or written): $(cat "$TMP/or.err")"
+done
+[ $FAILS -eq 0 ] && ok "another occ_res: exit 2, nothing renamed: $(cat "$TMP/or.err")"
+
 # --- render: the grid saved beside the checkpoint, and the same fallback -----
 # (read-only: a corrupt newest checkpoint is reported and passed over, not renamed)
 R=$TMP/rend

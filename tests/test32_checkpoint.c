@@ -83,7 +83,8 @@ int main(void) {
     build(&ps, 4, "mlp.c.weight", 0);
     Adam adam;
     CHECK(adam_init(&adam, ps.total) == 0);
-    /* Values with awkward bits: negative zero, subnormals, huge, NaN payload. */
+    /* Values with awkward bits: negative zero, subnormals, huge (no NaN: a checkpoint
+     * holding one is refused, below). */
     for (size_t i = 0; i < ps.total; i++) {
         ps.data[i] = (real)sin(1.0 + (double)i) * (real)1e-3;
         adam.m[i] = (real)cos((double)i) * (real)1e-5;
@@ -92,7 +93,7 @@ int main(void) {
     ps.data[0] = (real)-0.0;
     ps.data[1] = (real)1e-40;
     ps.data[2] = (real)3e38;
-    ps.data[3] = (real)NAN;
+    ps.data[3] = (real)-3e38;
     adam.t = 4242;
     for (int i = 0; i < ps.ntensors; i++) adam.tensor_t[i] = 4000 + 17 * i; /* per-tensor counts (torch) */
     CkptState st = {123456, 0xDEADBEEFCAFEF00Dull, 17, 98765, 1234.5625};
@@ -174,6 +175,41 @@ int main(void) {
     spit(bad, file, n);
     expect_fail("flipped bit (training seconds)", bad, &ps2, &adam2, "checksum mismatch");
     file[n - 8 - 3] ^= 0x01;
+    /* Values no run writes, in files whose checksum holds (a bug elsewhere, a file
+     * made by hand): refused by name before anything is loaded. A NaN parameter
+     * rendered black views and scored them; a negative count made Adam's bias
+     * correction a square root of a negative number, every parameter NaN. */
+    {
+        unsigned char *f2 = malloc(n);
+        const size_t tpos = n - 16 - counts - 8; /* Adam's t */
+        struct {
+            const char *label, *want;
+            size_t at;
+            int64_t v;   /* an i64 written at `at` (8 bytes) ... */
+            double real_v; /* ... or, with v == 0, a `real` written there */
+        } cases[] = {
+            {"negative step", "bad step -5", 16, -5, 0},
+            {"negative adam t", "bad Adam step counts", tpos, -1, 0},
+            {"negative tensor count", "bad Adam step counts", tpos + 8, -3, 0},
+            {"tensor count above t", "bad Adam step counts", tpos + 8 + 8, 4243, 0},
+            {"NaN parameter", "non-finite parameters in tensor", arrays + 3 * sizeof(real), 0, NAN},
+            {"Inf first moment", "non-finite Adam first moments", arrays + nb + 2 * sizeof(real), 0, INFINITY},
+            {"negative second moment", "negative Adam second moments", arrays + 2 * nb, 0, -1.0},
+        };
+        for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+            memcpy(f2, file, n);
+            if (cases[k].v) {
+                for (int b = 0; b < 8; b++) f2[cases[k].at + b] = (unsigned char)((uint64_t)cases[k].v >> (8 * b));
+            } else {
+                const real r = (real)cases[k].real_v;
+                memcpy(f2 + cases[k].at, &r, sizeof r); /* little-endian hosts (the tests' too) */
+            }
+            put_checksum(f2, n);
+            spit(bad, f2, n);
+            expect_fail(cases[k].label, bad, &ps2, &adam2, cases[k].want);
+        }
+        free(f2);
+    }
     file[0] = 'X';
     spit(bad, file, n);
     expect_fail("bad magic", bad, &ps2, &adam2, "bad magic");

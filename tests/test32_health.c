@@ -89,10 +89,21 @@ static void occ_file_check(const char *dir) {
     fclose(f);
     h.updates = 123;
     CHECK(occ_file_load(p, &h, 40, &err) == -1 && strstr(err.msg, "checksum") && h.updates == 123);
-    /* a grid of another resolution */
+    /* a grid of another resolution: intact, so OCC_OTHER_RES (a changed setting, which
+     * resume reports instead of setting the pair aside as damaged), naming both */
     OccGrid k;
     CHECK(occgrid_alloc(&k, 8, 0.01, 0.95) == 0);
-    CHECK(occ_file_save(p, &g, 40, &err) == 0 && occ_file_load(p, &k, 40, &err) == -1);
+    CHECK(occ_file_save(p, &g, 40, &err) == 0 && occ_file_load(p, &k, 40, &err) == OCC_OTHER_RES);
+    CHECK(strstr(err.msg, "saved with occ_res 16, this run has occ_res 8"));
+    /* the same file one byte short: damage again */
+    {
+        FILE *t = fopen(p, "r+b");
+        CHECK(t && fseek(t, 0, SEEK_END) == 0);
+        const long sz = t ? ftell(t) : 0;
+        if (t) fclose(t);
+        CHECK(truncate(p, sz - 1) == 0);
+        CHECK(occ_file_load(p, &k, 40, &err) == -1 && strstr(err.msg, "checksum or size mismatch"));
+    }
     /* prune: a .occ without its .bin goes, one with it stays */
     char bin[512], orphan[512];
     checkpoint_path(dir, 40, bin, sizeof bin);

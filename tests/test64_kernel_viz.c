@@ -46,6 +46,24 @@ static void check_canvas(void) {
     for (int i = 0; i < S * S; i++) n += buf[i * 3] != 0;
     CHECK(n == 8);
     for (int x = 2; x <= 9; x++) CHECK(buf[(4 * S + x) * 3] == 0.5f);
+    /* points far off the canvas or NaN (a diverged kernel) draw nothing there and finish at
+     * once (the int conversions would overflow; a line of 1e300 px would never end); a line
+     * from inside to far outside draws its part on the canvas */
+    memset(buf, 0, sizeof buf);
+    kv_fill_disc(&c, 1e300, -1e300, 3, red, 1);
+    kv_fill_disc(&c, NAN, 5, 3, red, 1);
+    kv_fill_disc(&c, 5, 5, 1e300, red, 1); /* covers the canvas: clipped to it */
+    n = 0;
+    for (int i = 0; i < S * S; i++) n += buf[i * 3] != 0;
+    CHECK(n == S * S);
+    memset(buf, 0, sizeof buf);
+    kv_line(&c, NAN, 1, 5, 5, red, 1);
+    kv_line(&c, 1e300, 1e300, -1e300, 1e299, red, 1);
+    n = 0;
+    for (int i = 0; i < S * S; i++) n += buf[i * 3] != 0;
+    CHECK(n == 0);
+    kv_line(&c, 0.5, 3.5, 4e9, 3.5, red, 1); /* ~1e9 steps were it not capped */
+    CHECK(buf[(3 * S + 0) * 3] == 1 && buf[(3 * S + 2) * 3] == 1);
     /* upscale: nearest, times the gain */
     float src[2 * 1 * 3] = {0.2f, 0.4f, 0.6f, 1, 0, 0.5f}, dst[6 * 3 * 3];
     kv_upscale(src, 2, 1, 3, 0.5f, dst);

@@ -257,6 +257,29 @@ int main(void) {
     CHECK(rc == 0 && s.curves == 0 && html && strstr(html, "header has no column"));
     free(html);
 
+    /* values no axis can show: the tick loop once never ended for 1e17 and 1e17 + 16 (the
+     * tick step under the values' rounding), and 1e308 / -1e308 wrote "nan" coordinates;
+     * now the curve is left out with a note (a sane curve beside it stays) */
+    put("bare/train_log.csv", "iteration,train_seconds,loss,psnr,align,dsk\n10,0.26,0.01,1e17,0,0\n"
+                              "20,0.59,0.01,100000000000000016,0,0\n");
+    rc = report_write(expdir, NULL, NULL, &s, &err);
+    html = slurp(path);
+    CHECK(rc == 0 && s.curves == 1 && html && strstr(html, "values no axis can show: PSNR curve left out"));
+    CHECK(html && strstr(html, "id=\"curve_loss\"") && !strstr(html, "nan"));
+    free(html);
+    put("bare/train_log.csv", "iteration,train_seconds,loss,psnr,align,dsk\n10,0.26,0.01,1e308,0,0\n"
+                              "20,0.59,0.01,-1e308,0,0\n");
+    rc = report_write(expdir, NULL, NULL, &s, &err);
+    html = slurp(path);
+    CHECK(rc == 0 && s.curves == 1 && html && !strstr(html, "nan") && strstr(html, "PSNR curve left out"));
+    free(html);
+    put("bare/train_log.csv", "iteration,train_seconds,loss,psnr,align,dsk\n-1e17,0.26,0.01,20,0,0\n"
+                              "-99999999999999984,0.59,0.01,21,0,0\n");
+    rc = report_write(expdir, NULL, NULL, &s, &err);
+    html = slurp(path);
+    CHECK(rc == 0 && s.curves == 0 && html && strstr(html, "loss curve left out"));
+    free(html);
+
     /* bad input: no folder, no config.txt, a bad config.txt: status 2, message names the file */
     snprintf(expdir, sizeof expdir, "%s/nothere", root);
     rc = report_write(expdir, NULL, NULL, &s, &err);

@@ -1,6 +1,7 @@
 #include "report.h"
 #include <dirent.h>
 #include <errno.h>
+#include <limits.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdlib.h>
@@ -309,8 +310,16 @@ typedef struct {
     const char *color;
 } Plot;
 
-/* One <svg class="curve">; its <path class="series"> has one "x,y" per point. */
-static void svg_plot(Buf *b, const Plot *p) {
+/* An axis from lo to hi with ticks every step can be drawn: finite, and the
+ * step not lost in the values' rounding (1e17 and 1e17 + 16 in a CSV). */
+static int axis_ok(double lo, double hi, double step) {
+    return isfinite(lo) && isfinite(hi) && isfinite(step) && step > 0 &&
+           step > 1e-9 * (fabs(lo) > fabs(hi) ? fabs(lo) : fabs(hi)) && (hi - lo) / step < 100;
+}
+
+/* One <svg class="curve">; its <path class="series"> has one "x,y" per point.
+ * Returns -1, writing nothing, for values that no axis can show. */
+static int svg_plot(Buf *b, const Plot *p) {
     double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
     for (int i = 0; i < p->n; i++) {
         double y = p->logy ? log10(p->y[i]) : p->y[i];
@@ -335,6 +344,8 @@ static void svg_plot(Buf *b, const Plot *p) {
         y0 -= d;
         y1 += d;
     }
+    const double xs = nice_step(x1 - x0, 6), ys = nice_step(y1 - y0, 5);
+    if (!axis_ok(x0, x1, xs) || !axis_ok(y0, y1, ys) || (p->logy && !(y0 > -300 && y1 < 300))) return -1;
     const double iw = PW - ML - MR, ih = PH - MT - MB;
 #define SX(v) (ML + ((v) - x0) / (x1 - x0) * iw)
 #define SY(v) (MT + ih - ((v) - y0) / (y1 - y0) * ih)
@@ -348,8 +359,7 @@ static void svg_plot(Buf *b, const Plot *p) {
     bs(b, "</text>\n");
     bf(b, "<rect class=\"frame\" x=\"%d\" y=\"%d\" width=\"%.0f\" height=\"%.0f\"/>\n", ML, MT, iw, ih);
     /* x ticks */
-    double xs = nice_step(x1 - x0, 6);
-    for (double v = ceil(x0 / xs) * xs; v <= x1 + 1e-9 * xs; v += xs) {
+    for (double v0 = ceil(x0 / xs) * xs, v = v0, k = 0; v <= x1 + 1e-9 * xs; v = v0 + ++k * xs) {
         char t[64];
         fmt_tick(t, sizeof t, v, xs);
         double X = SX(v);
@@ -393,8 +403,7 @@ static void svg_plot(Buf *b, const Plot *p) {
             }
         }
     } else {
-        double ys = nice_step(y1 - y0, 5);
-        for (double v = ceil(y0 / ys) * ys; v <= y1 + 1e-9 * ys; v += ys) {
+        for (double v0 = ceil(y0 / ys) * ys, v = v0, k = 0; v <= y1 + 1e-9 * ys; v = v0 + ++k * ys) {
             char t[64];
             fmt_tick(t, sizeof t, v, ys);
             double Y = SY(v);
@@ -433,6 +442,7 @@ static void svg_plot(Buf *b, const Plot *p) {
     bs(b, "</svg>\n");
 #undef SX
 #undef SY
+    return 0;
 }
 
 /* ---- page pieces ------------------------------------------------------------- */
@@ -579,7 +589,8 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
         kv(b, "shake patches", v);
     }
     kv(b, "tone mapping", c->tone_mapping_type);
-    int last = log && log->rows ? (int)log->v[(size_t)(log->rows - 1) * log->cols] : -1;
+    const double lastd = log && log->rows ? log->v[(size_t)(log->rows - 1) * log->cols] : -1;
+    int last = lastd >= 0 && lastd <= INT_MAX ? (int)lastd : -1; /* (int) of 1e300 is undefined */
     if (last >= 0)
         snprintf(v, sizeof v, "%d of %d (%.1f minutes of training)", last, c->N_iters,
                  log->v[(size_t)(log->rows - 1) * log->cols + 1] / 60.0);
@@ -1028,13 +1039,13 @@ static int build(Buf *b, const char *expdir, const Config *c, FILE *notes, Repor
         if (nl) {
             Plot pl = {"curve_loss", "Training loss (log scale)", "iteration", "loss", lx, ly, nl, 1, mark_it,
                        "DSK starts", "#1f6fd1"};
-            svg_plot(b, &pl);
-            sum->curves++;
+            if (svg_plot(b, &pl) == 0) sum->curves++;
+            else note(b, notes, sum, "train_log.csv: values no axis can show: loss curve left out");
         }
         Plot pp = {"curve_psnr", "Training PSNR (batch, blurry target)", "iteration", "PSNR (dB)", x, py, log.rows,
                    0, mark_it, "DSK starts", "#2a9d4a"};
-        svg_plot(b, &pp);
-        sum->curves++;
+        if (svg_plot(b, &pp) == 0) sum->curves++;
+        else note(b, notes, sum, "train_log.csv: values no axis can show: PSNR curve left out");
         bs(b, "</div>\n");
         if (!nl) note(b, notes, sum, "train_log.csv: no positive loss: loss curve left out");
         free(x);
@@ -1057,8 +1068,8 @@ static int build(Buf *b, const char *expdir, const Config *c, FILE *notes, Repor
         bs(b, "<div class=\"plots\">\n");
         Plot pq = {"curve_quality", "Test PSNR against training time", "training time (minutes)", "test PSNR (dB)",
                    x, x + q.rows, q.rows, 0, mark_min, "DSK starts", "#c2571a"};
-        svg_plot(b, &pq);
-        sum->curves++;
+        if (svg_plot(b, &pq) == 0) sum->curves++;
+        else note(b, notes, sum, "quality.csv: values no axis can show: test PSNR curve left out");
         bs(b, "</div>\n");
         free(x);
     } else if (qrc == -2) {

@@ -3,6 +3,7 @@
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -320,9 +321,42 @@ int checkpoint_load(const char *path, ParamSet *ps, Adam *adam, CkptState *st, D
         dn_fail(err, "ckpt %s: optimiser is not set up for the %zu parameters", path, ps->total);
         goto done;
     }
-    /* Everything checked: only now touch the caller's state. */
+    if (s.step < 0) {
+        dn_fail(err, "ckpt %s: bad step %lld (iterations completed cannot be negative)", path, (long long)s.step);
+        goto done;
+    }
     const unsigned char *arr = buf + r.pos;
     const size_t bytes = (size_t)total * esize;
+    /* Values that a run cannot have written: a NaN parameter renders black and
+     * scores, a negative count or second moment turns the first update into NaN. */
+    {
+        Reader cr = {buf, r.n, r.pos + 3 * bytes, 0};
+        const int64_t at = (int64_t)r_uint(&cr, 8);
+        int bad = at < 0;
+        for (uint32_t i = 0; version >= 2 && i < nt; i++) {
+            const int64_t ti = (int64_t)r_uint(&cr, 8);
+            bad |= ti < 0 || ti > at;
+        }
+        if (bad || cr.bad) {
+            dn_fail(err, "ckpt %s: bad Adam step counts (step %lld; each tensor's count must lie in 0..that)", path,
+                    (long long)at);
+            goto done;
+        }
+        static const char *const what[3] = {"parameters", "Adam first moments", "Adam second moments"};
+        for (int a = 0; a < 3; a++)
+            for (int i = 0; i < ps->ntensors; i++) {
+                const ParamTensor *t = &ps->t[i];
+                for (size_t k = t->offset; k < t->offset + t->count; k++) {
+                    const real x = get_elem(arr + (size_t)a * bytes, k, esize);
+                    if (!isfinite(x) || (a == 2 && x < 0)) {
+                        dn_fail(err, "ckpt %s: %s %s in tensor %s (element %zu)", path,
+                                isfinite(x) ? "negative" : "non-finite", what[a], t->name, k - t->offset);
+                        goto done;
+                    }
+                }
+            }
+    }
+    /* Everything checked: only now touch the caller's state. */
     load_array(ps->data, arr, total, esize);
     if (adam) {
         load_array(adam->m, arr + bytes, total, esize);

@@ -16,9 +16,20 @@ static void blend_px(KvCanvas *c, int x, int y, const float col[3], double a) {
     for (int k = 0; k < 3; k++) p[k] = (float)((1 - a) * p[k] + a * col[k]);
 }
 
+/* [lo, hi] clipped to the canvas' pixels 0..n-1, in double first: a point far off the
+ * canvas (or NaN) would overflow the int conversion. Returns 0 when nothing is left. */
+static int clip_span(double lo, double hi, int n, int *a, int *b) {
+    lo = floor(lo), hi = ceil(hi);
+    if (!(lo <= hi) || hi < 0 || lo > n - 1) return 0;
+    *a = lo < 0 ? 0 : (int)lo;
+    *b = hi > n - 1 ? n - 1 : (int)hi;
+    return 1;
+}
+
 void kv_fill_disc(KvCanvas *c, double cx, double cy, double r, const float col[3], double alpha) {
     if (!(r > 0)) return;
-    int x0 = (int)floor(cx - r), x1 = (int)ceil(cx + r), y0 = (int)floor(cy - r), y1 = (int)ceil(cy + r);
+    int x0, x1, y0, y1;
+    if (!clip_span(cx - r, cx + r, c->W, &x0, &x1) || !clip_span(cy - r, cy + r, c->H, &y0, &y1)) return;
     for (int y = y0; y <= y1; y++)
         for (int x = x0; x <= x1; x++) {
             double dx = x + 0.5 - cx, dy = y + 0.5 - cy;
@@ -27,12 +38,32 @@ void kv_fill_disc(KvCanvas *c, double cx, double cy, double r, const float col[3
 }
 
 void kv_line(KvCanvas *c, double x0, double y0, double x1, double y1, const float col[3], double alpha) {
+    /* clipped to the canvas first (Liang-Barsky): an end far off it (a diverged kernel)
+     * would otherwise make billions of steps, or overflow the int conversions */
+    double ta = 0, tb = 1;
+    const double dx = x1 - x0, dy = y1 - y0, pq[4][2] = {{-dx, x0}, {dx, c->W - x0}, {-dy, y0}, {dy, c->H - y0}};
+    if (!isfinite(dx) || !isfinite(dy)) return;
+    for (int k = 0; k < 4; k++) {
+        const double pk = pq[k][0], qk = pq[k][1];
+        if (pk == 0) {
+            if (qk < 0) return; /* parallel to this edge and outside it */
+            continue;
+        }
+        const double r = qk / pk;
+        if (pk < 0 && r > ta) ta = r;
+        if (pk > 0 && r < tb) tb = r;
+    }
+    if (ta > tb) return;
+    const double ax = x0 + ta * dx, ay = y0 + ta * dy;
+    x1 = x0 + tb * dx, y1 = y0 + tb * dy, x0 = ax, y0 = ay;
     double len = hypot(x1 - x0, y1 - y0);
     int n = (int)ceil(len * 2) + 1;
     int lx = INT_MIN, ly = INT_MIN;
     for (int i = 0; i <= n; i++) {
         double t = n ? (double)i / n : 0;
-        int x = (int)floor(x0 + t * (x1 - x0)), y = (int)floor(y0 + t * (y1 - y0));
+        const double fx = floor(x0 + t * (x1 - x0)), fy = floor(y0 + t * (y1 - y0));
+        if (!(fx >= 0 && fx < c->W && fy >= 0 && fy < c->H)) continue; /* off the canvas: no int conversion */
+        int x = (int)fx, y = (int)fy;
         if (x == lx && y == ly) continue; /* blend each pixel once */
         blend_px(c, x, y, col, alpha);
         lx = x;
@@ -202,8 +233,11 @@ void kernel_draw(const float *img, int W, int H, int scale, int npix, const real
     for (int i = 0; i < npix && np > 0; i++) {
         double r = kv_dot_radius(w[i * np], np, scale), x = ux[i * np] * s, y = uy[i * np] * s;
         double r0 = r + (scale > 2 ? 1.5 : 1.0), t = scale > 4 ? 2.0 : 1.2;
-        for (int yy = (int)floor(y - r0 - t); yy <= (int)ceil(y + r0 + t); yy++)
-            for (int xx = (int)floor(x - r0 - t); xx <= (int)ceil(x + r0 + t); xx++) {
+        int ya, yb, xa, xb;
+        if (!clip_span(y - r0 - t, y + r0 + t, c.H, &ya, &yb) || !clip_span(x - r0 - t, x + r0 + t, c.W, &xa, &xb))
+            continue;
+        for (int yy = ya; yy <= yb; yy++)
+            for (int xx = xa; xx <= xb; xx++) {
                 double d = hypot(xx + 0.5 - x, yy + 0.5 - y);
                 if (d >= r0 && d <= r0 + t) blend_px(&c, xx, yy, red, 1.0);
             }

@@ -2,6 +2,7 @@
 #include "checkpoint.h"
 #include <dirent.h>
 #include <errno.h>
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -88,26 +89,55 @@ int occ_file_save(const char *path, const OccGrid *g, long long step, DnErr *err
 int occ_file_load(const char *path, OccGrid *g, long long step, DnErr *err) {
     FILE *f = fopen(path, "rb");
     if (!f) return dn_fail(err, "%s: cannot open (%s)", path, strerror(errno));
-    const size_t n = occgrid_state_size(g), bytes = HDR + 4 * n + 8;
-    unsigned char *buf = malloc(bytes + 1);
-    float *st = malloc(n * sizeof(float));
+    const size_t n = occgrid_state_size(g);
+    unsigned char *buf = NULL;
+    float *st = NULL;
     int rc = -1;
-    if (!buf || !st) {
+    long fsize = fseek(f, 0, SEEK_END) == 0 ? ftell(f) : -1;
+    if (fsize < 0 || fseek(f, 0, SEEK_SET) != 0) {
+        dn_fail(err, "%s: cannot read (%s)", path, strerror(errno));
+        goto done;
+    }
+    /* 4 bytes a value: 2 + 512^3 values for the largest occ_res */
+    if (fsize < HDR + 8 || fsize > HDR + 8 + 4 * (2 + (1l << 27))) {
+        dn_fail(err, "%s: not an occupancy grid file (%ld bytes)", path, fsize);
+        goto done;
+    }
+    const size_t bytes = (size_t)fsize;
+    buf = malloc(bytes);
+    if (!buf) {
         dn_fail(err, "%s: out of memory", path);
         goto done;
     }
-    size_t got = fread(buf, 1, bytes + 1, f); /* one more: a longer file is as wrong as a shorter one */
-    if (got < 8 || memcmp(buf, OCC_MAGIC, 8) != 0) {
+    if (fread(buf, 1, bytes, f) != bytes || memcmp(buf, OCC_MAGIC, 8) != 0) {
         dn_fail(err, "%s: not an occupancy grid file (bad magic)", path);
         goto done;
     }
-    if (got != bytes || get_u(buf + 20, 8) != n || fnv1a(buf, bytes - 8) != get_u(buf + bytes - 8, 8)) {
-        dn_fail(err, "%s: checksum or size mismatch (file is corrupted or truncated, or another occ_res)", path);
+    const uint64_t n_file = get_u(buf + 20, 8);
+    if (n_file > (bytes - HDR - 8) / 4 || HDR + 4 * n_file + 8 != bytes ||
+        fnv1a(buf, bytes - 8) != get_u(buf + bytes - 8, 8)) {
+        dn_fail(err, "%s: checksum or size mismatch (file is corrupted or truncated)", path);
+        goto done;
+    }
+    if (n_file != n) {
+        /* an intact grid of another occ_res: the run's settings changed, nothing is corrupt */
+        long long r = n_file >= 2 ? llround(cbrt((double)(n_file - 2))) : 0;
+        if (r * r * r != (long long)n_file - 2) r = 0;
+        char was[48] = "another occ_res";
+        if (r > 0) snprintf(was, sizeof was, "occ_res %lld", r);
+        dn_fail(err, "%s: the occupancy grid was saved with %s, this run has occ_res %d (keep the run's setting)",
+                path, was, g->res);
+        rc = OCC_OTHER_RES;
         goto done;
     }
     if (get_u(buf + 8, 4) != OCC_VERSION || (long long)get_u(buf + 12, 8) != step) {
         dn_fail(err, "%s: version %u / step %lld, expected version %u / step %lld", path, (unsigned)get_u(buf + 8, 4),
                 (long long)get_u(buf + 12, 8), OCC_VERSION, step);
+        goto done;
+    }
+    st = malloc(n * sizeof(float) + 1);
+    if (!st) {
+        dn_fail(err, "%s: out of memory", path);
         goto done;
     }
     for (size_t i = 0; i < n; i++) {

@@ -20,7 +20,10 @@
 void occ_file_path(const char *dir, long long step, char *out, size_t n);
 int occ_file_save(const char *path, const OccGrid *g, long long step, DnErr *err);
 /* Loads into g (same resolution) only if the whole file checks out (checksum,
- * step, size); g is untouched on failure. */
+ * step, size); g is untouched on failure. Returns 0, -1 (damaged, or another
+ * step), or OCC_OTHER_RES: an intact file of another occ_res (a changed
+ * setting, not damage: the caller stops instead of setting the pair aside). */
+#define OCC_OTHER_RES (-2)
 int occ_file_load(const char *path, OccGrid *g, long long step, DnErr *err);
 /* Removes ckpt_<N>.occ files that have no ckpt_<N>.bin beside them (pruned
  * checkpoints, a save that failed between the two files) and stale .occ.tmp. */

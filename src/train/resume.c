@@ -127,7 +127,14 @@ static int newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *s
             occ_file_path(dir, steps[i], op, sizeof op);
             has_occ = access(op, F_OK) == 0;
             DnErr oe;
-            if (has_occ && occ_file_load(op, occ, steps[i], &oe) != 0) {
+            const int orc = has_occ ? occ_file_load(op, occ, steps[i], &oe) : 0;
+            if (orc == OCC_OTHER_RES) {
+                /* the run's settings changed, the files are fine: rename nothing */
+                dn_fail(err, "%s", oe.msg);
+                rc = -1;
+                break;
+            }
+            if (orc != 0) {
                 /* the pair is one state: fall back to the previous pair */
                 if (rename_bad) set_aside(p, oe.msg, op);
                 else pass_over(p, oe.msg, first_bad, sizeof first_bad);
