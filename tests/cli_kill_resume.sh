@@ -132,6 +132,13 @@ for cmd in train render; do
         fail "$cmd with another occ_res: status $rc (want 2, one line, nothing renamed or written): $(cat "$TMP/or.err")"
 done
 [ $FAILS -eq 0 ] && ok "another occ_res: exit 2, nothing renamed: $(cat "$TMP/or.err")"
+# with the proposal sampler the grid is unused (a note says occ_res is ignored): it resumes
+P="--prop_samples 16 --prop_fine 8 --N_iters 20"
+"$BIN" train $(args "$TMP/op") $P >"$TMP/op.out" 2>"$TMP/op.err" || fail "proposal run: $(head -c 300 "$TMP/op.err")"
+"$BIN" train $(args "$TMP/op") $P --N_iters 30 --occ_res 32 >"$TMP/op2.out" 2>"$TMP/op2.err" &&
+    grep -q 'Resuming from .*(iteration 20)' "$TMP/op2.out" && [ -s "$TMP/op/$E/ckpt_000030.bin" ] &&
+    ok "proposal sampler, another occ_res: resumed" ||
+    fail "proposal sampler, another occ_res: expected a resume from 20: $(head -c 300 "$TMP/op2.err")"
 
 # --- render: the grid saved beside the checkpoint, and the same fallback -----
 # (read-only: a corrupt newest checkpoint is reported and passed over, not renamed)

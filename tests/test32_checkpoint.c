@@ -195,6 +195,7 @@ int main(void) {
             {"NaN parameter", "non-finite parameters in tensor", arrays + 3 * sizeof(real), 0, NAN},
             {"Inf first moment", "non-finite Adam first moments", arrays + nb + 2 * sizeof(real), 0, INFINITY},
             {"negative second moment", "negative Adam second moments", arrays + 2 * nb, 0, -1.0},
+            {"NaN second moment", "non-finite Adam second moments", arrays + 2 * nb + sizeof(real), 0, NAN},
         };
         for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
             memcpy(f2, file, n);
@@ -207,6 +208,19 @@ int main(void) {
             put_checksum(f2, n);
             spit(bad, f2, n);
             expect_fail(cases[k].label, bad, &ps2, &adam2, cases[k].want);
+        }
+        /* +inf second moments a run can write (a finite gradient over ~1.8e19, squared in
+         * float): the update is m / inf = 0, so the file loads; and render, which reads no
+         * moments, loads a file with a NaN moment too */
+        for (int k = 0; k < 2; k++) {
+            memcpy(f2, file, n);
+            const real r = k ? (real)NAN : (real)INFINITY;
+            memcpy(f2 + arrays + 2 * nb + sizeof(real), &r, sizeof r);
+            put_checksum(f2, n);
+            spit(bad, f2, n);
+            rc = checkpoint_load(bad, &ps2, k ? NULL : &adam2, &st2, &err);
+            CHECK(rc == 0 && memcmp(ps.data, ps2.data, nb) == 0);
+            if (rc) printf("+inf moment / render: %s\n", err.msg);
         }
         free(f2);
     }

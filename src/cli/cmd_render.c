@@ -158,7 +158,7 @@ int cmd_render(int argc, char **argv) {
     char ck[2600];
     CkptState st;
     int occ_missing = 0;
-    OccGrid *occ = e.model.has_hash ? &e.model.occ : NULL;
+    OccGrid *occ = model_saved_grid(&e.model);
     int got;
     if (c.ft_path[0]) { /* published: ft_path names the checkpoint to render from */
         got = load_checkpoint_file(c.ft_path, &e.model.ps, NULL, &st, occ, &occ_missing, &err) == 0 ? 1 : -1;

@@ -153,8 +153,8 @@ static uint64_t r_uint(Reader *r, int nbytes) {
     return v;
 }
 
-/* Element i of a little-endian array of esize-byte floats, as `real`. */
-static real get_elem(const unsigned char *a, size_t i, unsigned esize) {
+/* Element i of a little-endian array of esize-byte floats, as a double (exact). */
+static double get_elem_d(const unsigned char *a, size_t i, unsigned esize) {
     unsigned char b[8];
     const unsigned char *s = a + i * esize;
     if (host_is_le()) memcpy(b, s, esize);
@@ -163,12 +163,15 @@ static real get_elem(const unsigned char *a, size_t i, unsigned esize) {
     if (esize == 4) {
         float f;
         memcpy(&f, b, 4);
-        return (real)f;
+        return f;
     }
     double d;
     memcpy(&d, b, 8);
-    return (real)d;
+    return d;
 }
+
+/* Element i of a little-endian array of esize-byte floats, as `real`. */
+static real get_elem(const unsigned char *a, size_t i, unsigned esize) { return (real)get_elem_d(a, i, esize); }
 
 static void load_array(real *dst, const unsigned char *src, size_t n, unsigned esize) {
     if (esize == sizeof(real) && host_is_le()) {
@@ -342,15 +345,22 @@ int checkpoint_load(const char *path, ParamSet *ps, Adam *adam, CkptState *st, D
                     (long long)at);
             goto done;
         }
+        /* A second moment may be +inf: a finite gradient over ~1.8e19 squares to inf in
+         * float, the update is then m / inf = 0 and training goes on. The moments are
+         * checked only for a resume (render does not read them). */
         static const char *const what[3] = {"parameters", "Adam first moments", "Adam second moments"};
-        for (int a = 0; a < 3; a++)
+        for (int a = 0; a < (adam ? 3 : 1); a++)
             for (int i = 0; i < ps->ntensors; i++) {
                 const ParamTensor *t = &ps->t[i];
                 for (size_t k = t->offset; k < t->offset + t->count; k++) {
-                    const real x = get_elem(arr + (size_t)a * bytes, k, esize);
-                    if (!isfinite(x) || (a == 2 && x < 0)) {
+                    const double x = get_elem_d(arr + (size_t)a * bytes, k, esize);
+                    const int ok = a == 2 ? x >= 0 : isfinite(x) && isfinite((real)x);
+                    if (!ok) {
                         dn_fail(err, "ckpt %s: %s %s in tensor %s (element %zu)", path,
-                                isfinite(x) ? "negative" : "non-finite", what[a], t->name, k - t->offset);
+                                a == 2 && x < 0 ? "negative"
+                                : isfinite(x) ? "out of this build's range:"
+                                              : "non-finite",
+                                what[a], t->name, k - t->offset);
                         goto done;
                     }
                 }

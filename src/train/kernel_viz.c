@@ -54,14 +54,21 @@ void kv_line(KvCanvas *c, double x0, double y0, double x1, double y1, const floa
         if (pk > 0 && r < tb) tb = r;
     }
     if (ta > tb) return;
-    const double ax = x0 + ta * dx, ay = y0 + ta * dy;
-    x1 = x0 + tb * dx, y1 = y0 + tb * dy, x0 = ax, y0 = ay;
-    double len = hypot(x1 - x0, y1 - y0);
-    int n = (int)ceil(len * 2) + 1;
+    /* the whole line's samples (two a pixel, t = i / n), only those of the clipped part
+     * visited: the same pixels as drawing it all. A line too long for exact steps of i
+     * in double (2^52 samples) samples its clipped part instead. */
+    double n = ceil(hypot(dx, dy) * 2) + 1, i0, i1, ox = x0, oy = y0, sx = dx, sy = dy;
+    if (n < 4503599627370496.0) {
+        i0 = floor(ta * n) - 1, i1 = ceil(tb * n) + 1;
+        i0 = i0 < 0 ? 0 : i0, i1 = i1 > n ? n : i1;
+    } else {
+        ox = x0 + ta * dx, oy = y0 + ta * dy, sx = (tb - ta) * dx, sy = (tb - ta) * dy;
+        n = ceil(hypot(sx, sy) * 2) + 1, i0 = 0, i1 = n;
+    }
     int lx = INT_MIN, ly = INT_MIN;
-    for (int i = 0; i <= n; i++) {
-        double t = n ? (double)i / n : 0;
-        const double fx = floor(x0 + t * (x1 - x0)), fy = floor(y0 + t * (y1 - y0));
+    for (double i = i0; i <= i1; i++) {
+        const double t = i / n;
+        const double fx = floor(ox + t * sx), fy = floor(oy + t * sy);
         if (!(fx >= 0 && fx < c->W && fy >= 0 && fy < c->H)) continue; /* off the canvas: no int conversion */
         int x = (int)fx, y = (int)fy;
         if (x == lx && y == ly) continue; /* blend each pixel once */

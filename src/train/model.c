@@ -355,3 +355,5 @@ double model_flops_per_ray(const Config *c, int hash) {
     }
     return flops;
 }
+
+OccGrid *model_saved_grid(Model *m) { return m->has_hash && !m->has_prop ? &m->occ : NULL; }

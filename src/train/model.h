@@ -64,6 +64,10 @@ typedef struct {
 } ModelScene;
 
 int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err);
+/* The occupancy grid that a checkpoint's .occ restores, or NULL: only the marcher
+ * (hash backbone without the proposal sampler) uses it, so a run with the proposal
+ * sampler neither needs the file nor cares about its occ_res. */
+OccGrid *model_saved_grid(Model *m);
 /* The training views (motion_gauge centroid takes its mean over them; other
  * models ignore it). Copied; 0, or -1 when out of memory. */
 int model_set_train_views(Model *m, const int *views, int n);

@@ -21,10 +21,12 @@ int ckpt_file_intact(const char *path);
 long long *ckpt_list_steps(const char *dir, int *count);
 
 /* Loads the newest intact checkpoint of dir into ps / adam / st, its path into
- * path. occ (hash backbone; NULL otherwise): also loads dir/ckpt_<N>.occ;
- * a corrupt .occ makes the pair corrupt; a missing one sets *occ_missing
- * (the caller rebuilds the grid). Returns 1 if one was loaded, 0 if there is
- * none (err untouched), -1 with err set (an intact checkpoint that does not load). */
+ * path. occ (model_saved_grid: the marcher's grid; NULL otherwise): also loads
+ * dir/ckpt_<N>.occ; a corrupt .occ makes the pair corrupt; an intact one of
+ * another occ_res stops with -1 (a changed setting: nothing renamed); a missing
+ * one sets *occ_missing (the caller rebuilds the grid). Returns 1 if one was
+ * loaded, 0 if there is none (err untouched), -1 with err set (an intact
+ * checkpoint that does not load: other settings, or values no run writes). */
 int resume_newest_intact(const char *dir, ParamSet *ps, Adam *adam, CkptState *st, OccGrid *occ, int *occ_missing,
                          char *path, size_t n, DnErr *err);
 

@@ -338,7 +338,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
     if (!c->no_reload) {
         CkptState st;
         int occ_missing = 0;
-        int r = resume_newest_intact(e.dir, &m->ps, &opt, &st, m->has_hash ? &m->occ : NULL, &occ_missing, last_ckpt,
+        int r = resume_newest_intact(e.dir, &m->ps, &opt, &st, model_saved_grid(m), &occ_missing, last_ckpt,
                                      sizeof last_ckpt, err);
         if (r < 0) {
             rc = 2;
@@ -349,7 +349,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
          * experiment has none yet, so that rerunning the command still resumes
          * the run's own newest checkpoint. */
         if (r == 0 && c->ft_path[0]) {
-            if (load_checkpoint_file(c->ft_path, &m->ps, &opt, &st, m->has_hash ? &m->occ : NULL, &occ_missing,
+            if (load_checkpoint_file(c->ft_path, &m->ps, &opt, &st, model_saved_grid(m), &occ_missing,
                                      err) != 0) {
                 rc = 2;
                 goto done;
