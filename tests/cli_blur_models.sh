@@ -33,8 +33,8 @@ declare -A PROP_CASE=([hash]="motion:--motion_ctrl:2:--prop_samples:16:--prop_fi
 # run stops before its start, as its progress is its own iteration / N_iters); one render pass on the mlp backbone
 SHAKE0="motion:--motion_ctrl:4:--shake_patches:2:--shake_patch_size:4:--shake_exposures:3"
 SHAKE="$SHAKE0:--shake_start_at:0.5"
-# and once with the paths through the edge prediction (shake_edge), in the float build
-declare -A SHAKE_CASE=([hash]="$SHAKE $SHAKE:--shake_edge:0.5" [mlp]="$SHAKE:--N_importance:0")
+# and once with the paths' shapes through the edge prediction (shake_edge, shake_edge_shape), in the float build
+declare -A SHAKE_CASE=([hash]="$SHAKE $SHAKE:--shake_edge:0.5:--shake_edge_shape:1" [mlp]="$SHAKE:--N_importance:0")
 for bb in hash mlp; do
     [ $bb = hash ] && B=$HASH E=demo_room1_motion || B=$MLP E=demo_room1_motion_mlp
     for k in "motion --motion_ctrl 2" "motion --motion_ctrl 4 --motion_refine_pose 1" "defocus" \
@@ -80,15 +80,19 @@ for bb in hash mlp; do
     done
 done
 # the edge prediction's run: in its report, and its last logged loss finite
-ET=$TMP/hash-motionmotion_ctrl4shake_patches2shake_patch_size4shake_exposures3shake_start_at0.5shake_edge0.5-full/demo_room1_motion
-grep -q "shake patches.*the paths through an unsharp mask of 0.5 (shake_edge)" "$ET/report.html" &&
+ET=$TMP/hash-motionmotion_ctrl4shake_patches2shake_patch_size4shake_exposures3shake_start_at0.5shake_edge0.5shake_edge_shape1-full/demo_room1_motion
+grep -q "shake patches.*the paths.* shapes through an unsharp mask of 0.5 (shake_edge)" "$ET/report.html" &&
     tail -n 1 "$ET/train_log.csv" | awk -F, '{exit !($3 + 0 > 0 && $3 + 0 < 1)}' &&
-    ok "shake_edge 0.5: trained (finite loss), the report says so" || fail "shake_edge 0.5: not in the report or no finite loss"
+    ok "shake_edge 0.5, shake_edge_shape 1: trained (finite loss), the report says so" ||
+    fail "shake_edge 0.5, shake_edge_shape 1: not in the report or no finite loss"
 # the default shake_start_at (0.2) of 10 iterations, every step: the first shake step is iteration 3 (progress 2 / 10)
-run "$TMP/shake-late" shake-late $HASH --kernel_type ${SHAKE0//:/ } --shake_every 1 --N_iters 10 &&
+# (and a mask that fades out by 0.8 of the run: in the report)
+run "$TMP/shake-late" shake-late $HASH --kernel_type ${SHAKE0//:/ } --shake_every 1 --N_iters 10 \
+    --shake_edge 0.3 --shake_edge_end 0.8 &&
     { grep -q "^Iteration 3: shake-patch steps from here on (shake_start_at 0.2)" "$TMP/shake-late.out" &&
         grep -q "shake patches.*2 of 4 x 4 px every 1 steps from 0.2 of the run" "$TMP/shake-late/demo_room1_motion/report.html" &&
-        ok "shake_start_at's default 0.2: the shake-patch steps start at iteration 3; the report says so" ||
+        grep -q "unsharp mask of 0.3 (shake_edge), fading to 0 by 0.8 of the run" "$TMP/shake-late/demo_room1_motion/report.html" &&
+        ok "shake_start_at's default 0.2: the shake-patch steps start at iteration 3; the report says so (and the fade)" ||
         fail "shake_start_at 0.2: no start at iteration 3 or not in the report: $(grep -m1 "shake-patch" "$TMP/shake-late.out")"; }
 # configs/handheld_shake.txt is configs/room1_motion.txt with the motion settings of its
 # comments (the runs that README's figures come from), a finer proposal grid and a coarser field grid: the same key lines but the DSK's and
@@ -144,6 +148,8 @@ bad shake_gn_damping --kernel_type motion --shake_patches 2 --shake_gn_damping -
 bad shake_every --kernel_type motion --shake_patches 2 --shake_every 0
 bad shake_start_at --kernel_type motion --shake_patches 2 --shake_start_at 1.5
 bad shake_edge --kernel_type motion --shake_patches 2 --shake_edge -1
+bad shake_edge_shape --kernel_type motion --shake_patches 2 --shake_edge_shape 2
+bad shake_edge_end --kernel_type motion --shake_patches 2 --shake_edge_end 0.1
 bad motion_pose_prior --kernel_type motion --motion_refine_pose 1 --motion_pose_prior -1
 bad "motion_refine_pose needs kernel_type motion" --kernel_type defocus --motion_refine_pose 1
 bad jitter_loss --kernel_type motion --jitter_loss double

@@ -20,6 +20,13 @@
  *     prior's aux term), every other tensor against those of the step's own
  *     loss (damping 0); the paths' gradient differs from that without edge
  *     and every other gradient is the same, bit for bit.
+ * (e) with shake_edge_shape 1, per view and axis, the control poses'
+ *     gradient along the weights of the path's time average (a . g) is the
+ *     plain render's (shake_edge 0), the rest (g - a (a . g) / |a|^2) the
+ *     mask's (shape 0), the anchor logits' the plain render's, every other
+ *     tensor the mask's bit for bit (relative 1e-5 of the largest: the sums
+ *     are taken in another order, in float).
+ * (f) shake_edge_end: the mask's strength falls linearly from shake_start_at.
  * Tolerance: |g - fd| <= 1e-6 * max(|fd|, scale) with eps 1e-6, as test64_step_fd. */
 #include <math.h>
 #include <stdio.h>
@@ -33,6 +40,7 @@
 enum { NIMG = 3, H = 40, W = 60 };
 static double g_edge;  /* shake_edge of the next case_build (and with it a path prior: an aux term) */
 static int g_path_loss; /* loss_at: 1 the paths' loss (ShakeWork.path_loss), 0 the step's */
+static int g_shape;     /* shake_edge_shape of the next case_build */
 
 static void small_config(Config *c, double damping, const char *tm) {
     config_defaults(c);
@@ -57,6 +65,7 @@ static void small_config(Config *c, double damping, const char *tm) {
     c->shake_every = 1;
     c->shake_gn_damping = damping;
     c->shake_edge = g_edge;
+    c->shake_edge_shape = g_shape;
     if (g_edge > 0) c->motion_path_prior = 1e-6; /* path_loss includes the aux term (its gradient about the data's) */
     snprintf(c->rgb_activate, sizeof c->rgb_activate, "sigmoid");
     snprintf(c->sigma_activate, sizeof c->sigma_activate, "relu");
@@ -191,6 +200,85 @@ static void warp_checks(void) {
     case_free(&k);
 }
 
+static void copy_grad(const Case *k, real *g) { memcpy(g, k->m.ps.grad, sizeof(real) * k->m.ps.total); }
+
+static void shape_checks(void) {
+    Case k;
+    g_edge = 0.5;
+    g_shape = 1;
+    case_build(&k, 0.01, "gamma");
+    g_edge = 0;
+    g_shape = 0;
+    const MotionBlur *mb = &k.m.blur.motion;
+    CHECK(k.w.gm != NULL && mb->anchor == MOTION_ANCHOR_LEARN);
+    const size_t all = k.m.ps.total;
+    real *gs = malloc(sizeof(real) * all), *ge = malloc(sizeof(real) * all), *gp = malloc(sizeof(real) * all);
+    StepStats st;
+    CHECK(train_step_shake(&k.m, &k.cam, &k.im, 3, 7, &k.w, &st) == 0);
+    copy_grad(&k, gs);
+    real *keep = k.w.gm;
+    k.w.gm = NULL; /* the mask for the whole path gradient */
+    CHECK(train_step_shake(&k.m, &k.cam, &k.im, 3, 7, &k.w, &st) == 0);
+    copy_grad(&k, ge);
+    k.w.gm = keep;
+    k.w.edge = 0; /* the render's own */
+    CHECK(train_step_shake(&k.m, &k.cam, &k.im, 3, 7, &k.w, &st) == 0);
+    copy_grad(&k, gp);
+    double scale = 0, w_place = 0, w_shape = 0, w_anchor = 0, moved = 0;
+    for (size_t i = 0; i < (size_t)NIMG * mb->ctrl * 6; i++) scale = fmax(scale, fabs(gp[mb->off + i]));
+    for (int v = 0; v < NIMG; v++) {
+        double a[MOTION_CTRL_MAX], aa = 0, w[MOTION_CTRL_MAX], ws[MOTION_CTRL_MAX];
+        /* a: the mean basis minus the basis at the anchor time */
+        const double s = 1 / (1 + exp(-(double)k.m.ps.data[mb->off_anchor + v]));
+        motion_basis_mean(mb->ctrl, w);
+        motion_basis(mb->ctrl, s, ws);
+        for (int q = 0; q < mb->ctrl; q++) {
+            a[q] = w[q] - ws[q];
+            aa += a[q] * a[q];
+        }
+        for (int c = 0; c < 6; c++) {
+            double ds = 0, de = 0, dp = 0;
+            const size_t o = mb->off + (size_t)v * mb->ctrl * 6 + c;
+            for (int q = 0; q < mb->ctrl; q++) {
+                ds += a[q] * gs[o + 6 * q];
+                de += a[q] * ge[o + 6 * q];
+                dp += a[q] * gp[o + 6 * q];
+            }
+            w_place = fmax(w_place, fabs(ds - dp));
+            moved = fmax(moved, fabs(de - dp));
+            for (int q = 0; q < mb->ctrl; q++)
+                w_shape = fmax(w_shape, fabs((gs[o + 6 * q] - a[q] * ds / aa) - (ge[o + 6 * q] - a[q] * de / aa)));
+        }
+        w_anchor = fmax(w_anchor, fabs(gs[mb->off_anchor + v] - gp[mb->off_anchor + v]) /
+                                      fmax(fabs(gp[mb->off_anchor + v]), 1e-30));
+    }
+    int same = 1;
+    for (int t = 0; t < k.m.ps.ntensors; t++) {
+        const ParamTensor *T = &k.m.ps.t[t];
+        if (strncmp(T->name, "blur.", 5) == 0) continue;
+        same &= memcmp(gs + T->offset, ge + T->offset, sizeof(real) * T->count) == 0;
+    }
+    printf("  edge_shape: centroid part against the render's %.2e, shape part against the mask's %.2e, anchor %.2e "
+           "(of %.2e; the mask moves the centroids by %.2e), the others the mask's: %d\n",
+           w_place, w_shape, w_anchor, scale, moved, same);
+    CHECK(scale > 0 && w_place <= 1e-5 * scale && w_shape <= 1e-5 * scale && w_anchor <= 1e-5 && same);
+    CHECK(moved > 1e-3 * scale); /* the two gradients differ there: the check can fail */
+    /* the fade: shake_start_at 0.2 (the default), edge_end 0.6 */
+    k.m.shake.edge_end = 0.6;
+    const double want[5][2] = {{0, 0.5}, {0.2, 0.5}, {0.4, 0.25}, {0.6, 0}, {0.9, 0}};
+    for (int i = 0; i < 5; i++) {
+        shake_set_progress(&k.w, &k.m, want[i][0]);
+        CHECK(fabs(k.w.edge - want[i][1]) < 1e-12);
+    }
+    k.m.shake.edge_end = 0;
+    shake_set_progress(&k.w, &k.m, 0.9);
+    CHECK(k.w.edge == 0.5);
+    free(gs);
+    free(ge);
+    free(gp);
+    case_free(&k);
+}
+
 int main(void) {
     warp_checks();
     Case k;
@@ -271,7 +359,7 @@ int main(void) {
         real *ge = malloc(sizeof(real) * all);
         memcpy(ge, k.m.ps.grad, sizeof(real) * all);
         const double le = k.w.path_loss;
-        k.m.shake.edge = 0;
+        k.w.edge = 0; /* the step's mask strength (shake_set_progress) */
         CHECK(train_step_shake(&k.m, &k.cam, &k.im, 3, 7, &k.w, &s0) == 0);
         double diff = 0, mag = 0;
         for (size_t i = 0; i < np; i++) {
@@ -292,5 +380,6 @@ int main(void) {
         case_free(&k);
     }
     g_edge = 0;
+    shape_checks();
     return tu_finish("test64_shake");
 }

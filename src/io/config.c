@@ -211,6 +211,8 @@ static const Key KEYS[] = {
     {"shake_every", K_INT, F(shake_every), "2", NULL, NULL},
     {"shake_start_at", K_DBL, F(shake_start_at), "0.2", NULL, NULL},
     {"shake_edge", K_DBL, F(shake_edge), "0", NULL, NULL},
+    {"shake_edge_shape", K_INT, F(shake_edge_shape), "0", NULL, NULL},
+    {"shake_edge_end", K_DBL, F(shake_edge_end), "0", NULL, NULL},
     {"box_min", K_DBL, F(box_min), "-1.5", NULL, NULL},
     {"box_max", K_DBL, F(box_max), "1.5", NULL, NULL},
     /* Sampling bounds when not in NDC; -1: the dataset's (blender 2, 6 as
@@ -652,6 +654,11 @@ int config_validate(const Config *c, DnErr *err) {
              c->shake_start_at);
         NEED(c->shake_edge >= 0 && c->shake_edge <= 10, "%s: shake_edge must be in [0, 10] (0: off; got %g)", src,
              c->shake_edge);
+        NEED(c->shake_edge_shape == 0 || c->shake_edge_shape == 1, "%s: shake_edge_shape must be 0 or 1 (got %d)",
+             src, c->shake_edge_shape);
+        NEED(c->shake_edge_end == 0 || (c->shake_edge_end > c->shake_start_at && c->shake_edge_end <= 1),
+             "%s: shake_edge_end must be 0 (a constant mask) or in (shake_start_at, 1] (got %g, shake_start_at %g)", src,
+             c->shake_edge_end, c->shake_start_at);
     }
     if (c->prop_samples == 0) {
         NEED(c->render_prop_samples == 0 && c->render_prop_fine == 0,

@@ -89,6 +89,8 @@ typedef struct {
     int motion_rotation_only; /* the motion deltas' translations left out (on with shake_patches) */
     int shake_patches, shake_patch_size, shake_exposures, shake_cg_iters, shake_every;
     double shake_gn_damping, shake_start_at, shake_edge;
+    double shake_edge_end; /* the mask fades to 0 from shake_start_at to here (0: constant) */
+    int shake_edge_shape; /* 1: the edge prediction steers the paths' shapes only, not their time averages */
     double box_min, box_max;              /* scene box for no_ndc scenes (a cube) */
     /* blender / instant-ngp scenes (issue 4) */
     int half_res, testskip;

@@ -175,6 +175,18 @@ double motion_aux(const MotionBlur *mb, const real *P, real *G, real weight);
 void motion_delta(const MotionBlur *mb, const real *P, int v, double tau, real *xi);
 /* adds into G the gradient of view v's control poses given d delta at tau */
 void motion_delta_backward(const MotionBlur *mb, const real *P, real *G, int v, double tau, const real *dxi);
+/* The motion model's parameters as one compact vector: the control poses,
+ * then the anchor logits (anchor learn), then the pose corrections (refine). */
+size_t motion_param_count(const MotionBlur *mb);
+/* out (compact) = those entries of G; motion_grad_put: those entries of G = in */
+void motion_grad_get(const MotionBlur *mb, const real *G, real *out);
+void motion_grad_put(const MotionBlur *mb, const real *in, real *G);
+/* Two gradients of the compact parameters, gshape and gplace: out = gshape, but
+ * for each view the part that moves its path's time average (the centroid, per
+ * axis: the direction of the control poses' weights in it) is gplace's, and
+ * the anchor logits and pose corrections (which move the whole path) take
+ * gplace's. A step along out changes every centroid as one along gplace. */
+void motion_shape_mix(const MotionBlur *mb, const real *P, const real *gshape, const real *gplace, real *out);
 /* Lens point k of n (unit disc), rotated by angle phi. */
 void defocus_lens_point(int k, int n, double phi, double *u, double *v);
 

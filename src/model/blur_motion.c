@@ -414,3 +414,61 @@ void motion_delta_backward(const MotionBlur *mb, const real *P, real *G, int v, 
         common_shift_backward(mb, P, G, gm);
     }
 }
+
+size_t motion_param_count(const MotionBlur *mb) {
+    const size_t nv = (size_t)mb->num_img;
+    return nv * mb->ctrl * 6 + (mb->anchor == MOTION_ANCHOR_LEARN ? nv : 0) + (mb->refine ? nv * 6 : 0);
+}
+
+/* the compact vector's ranges in the parameter buffer: up to three (offset, count) */
+static int motion_ranges(const MotionBlur *mb, size_t *off, size_t *n) {
+    const size_t nv = (size_t)mb->num_img;
+    int k = 0;
+    off[k] = mb->off;
+    n[k++] = nv * mb->ctrl * 6;
+    if (mb->anchor == MOTION_ANCHOR_LEARN) {
+        off[k] = mb->off_anchor;
+        n[k++] = nv;
+    }
+    if (mb->refine) {
+        off[k] = mb->off_pose;
+        n[k++] = nv * 6;
+    }
+    return k;
+}
+
+void motion_grad_get(const MotionBlur *mb, const real *G, real *out) {
+    size_t off[3], n[3];
+    const int k = motion_ranges(mb, off, n);
+    for (int r = 0; r < k; r++) {
+        memcpy(out, G + off[r], sizeof(real) * n[r]);
+        out += n[r];
+    }
+}
+
+void motion_grad_put(const MotionBlur *mb, const real *in, real *G) {
+    size_t off[3], n[3];
+    const int k = motion_ranges(mb, off, n);
+    for (int r = 0; r < k; r++) {
+        memcpy(G + off[r], in, sizeof(real) * n[r]);
+        in += n[r];
+    }
+}
+
+void motion_shape_mix(const MotionBlur *mb, const real *P, const real *gshape, const real *gplace, real *out) {
+    const size_t nc = (size_t)mb->num_img * mb->ctrl * 6, nall = motion_param_count(mb);
+    for (size_t i = nc; i < nall; i++) out[i] = gplace[i]; /* anchor logits, pose corrections */
+    for (int v = 0; v < mb->num_img; v++) {
+        double a[MOTION_CTRL_MAX], ds, aa = 0;
+        centroid_weights(mb, P, v, a, &ds);
+        for (int q = 0; q < mb->ctrl; q++) aa += a[q] * a[q];
+        const size_t o = (size_t)v * mb->ctrl * 6;
+        for (int k = 0; k < 6; k++) {
+            /* out = gshape + a (a . (gplace - gshape)) / |a|^2: a . out = a . gplace */
+            double dp = 0;
+            for (int q = 0; q < mb->ctrl; q++) dp += a[q] * ((double)gplace[o + q * 6 + k] - gshape[o + q * 6 + k]);
+            const double f = aa > 0 ? dp / aa : 0; /* anchor mean: the centroid does not move */
+            for (int q = 0; q < mb->ctrl; q++) out[o + q * 6 + k] = (real)(gshape[o + q * 6 + k] + a[q] * f);
+        }
+    }
+}

@@ -580,9 +580,11 @@ static void settings_section(Buf *b, const Config *c, const Scene *s, const Tabl
                  c->kernel_ptnum, c->kernel_start_iter, c->kernel_align_weight);
     kv(b, "kernel", v);
     if (!strcmp(c->kernel_type, "motion") && c->shake_patches > 0) {
-        char edge[80] = "";
+        char edge[200] = "", fade[64] = "";
+        if (c->shake_edge_end > 0) snprintf(fade, sizeof fade, ", fading to 0 by %g of the run", c->shake_edge_end);
         if (c->shake_edge > 0)
-            snprintf(edge, sizeof edge, ", the paths through an unsharp mask of %g (shake_edge)", c->shake_edge);
+            snprintf(edge, sizeof edge, ", the paths%s through an unsharp mask of %g (shake_edge)%s",
+                     c->shake_edge_shape ? "' shapes" : "", c->shake_edge, fade);
         snprintf(v, sizeof v, "%d of %d x %d px every %d steps from %g of the run, %d exposure times, damping %g%s",
                  c->shake_patches, c->shake_patch_size, c->shake_patch_size, c->shake_every, c->shake_start_at,
                  c->shake_exposures, c->shake_gn_damping, edge);

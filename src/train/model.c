@@ -182,6 +182,8 @@ int model_build(Model *m, const Config *c, const ModelScene *sc, DnErr *err) {
     m->shake.damping = c->shake_gn_damping;
     m->shake.start_at = c->shake_start_at;
     m->shake.edge = c->shake_edge;
+    m->shake.edge_shape = c->shake_edge_shape;
+    m->shake.edge_end = c->shake_edge_end;
     m->render_rmnearplane = c->render_rmnearplane;
     m->render_prop_samples = c->render_prop_samples;
     m->render_prop_fine = c->render_prop_fine;

@@ -46,10 +46,13 @@ typedef struct {
      * of the run on is a shake-patch step (shake_step.h): `patches` patches of
      * size x size pixels, `exposures` times per exposure, damping and CG
      * iterations of its Gauss-Newton direction, the unsharp mask of the
-     * paths' sharp render (edge); patches 0: off */
+     * paths' sharp render (edge; edge_shape: through the mask only the part
+     * of the paths' gradient that keeps each path's time average; edge_end: the
+     * mask fades to 0 from start_at to this share of the run, 0: constant);
+     * patches 0: off */
     struct {
-        int patches, size, exposures, cg_iters, every;
-        double damping, start_at, edge;
+        int patches, size, exposures, cg_iters, every, edge_shape;
+        double damping, start_at, edge, edge_end;
     } shake;
     int render_rmnearplane;
     int render_prop_samples, render_prop_fine; /* 0: as in training */

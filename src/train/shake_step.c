@@ -32,7 +32,9 @@ int shake_work_alloc(ShakeWork *w, const Model *m, int Rc) {
     A(lin, B3); A(y, B3); A(dy, B3); A(dlin, B3); A(z, B3); A(r, B3); A(p, B3); A(q, B3);
     A(tm_act, tonemap_act_floats(&m->tm, (int)B3)); A(cfx, BT); A(cfy, BT);
     A(tm_save, tonemap_param_floats(&m->tm));
+    if (m->shake.edge > 0 && m->shake.edge_shape) A(gm, 4 * motion_param_count(&m->blur.motion));
 #undef A
+    w->edge = m->shake.edge;
     if (!(w->ci = malloc(sizeof(int) * BT)) || !(w->cut = malloc(BT))) goto fail;
     return 0;
 fail:
@@ -67,13 +69,19 @@ static int shake_grow(ShakeWork *w, const Model *m, int nr) {
     return 0;
 }
 
+void shake_set_progress(ShakeWork *w, const Model *m, double progress) {
+    const double e = m->shake.edge, a = m->shake.start_at, b = m->shake.edge_end;
+    if (!(b > a)) w->edge = e;
+    else w->edge = progress <= a ? e : progress >= b ? 0 : e * (b - progress) / (b - a);
+}
+
 void shake_work_free(ShakeWork *w) {
     for (int j = 0; w->rw && j < w->nwk; j++) render_work_free(&w->rw[j]);
     free(w->rw);
     free(w->ci);
     free(w->cut);
     real **f[] = {&w->o, &w->d, &w->rgb, &w->drgb, &w->drgb0, &w->ts, &w->sp, &w->lin, &w->y, &w->dy, &w->dlin,
-                  &w->tm_act, &w->z, &w->r, &w->p, &w->q, &w->cfx, &w->cfy, &w->tm_save};
+                  &w->tm_act, &w->z, &w->r, &w->p, &w->q, &w->cfx, &w->cfy, &w->tm_save, &w->gm};
     dn_free_reals(f, sizeof f / sizeof f[0]);
     memset(w, 0, sizeof *w);
 }
@@ -401,14 +409,15 @@ int train_step_shake(Model *m, const Cameras *cam, const ShakeImages *im, long l
     if (aux_w > 0) aux = (real)motion_aux(&m->blur.motion, P, G, (real)aux_w);
     const real *Spath = w->rgb, *dpath = w->dlin; /* what the paths' gradient goes through */
     w->path_loss = sse / (double)n3;
-    if (m->shake.edge > 0) {
+    const int edge_on = w->edge > 0, shape = edge_on && w->gm;
+    if (edge_on) {
         /* the same loss through the edge-predicted render, for the paths only:
          * z, r and p (free once the directions are solved) hold its blurry
          * colours, their tone-mapped values and its gradient; the tone curve
          * keeps the gradient of the render itself */
         for (int n = 0; n < N; n++) {
             const size_t o = 3 * (size_t)pt[n].r0;
-            edge_predict(&pt[n], m->shake.edge, w->rgb + o, w->sp + o);
+            edge_predict(&pt[n], w->edge, w->rgb + o, w->sp + o);
             apply_A(&pt[n], Nb, T, w->sp + o, w->z + (size_t)n * b3);
         }
         tonemap_forward(&m->tm, P, w->z, n3, w->tm_act, w->r);
@@ -421,8 +430,26 @@ int train_step_shake(Model *m, const Cameras *cam, const ShakeImages *im, long l
         w->path_loss = esse / (double)n3;
     }
     if (aux_w > 0) w->path_loss += aux_w * aux;
+    const MotionBlur *mb = &m->blur.motion;
+    const size_t nm = shape ? motion_param_count(mb) : 0;
+    real *gkeep = w->gm, *gplace = w->gm + nm, *gshape = w->gm + 2 * nm, *gzero = w->gm + 3 * nm;
+    if (shape) { /* the render's own path gradient, for the paths' time averages */
+        motion_grad_get(mb, G, gkeep);
+        memset(gzero, 0, sizeof(real) * nm);
+        motion_grad_put(mb, gzero, G);
+        for (int n = 0; n < N; n++)
+            path_backward(m, cam, &pt[n], S, T, w->rgb + 3 * (size_t)pt[n].r0, w->dlin + (size_t)n * b3, G);
+        motion_grad_get(mb, G, gplace);
+        motion_grad_put(mb, gzero, G);
+    }
     for (int n = 0; n < N; n++)
         path_backward(m, cam, &pt[n], S, T, Spath + 3 * (size_t)pt[n].r0, dpath + (size_t)n * b3, G);
+    if (shape) { /* the mask's gradient for the shapes only, on top of the aux term's */
+        motion_grad_get(mb, G, gshape);
+        motion_shape_mix(mb, P, gshape, gplace, gzero);
+        for (size_t i = 0; i < nm; i++) gzero[i] += gkeep[i];
+        motion_grad_put(mb, gzero, G);
+    }
     /* the sharp renders' backward */
     for (int j = 0; j < nch; j++) {
         w->rw[j].dist_scale = (real)(m->distortion / (double)Ns);

@@ -29,7 +29,12 @@
  * it estimates the kernel (Cho and Lee 2009). The field is softer than the
  * scene while it learns, and a path fitted to a soft render comes out short;
  * the mask undoes a Gaussian of variance about 2 alpha px^2. The field's and
- * the tone curve's gradients are those of the render itself.
+ * the tone curve's gradients are those of the render itself. With edge_shape
+ * the mask's path gradient keeps only its part that changes the paths'
+ * shapes: the part that moves a path's time average, and the anchor logits'
+ * and pose corrections' gradients, are the render's own (motion_shape_mix),
+ * so the mask cannot pull a view out of register. With edge_end the mask's
+ * strength fades to 0 by that share of the run (shake_set_progress).
  *
  * Every shake.every-th step from kernel_start_iter and shake.start_at of the
  * run on is one of these
@@ -56,6 +61,8 @@ typedef struct {
     real *cfx, *cfy;                                  /* its fractions */
     unsigned char *cut;                               /* 1: clamped into the grid */
     real *tm_save;                                    /* the tone curve's gradients, kept across the edge pass */
+    double edge;      /* the unsharp mask's strength this step (shake_set_progress; starts at shake.edge) */
+    real *gm;         /* edge_shape: 4 x the motion model's parameters (motion_param_count) */
     double path_loss; /* the last step's loss whose gradient the paths got: the patches' mse (through the
                        * edge-predicted render when edge > 0) plus the motion model's aux term; the step's
                        * loss also has the distortion and interlevel terms, which do not see the paths */
@@ -64,6 +71,9 @@ typedef struct {
 /* Whether step (0-based) is a shake-patch step; progress: the run's share done
  * (train_progress), against shake.start_at. */
 int shake_step_uses(const Model *m, long long step, double progress);
+/* The unsharp mask's strength at progress p: shake.edge, or with shake.edge_end
+ * falling linearly from it at shake.start_at to 0 at edge_end. */
+void shake_set_progress(ShakeWork *w, const Model *m, double progress);
 /* Rc: rays per render work (the step work's). 0, or -1 when out of memory. */
 int shake_work_alloc(ShakeWork *w, const Model *m, int Rc);
 void shake_work_free(ShakeWork *w);

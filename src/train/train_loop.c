@@ -603,6 +603,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             printf("Iteration %lld: shake-patch steps from here on (shake_start_at %g)\n", it + 1, m->shake.start_at);
         }
         shake_seen |= shake;
+        if (shake) shake_set_progress(&shw, m, progress);
         const int was = blur_rays_per_pixel(&m->blur);
         if (blur_set_progress(&m->blur, progress)) {
             end_bar(&bar_shown);
