@@ -1,5 +1,6 @@
 # Unwritable output: a clear one-line error, a non-zero exit status, and the
-# last good checkpoint intact. Cases: a basedir that cannot be created; a
+# last good checkpoint intact. Cases: a basedir that cannot be created; a run
+# folder that is a file; a
 # checkpoint write that fails with ENOSPC (its .tmp name planted as a link to
 # /dev/full); a checkpoint that cannot be renamed into place (a directory in
 # the way); a really full filesystem (a small tmpfs, when mount is permitted);
@@ -22,6 +23,14 @@ echo x >"$TMP/file"
 rc=$?
 [ $rc -eq 2 ] && cli_one_line "$TMP/mk.err" && grep -q "$TMP/file" "$TMP/mk.err" &&
     ok "basedir under a file: exit 2: $(cat "$TMP/mk.err")" || fail "basedir under a file: status $rc: $(cat "$TMP/mk.err")"
+
+# --- the run's own folder is a file: refused as such, before any write -------
+mkdir -p "$TMP/asfile" && echo x >"$TMP/asfile/$E"
+"$BIN" train $(args "$TMP/asfile") --N_iters 2 >/dev/null 2>"$TMP/af.err"
+rc=$?
+[ $rc -eq 2 ] && cli_one_line "$TMP/af.err" && grep -q "$TMP/asfile/$E: exists and is not a directory" "$TMP/af.err" &&
+    [ "$(cat "$TMP/asfile/$E")" = x ] && ok "the run's folder is a file: exit 2: $(cat "$TMP/af.err")" ||
+    fail "the run's folder is a file: status $rc: $(cat "$TMP/af.err")"
 
 # a good checkpoint at 10 to protect
 "$BIN" train $(args "$TMP/run") --N_iters 10 >/dev/null 2>"$TMP/run.err" || { fail "first run: $(cat "$TMP/run.err")"; exit 1; }

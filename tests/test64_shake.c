@@ -24,8 +24,12 @@
  *     gradient along the weights of the path's time average (a . g) is the
  *     plain render's (shake_edge 0), the rest (g - a (a . g) / |a|^2) the
  *     mask's (shape 0), the anchor logits' the plain render's, every other
- *     tensor the mask's bit for bit (relative 1e-5 of the largest: the sums
- *     are taken in another order, in float).
+ *     tensor the mask's bit for bit (1e-10 of the largest: the sums are
+ *     taken in another order, in double); and the mask's and the render's
+ *     gradients differ in both parts, so either check can fail. Also with
+ *     motion_refine_pose 1 and motion_gauge centroid: the pose corrections'
+ *     gradient is the render's, and the common shift's part of the control
+ *     poses' (along a) is swapped with the rest of the centroid part.
  * (f) shake_edge_end: the mask's strength falls linearly from shake_start_at.
  * Tolerance: |g - fd| <= 1e-6 * max(|fd|, scale) with eps 1e-6, as test64_step_fd. */
 #include <math.h>
@@ -41,6 +45,7 @@ enum { NIMG = 3, H = 40, W = 60 };
 static double g_edge;  /* shake_edge of the next case_build (and with it a path prior: an aux term) */
 static int g_path_loss; /* loss_at: 1 the paths' loss (ShakeWork.path_loss), 0 the step's */
 static int g_shape;     /* shake_edge_shape of the next case_build */
+static int g_refine;    /* motion_refine_pose and motion_gauge centroid in the next case_build */
 
 static void small_config(Config *c, double damping, const char *tm) {
     config_defaults(c);
@@ -66,6 +71,10 @@ static void small_config(Config *c, double damping, const char *tm) {
     c->shake_gn_damping = damping;
     c->shake_edge = g_edge;
     c->shake_edge_shape = g_shape;
+    if (g_refine) {
+        c->motion_refine_pose = 1;
+        snprintf(c->motion_gauge, sizeof c->motion_gauge, "centroid");
+    }
     if (g_edge > 0) c->motion_path_prior = 1e-6; /* path_loss includes the aux term (its gradient about the data's) */
     snprintf(c->rgb_activate, sizeof c->rgb_activate, "sigmoid");
     snprintf(c->sigma_activate, sizeof c->sigma_activate, "relu");
@@ -202,15 +211,20 @@ static void warp_checks(void) {
 
 static void copy_grad(const Case *k, real *g) { memcpy(g, k->m.ps.grad, sizeof(real) * k->m.ps.total); }
 
-static void shape_checks(void) {
+static void shape_checks(int refine) {
     Case k;
     g_edge = 0.5;
     g_shape = 1;
+    g_refine = refine;
     case_build(&k, 0.01, "gamma");
     g_edge = 0;
     g_shape = 0;
+    g_refine = 0;
     const MotionBlur *mb = &k.m.blur.motion;
-    CHECK(k.w.gm != NULL && mb->anchor == MOTION_ANCHOR_LEARN);
+    CHECK(k.w.gm != NULL && mb->anchor == MOTION_ANCHOR_LEARN && mb->refine == refine && mb->gauge_centroid == refine);
+    if (refine) /* pose corrections of a few pixels */
+        for (size_t i = 0; i < (size_t)NIMG * 6; i++)
+            k.m.ps.data[mb->off_pose + i] = (real)(i % 6 < 3 ? 0.02 * rng_normal(6, 3, i) : 0);
     const size_t all = k.m.ps.total;
     real *gs = malloc(sizeof(real) * all), *ge = malloc(sizeof(real) * all), *gp = malloc(sizeof(real) * all);
     StepStats st;
@@ -224,7 +238,7 @@ static void shape_checks(void) {
     k.w.edge = 0; /* the render's own */
     CHECK(train_step_shake(&k.m, &k.cam, &k.im, 3, 7, &k.w, &st) == 0);
     copy_grad(&k, gp);
-    double scale = 0, w_place = 0, w_shape = 0, w_anchor = 0, moved = 0;
+    double scale = 0, w_place = 0, w_shape = 0, w_anchor = 0, moved = 0, reshaped = 0;
     for (size_t i = 0; i < (size_t)NIMG * mb->ctrl * 6; i++) scale = fmax(scale, fabs(gp[mb->off + i]));
     for (int v = 0; v < NIMG; v++) {
         double a[MOTION_CTRL_MAX], aa = 0, w[MOTION_CTRL_MAX], ws[MOTION_CTRL_MAX];
@@ -246,11 +260,16 @@ static void shape_checks(void) {
             }
             w_place = fmax(w_place, fabs(ds - dp));
             moved = fmax(moved, fabs(de - dp));
-            for (int q = 0; q < mb->ctrl; q++)
+            for (int q = 0; q < mb->ctrl; q++) {
                 w_shape = fmax(w_shape, fabs((gs[o + 6 * q] - a[q] * ds / aa) - (ge[o + 6 * q] - a[q] * de / aa)));
+                reshaped = fmax(reshaped, fabs((ge[o + 6 * q] - a[q] * de / aa) - (gp[o + 6 * q] - a[q] * dp / aa)));
+            }
         }
         w_anchor = fmax(w_anchor, fabs(gs[mb->off_anchor + v] - gp[mb->off_anchor + v]) /
                                       fmax(fabs(gp[mb->off_anchor + v]), 1e-30));
+        for (int c = 0; refine && c < 3; c++) /* the rotations' corrections (the patches turn only) */
+            w_anchor = fmax(w_anchor, fabs(gs[mb->off_pose + 6 * v + c] - gp[mb->off_pose + 6 * v + c]) /
+                                          fmax(fabs(gp[mb->off_pose + 6 * v + c]), 1e-30));
     }
     int same = 1;
     for (int t = 0; t < k.m.ps.ntensors; t++) {
@@ -258,11 +277,18 @@ static void shape_checks(void) {
         if (strncmp(T->name, "blur.", 5) == 0) continue;
         same &= memcmp(gs + T->offset, ge + T->offset, sizeof(real) * T->count) == 0;
     }
-    printf("  edge_shape: centroid part against the render's %.2e, shape part against the mask's %.2e, anchor %.2e "
-           "(of %.2e; the mask moves the centroids by %.2e), the others the mask's: %d\n",
-           w_place, w_shape, w_anchor, scale, moved, same);
-    CHECK(scale > 0 && w_place <= 1e-5 * scale && w_shape <= 1e-5 * scale && w_anchor <= 1e-5 && same);
-    CHECK(moved > 1e-3 * scale); /* the two gradients differ there: the check can fail */
+    printf("  edge_shape%s: centroid part against the render's %.2e, shape part against the mask's %.2e, anchor, pose %.2e "
+           "(of %.2e; the mask's and the render's differ by %.2e and %.2e), the others the mask's: %d\n",
+           refine ? " (refine, gauge centroid)" : "", w_place, w_shape, w_anchor, scale, moved, reshaped, same);
+    CHECK(scale > 0 && w_place <= 1e-10 * scale && w_shape <= 1e-10 * scale && w_anchor <= 1e-10 && same);
+    CHECK(moved > 1e-3 * scale && reshaped > 1e-3 * scale); /* the two gradients differ: the checks can fail */
+    if (refine) { /* the fade once */
+        free(gs);
+        free(ge);
+        free(gp);
+        case_free(&k);
+        return;
+    }
     /* the fade: shake_start_at 0.2 (the default), edge_end 0.6 */
     k.m.shake.edge_end = 0.6;
     const double want[5][2] = {{0, 0.5}, {0.2, 0.5}, {0.4, 0.25}, {0.6, 0}, {0.9, 0}};
@@ -380,6 +406,7 @@ int main(void) {
         case_free(&k);
     }
     g_edge = 0;
-    shape_checks();
+    shape_checks(0);
+    shape_checks(1);
     return tu_finish("test64_shake");
 }

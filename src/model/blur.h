@@ -185,7 +185,9 @@ void motion_grad_put(const MotionBlur *mb, const real *in, real *G);
  * for each view the part that moves its path's time average (the centroid, per
  * axis: the direction of the control poses' weights in it) is gplace's, and
  * the anchor logits and pose corrections (which move the whole path) take
- * gplace's. A step along out changes every centroid as one along gplace. */
+ * gplace's: out's component along each centroid is gplace's (a plain gradient
+ * step along out moves the centroids as one along gplace, to first order;
+ * Adam rescales each entry). */
 void motion_shape_mix(const MotionBlur *mb, const real *P, const real *gshape, const real *gplace, real *out);
 /* Lens point k of n (unit disc), rotated by angle phi. */
 void defocus_lens_point(int k, int n, double phi, double *u, double *v);

@@ -16,7 +16,8 @@
 
 int make_dirs(const char *path, DnErr *err) {
     char tmp[2048];
-    snprintf(tmp, sizeof tmp, "%s", path);
+    if (snprintf(tmp, sizeof tmp, "%s", path) >= (int)sizeof tmp)
+        return dn_fail(err, "%.80s...: path too long (%zu characters)", path, strlen(path));
     for (char *p = tmp + 1; *p; p++) {
         if (*p != '/') continue;
         *p = 0;
@@ -24,6 +25,9 @@ int make_dirs(const char *path, DnErr *err) {
         *p = '/';
     }
     if (mkdir(tmp, 0755) != 0 && errno != EEXIST) return dn_fail(err, "%s: cannot create directory: %s", tmp, strerror(errno));
+    /* an existing file of that name is no folder: say so here, not at the first write into it */
+    struct stat st;
+    if (stat(tmp, &st) != 0 || !S_ISDIR(st.st_mode)) return dn_fail(err, "%s: exists and is not a directory", tmp);
     return 0;
 }
 

@@ -305,6 +305,10 @@ static void note_unused(const Config *c, FILE *f, const char *const *keys, size_
 }
 
 void model_note_unused_keys(const Config *c, FILE *f) {
+    /* the mask's refinements act only with the mask */
+    static const char *const ekeys[] = {"shake_edge_shape", "shake_edge_end"};
+    if (c->shake_patches > 0 && !(c->shake_edge > 0))
+        note_unused(c, f, ekeys, sizeof ekeys / sizeof ekeys[0], "shake_edge 0", "they refine the unsharp mask");
     if (strcmp(c->backbone, "hash") != 0) return;
     /* what the hash backbone does instead: marches at march_step (no N_samples
      * strata, no lindisp), one field (no coarse network, loss or N_importance),
