@@ -155,6 +155,11 @@ echo "not a png" >"$TMP/small/001.png"
 cp "$SCENE/images_2/000.png" "$TMP/small/000.png"
 expect_err "eval corrupt image" "small/001.png" "$BIN" eval "$TMP/three" "$TMP/small"
 expect_err "eval usage" "usage" "$BIN" eval "$TMP/three"
+# a FIFO named like an image blocked the open for ever (expect_err's timeout: exit 124)
+mkdir -p "$TMP/fifo" && cp "$TMP/three/000.png" "$TMP/three/001.png" "$TMP/fifo/" && mkfifo "$TMP/fifo/002.png" &&
+    expect_err "eval FIFO" "fifo/002.png.*not a regular file" "$BIN" eval "$TMP/three" "$TMP/fifo"
+# and as the config
+mkfifo "$TMP/fifo.txt" && expect_err "config FIFO" "fifo.txt.*not a regular file" "$BIN" train --config "$TMP/fifo.txt"
 
 # --- unwritable output -----------------------------------------------------
 # basedir below a regular file: mkdir fails for everyone, root included.

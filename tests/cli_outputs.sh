@@ -94,7 +94,9 @@ if ! command -v ffmpeg >/dev/null; then
     cli_skip "skip video.mp4: no ffmpeg installed"
 fi
 rm -rf "$P"
-"$BIN" render $ARGS --path --render_factor 10 >"$TMP/p.out" 2>"$TMP/p.err"
+# through a relative basedir with a colon: ffmpeg reads "v:1/..." as protocol v unless told it is a file
+ln -s "$TMP/logs" "$TMP/v:1"
+(cd "$TMP" && "$BIN" render $ARGS --basedir v:1 --path --render_factor 10) >"$TMP/p.out" 2>"$TMP/p.err"
 rc=$?
 if [ $rc -ne 0 ]; then
     fail "render --path: exit $rc: $(head -c 300 "$TMP/p.err")"

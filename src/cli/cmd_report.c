@@ -1,4 +1,5 @@
 #include "cmd_report.h"
+#include "../io/read_file.h"
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -24,7 +25,7 @@ int cmd_report(int argc, char **argv) {
             return 2;
         }
         snprintf(cfgpath, sizeof cfgpath, "%s/config.txt", expdir);
-        FILE *f = fopen(cfgpath, "r");
+        FILE *f = dn_fopen_regular(cfgpath, "r");
         if (!f) {
             fprintf(stderr, "deblur-nerf report: %s: cannot read (is %s an experiment folder?)\n", cfgpath, expdir);
             return 2;

@@ -2,6 +2,7 @@
  * load_blender_data reads transforms_{train,val,test}.json; val is loaded there
  * but never used for training or testing, so it is not read here. */
 #include "blender.h"
+#include "../io/read_file.h"
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -52,9 +53,9 @@ void blender_pose_spherical(double theta_deg, double phi_deg, double radius, dou
 /* ---- JSON ---- */
 
 static cJSON *read_json(const char *path, DnErr *err) {
-    FILE *f = fopen(path, "rb");
+    FILE *f = dn_fopen_regular(path, "rb");
     if (!f) {
-        dn_fail(err, "%s: cannot open: %s", path, strerror(errno));
+        dn_fail(err, "%s: cannot open: %s", path, dn_open_reason(errno));
         return NULL;
     }
     size_t cap = 1 << 16, len = 0;

@@ -466,8 +466,8 @@ static int txt_open(Txt *t, const char *path, DnErr *err) {
     memset(t, 0, sizeof *t);
     t->path = path;
     t->declared = -1;
-    t->f = fopen(path, "r");
-    if (!t->f) return dn_fail(err, "%s: cannot open: %s", path, strerror(errno));
+    t->f = dn_fopen_regular(path, "r");
+    if (!t->f) return dn_fail(err, "%s: cannot open: %s", path, dn_open_reason(errno));
     return 0;
 }
 static void txt_close(Txt *t) {

@@ -1,6 +1,7 @@
 /* Config files in the format of configargparse's DefaultConfigFileParser, with
  * the keys, types and defaults of the published option_deblurnerf.py. */
 #include "config.h"
+#include "read_file.h"
 #include <ctype.h>
 #include <errno.h>
 #include <limits.h>
@@ -449,8 +450,8 @@ static int split_line(char *line, char **key, char **value, int *bare) {
 }
 
 int config_load_file(Config *c, const char *path, FILE *notes, DnErr *err) {
-    FILE *f = fopen(path, "r");
-    if (!f) return dn_fail(err, "%s: cannot open: %s", path, strerror(errno));
+    FILE *f = dn_fopen_regular(path, "r");
+    if (!f) return dn_fail(err, "%s: cannot open: %s", path, dn_open_reason(errno));
     char *line = NULL;
     size_t cap = 0;
     ssize_t len;

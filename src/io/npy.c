@@ -3,6 +3,7 @@
  * Python dict literal {'descr': ..., 'fortran_order': ..., 'shape': (...)}
  * padded with spaces and '\n', then the raw C-order data. */
 #include "npy.h"
+#include "read_file.h"
 #include <errno.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -156,8 +157,8 @@ static int parse_header(const char *path, const char *h, size_t len, NpyArray *o
 int npy_load(const char *path, NpyArray *out, DnErr *err) {
     memset(out, 0, sizeof *out);
     if (!host_little_endian()) return dn_fail(err, "%s: .npy reading needs a little-endian host", path);
-    FILE *f = fopen(path, "rb");
-    if (!f) return dn_fail(err, "%s: cannot open: %s", path, strerror(errno));
+    FILE *f = dn_fopen_regular(path, "rb");
+    if (!f) return dn_fail(err, "%s: cannot open: %s", path, dn_open_reason(errno));
     struct stat st;
     if (fstat(fileno(f), &st) != 0 || !S_ISREG(st.st_mode)) {
         fclose(f);

@@ -3,11 +3,39 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+FILE *dn_fopen_regular(const char *path, const char *mode) {
+    const int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) return NULL;
+    struct stat st;
+    int e = 0;
+    if (fstat(fd, &st) != 0) e = errno;
+    else if (S_ISDIR(st.st_mode)) e = EISDIR;
+    else if (!S_ISREG(st.st_mode)) e = EINVAL;
+    else {
+        const int fl = fcntl(fd, F_GETFL);
+        if (fl == -1 || fcntl(fd, F_SETFL, fl & ~O_NONBLOCK) == -1) e = errno;
+    }
+    FILE *f = e ? NULL : fdopen(fd, mode);
+    if (!f) {
+        if (!e) e = errno;
+        close(fd);
+        errno = e;
+    }
+    return f;
+}
+
+const char *dn_open_reason(int e) {
+    return e == EINVAL ? "not a regular file (a FIFO, device or socket)" : strerror(e);
+}
 
 int read_whole_file(const char *path, size_t max_bytes, const char *too_large, unsigned char **buf, size_t *len,
                     DnErr *err) {
-    FILE *f = fopen(path, "rb");
-    if (!f) return dn_fail(err, "%s: cannot open: %s", path, strerror(errno));
+    FILE *f = dn_fopen_regular(path, "rb");
+    if (!f) return dn_fail(err, "%s: cannot open: %s", path, dn_open_reason(errno));
     size_t cap = 1 << 16, n = 0;
     unsigned char *b = malloc(cap);
     for (;;) {

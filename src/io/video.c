@@ -66,13 +66,16 @@ static void writer_free(VideoWriter *vw) {
     free(vw);
 }
 
-/* Waits for ffmpeg; returns its exit status, or -1 if it was killed / wait failed. */
-static int wait_child(pid_t pid) {
+/* Waits for ffmpeg; returns its exit status, or -1 if it was killed (*sig: the
+ * signal, 0 for none) or the wait failed. */
+static int wait_child(pid_t pid, int *sig) {
     int status;
     pid_t r;
+    *sig = 0;
     do r = waitpid(pid, &status, 0);
     while (r < 0 && errno == EINTR);
     if (r < 0) return -1;
+    if (WIFSIGNALED(status)) *sig = WTERMSIG(status);
     return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
@@ -103,15 +106,25 @@ int video_open(VideoWriter **out, const char *path, int W, int H, int fps, DnErr
     }
     fcntl(sv[0], F_SETFD, FD_CLOEXEC);
     fcntl(sv[1], F_SETFD, FD_CLOEXEC); /* dup2 onto 0 clears it for the child's stdin */
-    char size[64], rate[32];
+    char size[64], rate[32], outarg[sizeof vw->tmp + 8];
     snprintf(size, sizeof size, "%dx%d", vw->W2, vw->H2);
     snprintf(rate, sizeof rate, "%d", fps);
+    /* file: so that a name with a colon or a leading '-' is a file, not a protocol or an option */
+    snprintf(outarg, sizeof outarg, "file:%s", vw->tmp);
     char *argv[] = {"ffmpeg", "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", size,
-                    "-r", rate, "-i", "-", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-crf", "18", vw->tmp, NULL};
+                    "-r", rate, "-i", "-", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-crf", "18", outarg, NULL};
     posix_spawn_file_actions_t fa;
     posix_spawn_file_actions_init(&fa);
     posix_spawn_file_actions_adddup2(&fa, sv[1], 0);
-    int rc = posix_spawn(&vw->pid, exe, &fa, NULL, argv, environ);
+    /* its own process group: a Ctrl-C at the terminal reaches us, and we stop
+     * ffmpeg (video_abort) or let it finish the file, rather than it dying
+     * half-way through the file on its own */
+    posix_spawnattr_t at;
+    posix_spawnattr_init(&at);
+    posix_spawnattr_setflags(&at, POSIX_SPAWN_SETPGROUP);
+    posix_spawnattr_setpgroup(&at, 0);
+    int rc = posix_spawn(&vw->pid, exe, &fa, &at, argv, environ);
+    posix_spawnattr_destroy(&at);
     posix_spawn_file_actions_destroy(&fa);
     close(sv[1]);
     vw->fd = sv[0];
@@ -153,10 +166,12 @@ int video_write_frame_f(VideoWriter *vw, const float *rgb, DnErr *err) {
 int video_close(VideoWriter *vw, DnErr *err) {
     close(vw->fd); /* end of stream: ffmpeg finishes the file and exits */
     vw->fd = -1;
-    int st = wait_child(vw->pid);
+    int sig, st = wait_child(vw->pid, &sig);
     int rc = 0;
     struct stat sb;
-    if (st != 0)
+    if (sig)
+        rc = dn_fail(err, "%s: ffmpeg was killed (signal %d)", vw->path, sig);
+    else if (st != 0)
         rc = dn_fail(err, "%s: ffmpeg failed (exit status %d)", vw->path, st);
     else if (stat(vw->tmp, &sb) != 0 || sb.st_size == 0)
         rc = dn_fail(err, "%s: ffmpeg wrote no file", vw->path);
@@ -172,7 +187,8 @@ void video_abort(VideoWriter *vw) {
     kill(vw->pid, SIGTERM);
     close(vw->fd);
     vw->fd = -1;
-    wait_child(vw->pid);
+    int sig;
+    wait_child(vw->pid, &sig);
     unlink(vw->tmp);
     writer_free(vw);
 }

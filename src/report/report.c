@@ -1,4 +1,5 @@
 #include "report.h"
+#include "../io/read_file.h"
 #include <dirent.h>
 #include <errno.h>
 #include <limits.h>
@@ -94,7 +95,7 @@ static int is_file(const char *p) {
     return stat(p, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0;
 }
 static char *read_all(const char *path, size_t *len) {
-    FILE *f = fopen(path, "rb");
+    FILE *f = dn_fopen_regular(path, "rb");
     if (!f) return NULL;
     Buf b = {0};
     char tmp[65536];
@@ -1134,8 +1135,8 @@ int report_write(const char *expdir, const Config *c, FILE *notes, ReportSummary
     char path[4400];
     if (!c) {
         snprintf(path, sizeof path, "%s/config.txt", expdir);
-        FILE *f = fopen(path, "r");
-        if (!f) return dn_fail(err, "%s: cannot read: %s", path, strerror(errno)), 2;
+        FILE *f = dn_fopen_regular(path, "r");
+        if (!f) return dn_fail(err, "%s: cannot read: %s", path, dn_open_reason(errno)), 2;
         fclose(f);
         config_defaults(&own);
         if (config_load_file(&own, path, NULL, err) != 0) return 2;

@@ -1,4 +1,5 @@
 #include "budget_clock.h"
+#include "../io/read_file.h"
 #include <errno.h>
 #include <stdio.h>
 #include <string.h>
@@ -6,7 +7,7 @@
 int budget_clock_read(const char *dir) {
     char path[4200], line[16] = {0};
     snprintf(path, sizeof path, "%s/%s", dir, BUDGET_CLOCK_FILE);
-    FILE *f = fopen(path, "r");
+    FILE *f = dn_fopen_regular(path, "r");
     if (!f) return -1;
     const int got = fgets(line, sizeof line, f) != NULL;
     fclose(f);

@@ -1,5 +1,6 @@
 /* Checkpoint files: the format is documented in checkpoint.h. */
 #include "checkpoint.h"
+#include "../io/read_file.h"
 #include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
@@ -189,8 +190,8 @@ static void fmt_shape(char *out, size_t n, int ndim, const uint64_t *shape) {
 }
 
 static int read_file(const char *path, unsigned char **buf, size_t *size, DnErr *err) {
-    FILE *f = fopen(path, "rb");
-    if (!f) return dn_fail(err, "ckpt %s: cannot open (%s)", path, strerror(errno));
+    FILE *f = dn_fopen_regular(path, "rb");
+    if (!f) return dn_fail(err, "ckpt %s: cannot open (%s)", path, dn_open_reason(errno));
     struct stat sb;
     if (fstat(fileno(f), &sb) != 0 || !S_ISREG(sb.st_mode)) {
         fclose(f);

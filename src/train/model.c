@@ -308,7 +308,7 @@ void model_note_unused_keys(const Config *c, FILE *f) {
     /* the mask's refinements act only with the mask */
     static const char *const ekeys[] = {"shake_edge_shape", "shake_edge_end"};
     if (c->shake_patches > 0 && !(c->shake_edge > 0))
-        note_unused(c, f, ekeys, sizeof ekeys / sizeof ekeys[0], "shake_edge 0", "they refine the unsharp mask");
+        note_unused(c, f, ekeys, sizeof ekeys / sizeof ekeys[0], "shake_edge 0", "settings of the unsharp mask, which is off");
     if (strcmp(c->backbone, "hash") != 0) return;
     /* what the hash backbone does instead: marches at march_step (no N_samples
      * strata, no lindisp), one field (no coarse network, loss or N_importance),

@@ -1,4 +1,5 @@
 #include "occ_file.h"
+#include "../io/read_file.h"
 #include "checkpoint.h"
 #include <dirent.h>
 #include <errno.h>
@@ -87,8 +88,8 @@ int occ_file_save(const char *path, const OccGrid *g, long long step, DnErr *err
 }
 
 int occ_file_load(const char *path, OccGrid *g, long long step, DnErr *err) {
-    FILE *f = fopen(path, "rb");
-    if (!f) return dn_fail(err, "%s: cannot open (%s)", path, strerror(errno));
+    FILE *f = dn_fopen_regular(path, "rb");
+    if (!f) return dn_fail(err, "%s: cannot open (%s)", path, dn_open_reason(errno));
     const size_t n = occgrid_state_size(g);
     unsigned char *buf = NULL;
     float *st = NULL;

@@ -1,4 +1,5 @@
 #include "resume.h"
+#include "../io/read_file.h"
 #include <dirent.h>
 #include <errno.h>
 #include <stdint.h>
@@ -10,7 +11,7 @@
 #include "occ_file.h"
 
 int ckpt_file_intact(const char *path) {
-    FILE *f = fopen(path, "rb");
+    FILE *f = dn_fopen_regular(path, "rb");
     if (!f) return 0;
     unsigned char buf[1 << 16];
     uint64_t h = 14695981039346656037ull;

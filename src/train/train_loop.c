@@ -1,4 +1,5 @@
 #include "train_loop.h"
+#include "../io/read_file.h"
 #include "thread_adapt.h"
 #include "shake_step.h"
 #include "../core/gemm.h"
@@ -179,7 +180,7 @@ static int write_config(const Experiment *e, const Config *c, DnErr *err) {
  * col, -1 when none. */
 static double drop_log_rows_after(const char *path, long long start, int col, long long *last_iter) {
     if (last_iter) *last_iter = -1;
-    FILE *in = fopen(path, "r");
+    FILE *in = dn_fopen_regular(path, "r");
     if (!in) return NAN;
     char tmp[2700], line[512];
     snprintf(tmp, sizeof tmp, "%s.tmp", path);
