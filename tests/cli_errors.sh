@@ -158,6 +158,14 @@ expect_err "eval usage" "usage" "$BIN" eval "$TMP/three"
 # a FIFO named like an image blocked the open for ever (expect_err's timeout: exit 124)
 mkdir -p "$TMP/fifo" && cp "$TMP/three/000.png" "$TMP/three/001.png" "$TMP/fifo/" && mkfifo "$TMP/fifo/002.png" &&
     expect_err "eval FIFO" "fifo/002.png.*not a regular file" "$BIN" eval "$TMP/three" "$TMP/fifo"
+# names numbered without zero padding pair a10 with 000: a one-line warning, exit 0
+mkdir -p "$TMP/nat" && for v in 2 3 10; do cp "$TMP/three/000.png" "$TMP/nat/a$v.png"; done
+"$BIN" eval "$TMP/nat" "$TMP/three" >"$TMP/stdout" 2>"$TMP/stderr"
+rc=$?
+[ $rc -eq 0 ] && [ "$(wc -l <"$TMP/stderr")" -eq 1 ] && grep -q "nat: a10.png sorts before a2.png.*paired by sorted name" "$TMP/stderr" &&
+    echo "ok   eval unpadded numbers: $(cat "$TMP/stderr")" || fail "eval unpadded numbers: status $rc: $(cat "$TMP/stderr")"
+"$BIN" eval "$TMP/three" "$TMP/three" >"$TMP/stdout" 2>"$TMP/stderr" && [ ! -s "$TMP/stderr" ] ||
+    fail "eval of equal names: a warning or an error: $(cat "$TMP/stderr")"
 # and as the config
 mkfifo "$TMP/fifo.txt" && expect_err "config FIFO" "fifo.txt.*not a regular file" "$BIN" train --config "$TMP/fifo.txt"
 

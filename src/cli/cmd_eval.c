@@ -1,4 +1,6 @@
 #include "cmd_eval.h"
+#include <ctype.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -15,6 +17,36 @@ static int load(const char *dir, const char *name, float **rgb, int *W, int *H) 
         return -1;
     }
     return 0;
+}
+
+/* strcmp with digit runs compared as numbers ("a2" < "a10") */
+static int natural_cmp(const char *a, const char *b) {
+    while (*a && *b) {
+        if (isdigit((unsigned char)*a) && isdigit((unsigned char)*b)) {
+            while (*a == '0') a++;
+            while (*b == '0') b++;
+            size_t na = 0, nb = 0;
+            while (isdigit((unsigned char)a[na])) na++;
+            while (isdigit((unsigned char)b[nb])) nb++;
+            if (na != nb) return na < nb ? -1 : 1;
+            const int c = strncmp(a, b, na);
+            if (c) return c;
+            a += na;
+            b += nb;
+        } else {
+            if (*a != *b) return (unsigned char)*a < (unsigned char)*b ? -1 : 1;
+            a++;
+            b++;
+        }
+    }
+    return *a ? 1 : *b ? -1 : 0;
+}
+
+/* the first name (of two in byte order) that comes later as numbers, or -1 */
+static int numbers_out_of_order(const ImageList *l) {
+    for (int i = 0; i + 1 < l->n; i++)
+        if (natural_cmp(l->names[i], l->names[i + 1]) > 0) return i;
+    return -1;
 }
 
 int cmd_eval(int argc, char **argv) {
@@ -44,6 +76,21 @@ int cmd_eval(int argc, char **argv) {
         fprintf(stderr, "deblur-nerf eval: %s has %d png/jpg images but %s has %d\n", da, la.n, db, lb.n);
         rc = 2;
     }
+    /* Pairs are by sorted name. Where the names differ, numbers written without
+     * zero padding (a2, a10) pair the wrong images: say so. */
+    int differ = 0;
+    for (int i = 0; rc == 0 && i < la.n; i++) differ |= strcmp(la.names[i], lb.names[i]) != 0;
+    for (int q = 0; rc == 0 && differ && q < 2; q++) {
+        const ImageList *l = q ? &lb : &la;
+        const int i = numbers_out_of_order(l);
+        if (i >= 0) {
+            fprintf(stderr,
+                    "deblur-nerf eval: warning: %s: %s sorts before %s, though its number is larger: images are "
+                    "paired by sorted name (pad the numbers with zeros)\n",
+                    q ? db : da, l->names[i], l->names[i + 1]);
+            break;
+        }
+    }
     /* Published means: Python sum of per-image values over their count, so the
      * PSNR mean is a float64 sum and the SSIM mean a float32 one. */
     double psnr_sum = 0, mse_sum = 0;
@@ -68,6 +115,13 @@ int cmd_eval(int argc, char **argv) {
              * range (2 unless it has no value below 0.5). */
             ImageMetrics m;
             image_metrics(b, a, Wa, Ha, &m);
+            if (!isfinite(m.ssim) || isnan(m.psnr)) { /* the metrics' work buffers (finite inputs) */
+                fprintf(stderr, "deblur-nerf eval: %s/%s: out of memory for the metrics\n", da, la.names[i]);
+                rc = 1;
+                free(a);
+                free(b);
+                break;
+            }
             if (!header) {
                 printf("%-32s %10s %9s %6s\n", "image", "PSNR", "SSIM", "LPIPS");
                 header = 1;
