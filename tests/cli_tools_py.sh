@@ -94,6 +94,17 @@ PY
 ) && ok "shake_photos.py --poses --images: $out" || fail "shake_photos.py --poses --images: $out"
 out=$("$PY3" "$SRC/tools/shake_photos.py" "$T/shk_in" "$T/shk2" --poses "$T/shk_in/none.npy" 2>&1); st=$?
 one_line_error "shake_photos.py, a missing --poses" "$T/shk_in/none.npy: not found" "$out" $st
+SHK_ARGS="--poses $T/shk_in/p/poses_bounds.npy --images $T/shk_in/imgs --len 4 8 --hold 2 --subframes 8"
+out=$("$PY3" "$SRC/tools/shake_photos.py" "$T/shk_in" "$T/shk3" $SHK_ARGS --hold 0 2>&1); st=$?
+one_line_error "shake_photos.py --hold 0" "--hold 0: must be at least 1" "$out" $st
+# an image too small for the crop: one line, and neither OUT nor its partial folder left
+out=$("$PY3" "$SRC/tools/shake_photos.py" "$T/shk_in" "$T/shk3" $SHK_ARGS --crop 500 2>&1); st=$?
+one_line_error "shake_photos.py --crop 500" "too small for --crop 500" "$out" $st
+ls -d "$T"/shk3* >/dev/null 2>&1 && fail "shake_photos.py --crop 500 left $(ls -d "$T"/shk3*)"
+out=$("$PY3" "$SRC/tools/shake_photos.py" "$T/shk_in" "$T/shk" $SHK_ARGS --crop 16 2>&1); st=$?
+one_line_error "shake_photos.py into a full folder" "$T/shk: folder is not empty (use --force to replace it)" "$out" $st
+out=$("$PY3" "$SRC/tools/perturb_poses.py" "$T/scene/motion" "$T/scene/motion" 2>&1); st=$?
+one_line_error "perturb_poses.py OUT = SCENE" "is SCENE itself" "$out" $st
 # a python3 without numpy (a numpy that fails to import first on the path): the tools say what they need
 mkdir -p "$T/nonumpy/numpy" && echo 'raise ImportError("no numpy here")' > "$T/nonumpy/numpy/__init__.py"
 for tool in tools/shake_photos.py tools/perturb_poses.py tools/blender/true_paths.py tools/blender/compare_paths.py \

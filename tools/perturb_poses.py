@@ -28,10 +28,19 @@ def main():
     ap.add_argument('--rot', type=float, default=0.002); ap.add_argument('--trans', type=float, default=0.01)
     ap.add_argument('--hold', type=int, default=8); ap.add_argument('--seed', type=int, default=12345)
     a = ap.parse_args()
+    if a.hold < 1:
+        sys.exit('--hold %d: must be at least 1' % a.hold)
     src = os.path.join(a.scene, 'poses_bounds.npy')
     if not os.path.isfile(src):
         sys.exit('%s: not found' % src)
-    pb = np.load(src)
+    if os.path.isdir(a.out) and os.path.samefile(a.out, a.scene):
+        sys.exit('%s: is SCENE itself (its poses_bounds.npy would be overwritten)' % a.out)
+    try:
+        pb = np.load(src)
+    except (OSError, ValueError) as e:
+        sys.exit('%s: not a .npy array (%s)' % (src, str(e).splitlines()[0] if str(e) else type(e).__name__))
+    if pb.ndim != 2 or pb.shape[1] != 17:
+        sys.exit('%s: shape %s, not views x 17 (poses_bounds.npy)' % (src, pb.shape))
     rng = np.random.default_rng(a.seed)
     for i in range(pb.shape[0]):
         if i % a.hold == 0:
@@ -42,7 +51,9 @@ def main():
         P[:, 3] += t
         pb[i, :15] = P.reshape(-1)
     os.makedirs(a.out, exist_ok=True)
-    np.save(os.path.join(a.out, 'poses_bounds.npy'), pb)
+    dst = os.path.join(a.out, 'poses_bounds.npy')
+    np.save(dst + '.tmp.npy', pb)  # renamed into place: never half-written
+    os.replace(dst + '.tmp.npy', dst)
     for name in os.listdir(a.scene):
         if name.startswith('images') or name.startswith('hold'):
             dst = os.path.join(a.out, name)

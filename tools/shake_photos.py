@@ -24,11 +24,12 @@ Writes (the layout of make_blur_scene.py's scenes, which deblur-nerf reads):
                                 sub-frame times, its streak length in px (null: sharp)
 Usage: shake_photos.py SCENE OUT [--factor 8] [--len 12 30] [--crop 32] [--hold 8]
                        [--subframes 64] [--seed 7] [--pose_at middle|mean]
-                       [--poses FILE] [--images DIR]
-SCENE holds poses_bounds.npy and images_F (F = --factor; images for 1); --poses and --images
+                       [--poses FILE] [--images DIR] [--force]
+OUT is written beside itself and moved into place when complete; an OUT that is a folder
+with files in it is replaced only with --force. SCENE holds poses_bounds.npy and images_F (F = --factor; images for 1); --poses and --images
 take them from elsewhere (room1: the motion poses, the sharp_all renders).
 Needs python3-numpy only (PNG read and written here)."""
-import argparse, json, math, os, struct, sys, zlib
+import argparse, json, math, os, shutil, struct, sys, zlib
 try:
     import numpy as np
 except ImportError:  # e.g. a pyenv python3 first on PATH; Debian's python3-numpy serves /usr/bin/python3
@@ -165,7 +166,15 @@ def main():
                     help="where the given pose lies on each path: its middle in time, or its time average")
     ap.add_argument('--poses', help='poses_bounds.npy to use instead of SCENE/poses_bounds.npy')
     ap.add_argument('--images', help='folder of sharp PNGs to use instead of SCENE/images_F')
+    ap.add_argument('--force', action='store_true', help='replace OUT if it is a folder that is not empty')
     a = ap.parse_args()
+    for bad, what in ((a.hold < 1, '--hold %d: must be at least 1' % a.hold),
+                      (a.subframes < 1, '--subframes %d: must be at least 1' % a.subframes),
+                      (a.crop < 0, '--crop %d: must be at least 0' % a.crop),
+                      (a.factor < 0, '--factor %d: must be at least 0' % a.factor),
+                      (not 0 <= a.len[0] <= a.len[1], '--len %g %g: must be 0 <= MIN <= MAX' % tuple(a.len))):
+        if bad:
+            sys.exit(what)
     src = a.poses or os.path.join(a.scene, 'poses_bounds.npy')
     imgdir = a.images or os.path.join(a.scene, 'images_%d' % a.factor if a.factor > 1 else 'images')
     if not os.path.isfile(src):
@@ -173,12 +182,41 @@ def main():
     if not os.path.isdir(imgdir):
         sys.exit('%s: not found' % imgdir)
     names = sorted(f for f in os.listdir(imgdir) if f.lower().endswith('.png'))
-    pb = np.load(src)
+    try:
+        pb = np.load(src)
+    except (OSError, ValueError) as e:
+        sys.exit('%s: not a .npy array (%s)' % (src, str(e).splitlines()[0] if str(e) else type(e).__name__))
+    if pb.ndim != 2 or pb.shape[1] != 17:
+        sys.exit('%s: shape %s, not views x 17 (poses_bounds.npy)' % (src, pb.shape))
     if len(names) != pb.shape[0]:
         sys.exit('%s: %d images for %d poses' % (imgdir, len(names), pb.shape[0]))
+    out = os.path.abspath(a.out)
+    if os.path.exists(out) and not os.path.isdir(out):
+        sys.exit('%s: exists and is not a folder' % out)
+    if os.path.isdir(out) and os.listdir(out) and not a.force:
+        sys.exit('%s: folder is not empty (use --force to replace it)' % out)
+    if not os.path.isdir(os.path.dirname(out)):
+        sys.exit('%s: parent folder does not exist' % os.path.dirname(out))
+    # written beside OUT and moved into place at the end: OUT is never half-written
+    tmp = out + '.partial-%d' % os.getpid()
+    try:
+        write_scene(a, src, imgdir, names, pb, tmp)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = None
+    if os.path.isdir(out):
+        old = out + '.old-%d' % os.getpid()
+        os.rename(out, old)
+    os.rename(tmp, out)
+    if old:
+        shutil.rmtree(old)
+
+
+def write_scene(a, src, imgdir, names, pb, out):
     rng = np.random.default_rng(a.seed)
-    mot, sharp = os.path.join(a.out, 'motion', 'images_1'), os.path.join(a.out, 'sharp_all', 'images_1')
-    os.makedirs(mot, exist_ok=True); os.makedirs(sharp, exist_ok=True)
+    mot, sharp = os.path.join(out, 'motion', 'images_1'), os.path.join(out, 'sharp_all', 'images_1')
+    os.makedirs(mot); os.makedirs(sharp)
     meta = {'source': os.path.abspath(a.scene), 'poses': os.path.abspath(src), 'images': os.path.abspath(imgdir),
             'factor': a.factor, 'crop': a.crop, 'hold': a.hold,
             'subframes': a.subframes, 'seed': a.seed, 'len_px': a.len, 'roll': a.roll,
@@ -187,6 +225,8 @@ def main():
     for i, name in enumerate(names):
         img = read_png(os.path.join(imgdir, name))
         H, W, _ = img.shape
+        if 2 * a.crop >= min(H, W):
+            sys.exit('%s: %dx%d, too small for --crop %d' % (os.path.join(imgdir, name), W, H, a.crop))
         f = pb[i, 14] * W / pb[i, 9]  # focal in this folder's pixels (hwf is the full size)
         K = np.array([[f, 0, (W - 1) / 2.0], [0, f, (H - 1) / 2.0], [0, 0, 1]])
         Kinv = np.linalg.inv(K)
@@ -227,9 +267,9 @@ def main():
     for i in range(pb2.shape[0]):
         f = pb[i, 14] * W / pb[i, 9]
         pb2[i, 4], pb2[i, 9], pb2[i, 14] = Hc, Wc, f
-    np.save(os.path.join(a.out, 'motion', 'poses_bounds.npy'), pb2)
-    open(os.path.join(a.out, 'motion', 'hold=%d' % a.hold), 'w').close()
-    with open(os.path.join(a.out, 'render_meta.json'), 'w') as fo:
+    np.save(os.path.join(out, 'motion', 'poses_bounds.npy'), pb2)
+    open(os.path.join(out, 'motion', 'hold=%d' % a.hold), 'w').close()
+    with open(os.path.join(out, 'render_meta.json'), 'w') as fo:
         json.dump(meta, fo, indent=1)
     print('%s: %d views, %dx%d, every %d-th sharp' % (a.out, len(names), Wc, Hc, a.hold))
 
