@@ -143,12 +143,16 @@ rc=$?
     ok "--factor larger than the photos: exit 2 before COLMAP runs" || fail "--factor 9 on 8x6 photos: exit $rc: $(cat "$TMP/f.err")"
 PATH="$TMP/fake_fail:$PATH" TMPDIR="$TMP" "$BIN" colmap "$TMP/photos" "$TMP/fail_scene" >"$TMP/f.out" 2>"$TMP/f.err"
 rc=$?
-kept=$(sed -n "s/^deblur-nerf colmap: colmap's output is in //p" "$TMP/f.err")
-[ $rc -eq 1 ] && [ "$(wc -l <"$TMP/f.err")" -eq 2 ] && grep -q 'colmap exhaustive_matcher failed (exit status 3)' "$TMP/f.err" &&
+kept=$(sed -n "s/^deblur-nerf colmap: colmap exhaustive_matcher failed (exit status 3); colmap's output is in //p" "$TMP/f.err")
+[ $rc -eq 1 ] && cli_one_line "$TMP/f.err" &&
     [ -n "$kept" ] && grep -q '/colmap exhaustive_matcher ' "$kept" && ! grep -q '/colmap mapper ' "$kept" &&
     [ ! -e "$TMP/fail_scene" ] && ! ls -A "$TMP" | grep -q '^\.fail_scene' &&
-    ok "colmap failing: exit 1, the error and where its log was kept; no scene, no temporary folder" ||
+    ok "colmap failing: exit 1, one line: the error and where its log was kept; no scene, no temporary folder" ||
     fail "pipeline with a failing colmap: exit $rc: $(cat "$TMP/f.err")"
+PATH="$TMP/fake_ok:$PATH" "$BIN" colmap "$TMP/photos" "$TMP/no_such_dir/scene" >"$TMP/f.out" 2>"$TMP/f.err"
+rc=$?
+[ $rc -eq 2 ] && cli_one_line "$TMP/f.err" && grep -q "no_such_dir/scene: cannot create a temporary folder beside it" "$TMP/f.err" &&
+    ok "a scene folder whose parent is missing: exit 2" || fail "a scene under a missing folder: exit $rc: $(cat "$TMP/f.err")"
 
 # --compare-poses by image name: scenes cut from the demo's 34 poses, a view
 # left out on one side or the other (rows of a float64 .npy are 136 bytes after

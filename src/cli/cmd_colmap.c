@@ -208,8 +208,10 @@ static int run_pipeline(const Opts *o) {
     } else {
         rc = colmap_pipeline_run(&p, kept_log, sizeof kept_log, &err);
     }
-    if (rc && err.msg[0]) fprintf(stderr, PFX "%s\n", err.msg);
-    if (kept_log[0]) fprintf(stderr, PFX "colmap's output is in %s\n", kept_log);
+    /* one line: the error, and where colmap's log was kept (its folder is gone) */
+    if (rc && err.msg[0] && kept_log[0]) fprintf(stderr, PFX "%s; colmap's output is in %s\n", err.msg, kept_log);
+    else if (rc && err.msg[0]) fprintf(stderr, PFX "%s\n", err.msg);
+    else if (kept_log[0]) fprintf(stderr, PFX "colmap's output is in %s\n", kept_log);
     return rc;
 }
 

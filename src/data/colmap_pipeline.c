@@ -62,8 +62,9 @@ static int run_tool(char *const *argv, int logfd, const char *what, const char *
     }
     if (!WIFEXITED(st) || WEXITSTATUS(st) != 0) {
         printf("failed\n");
-        if (WIFEXITED(st)) return dn_fail(err, "colmap %s failed (exit status %d); see %s", what, WEXITSTATUS(st), logpath);
-        return dn_fail(err, "colmap %s was killed by signal %d; see %s", what, WTERMSIG(st), logpath);
+        /* the log's folder is removed: the caller names where the log was kept */
+        if (WIFEXITED(st)) return dn_fail(err, "colmap %s failed (exit status %d)", what, WEXITSTATUS(st));
+        return dn_fail(err, "colmap %s was killed by signal %d", what, WTERMSIG(st));
     }
     printf("%.1f s\n", dn_wall_s() - t0);
     return 0;
@@ -250,9 +251,10 @@ int colmap_pipeline_run(const ColmapPipelineOptions *o, char *kept_log, size_t c
 
     char tmp[4200], sparse[4300], log[4300], db[4300];
     if (scene_temp_beside(o->scene_dir, tmp, sizeof tmp)) {
-        dn_fail(err, "%s: cannot create a temporary folder beside it: %s", o->scene_dir, strerror(errno));
+        const int e = errno; /* a missing or unwritable parent folder is the user's to fix */
+        dn_fail(err, "%s: cannot create a temporary folder beside it: %s", o->scene_dir, strerror(e));
         free_names(photos, nph);
-        return 1;
+        return e == ENOENT || e == ENOTDIR || e == EACCES || e == EROFS ? 2 : 1;
     }
     snprintf(sparse, sizeof sparse, "%s/sparse", tmp);
     snprintf(log, sizeof log, "%s/colmap.log", tmp);

@@ -67,8 +67,9 @@ int colmap_video_run(const ColmapVideoOptions *o, char *kept_log, size_t cap, Dn
      * keeps copies of the registered ones */
     char frames[4200];
     if (scene_temp_beside(o->colmap.scene_dir, frames, sizeof frames)) {
-        dn_fail(err, "%s: cannot create a temporary folder beside it: %s", o->colmap.scene_dir, strerror(errno));
-        return 1;
+        const int e = errno; /* a missing or unwritable parent folder is the user's to fix */
+        dn_fail(err, "%s: cannot create a temporary folder beside it: %s", o->colmap.scene_dir, strerror(e));
+        return e == ENOENT || e == ENOTDIR || e == EACCES || e == EROFS ? 2 : 1;
     }
     InterruptScope intr; /* a read from ffmpeg returns on Ctrl-C and we clean up */
     interrupt_catch(&intr);
