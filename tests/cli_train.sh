@@ -32,6 +32,10 @@ grep -q '^blur       27 of 34 views marked likely blurry (< 0.50 x the median of
 grep -q "^settings   --config configs/room1_motion.txt --datadir $SCENE --factor 2 --kernel_type motion .*--config configs/handheld_shake.txt --datadir $SCENE --factor 2\$" \
     "$TMP/info.out" && [ -f "$SRC/configs/handheld_shake.txt" ] && [ -f "$SRC/configs/room1_motion.txt" ] ||
     { fail "info: expected the motion settings line, naming configs that exist:"; grep settings "$TMP/info.out"; }
+# a datadir with a space and a quote: the printed commands quote it so that they can be pasted
+Q="$TMP/it's a scene" && ln -s "$SCENE" "$Q" && "$BIN" info --config "$CFG" --datadir "$Q" >"$TMP/infoq.out" 2>&1 &&
+    grep -qF -- "--datadir '$TMP/it'\''s a scene' --factor 2 --kernel_type motion" "$TMP/infoq.out" ||
+    { fail "info: the datadir with a quote is not quoted:"; grep settings "$TMP/infoq.out"; }
 
 # --- train ------------------------------------------------------------------
 t0=$(date +%s.%N)

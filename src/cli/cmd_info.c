@@ -10,6 +10,26 @@
 #include "args.h"
 #include "commands.h"
 
+/* s as one shell word, for the commands it prints: as is when it holds only
+ * safe characters, else in single quotes (a ' as '\'') */
+static const char *shell_word(const char *s, char *out, size_t cap) {
+    if (*s && strspn(s, "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_./-:+=,@%") == strlen(s))
+        return s;
+    size_t n = 0;
+    if (n < cap) out[n++] = '\'';
+    for (; *s && n + 5 < cap; s++) {
+        if (*s == '\'') {
+            memcpy(out + n, "'\\''", 4);
+            n += 4;
+        } else {
+            out[n++] = *s;
+        }
+    }
+    if (n + 1 < cap) out[n++] = '\'';
+    out[n < cap ? n : cap - 1] = 0;
+    return out;
+}
+
 static int is_dir(const char *dir, const char *sub) {
     char p[4200];
     snprintf(p, sizeof p, "%s/%s", dir, sub);
@@ -211,17 +231,18 @@ int cmd_info(int argc, char **argv) {
     printf("bounds     %.4f .. %.4f (after rescaling)\n", bmin, bmax);
     int nv;
     double nratio;
+    char qd[4 * CFG_STR + 3]; /* the datadir as a shell word */
     if (llff_near_outlier(&s, &nv, &nratio))
         printf("bounds     view %d's near bound is %.2f x the median view's; the smallest sets the NDC scale, so the "
                "scene fills only the far end of its depth range (a stray 3-D point?). A COLMAP model converted by "
                "LLFF's imgs2poses.py or an older deblur-nerf: `deblur-nerf colmap --convert SPARSE_DIR %s` leaves out "
                "the 2-view points (in views that 20 or more 3-view points see)\n",
-               nv, nratio, c.datadir);
+               nv, nratio, shell_word(c.datadir, qd, sizeof qd));
     printf("test views");
     for (int i = 0; i < s.n_test; i++) printf(" %d", s.i_test[i]);
     printf("  (llffhold %d)\ntrain      %d views\n", lo.llffhold, s.n_train);
-    char scene_args[CFG_STR + 64];
-    snprintf(scene_args, sizeof scene_args, "--datadir %s --factor %d", c.datadir, c.factor);
+    char scene_args[sizeof qd + 64];
+    snprintf(scene_args, sizeof scene_args, "--datadir %s --factor %d", shell_word(c.datadir, qd, sizeof qd), c.factor);
     int rc2 = print_blur(&s, scene_args);
     scene_free(&s);
     return rc2;
