@@ -166,6 +166,10 @@ rc=$?
     echo "ok   eval unpadded numbers: $(cat "$TMP/stderr")" || fail "eval unpadded numbers: status $rc: $(cat "$TMP/stderr")"
 "$BIN" eval "$TMP/three" "$TMP/three" >"$TMP/stdout" 2>"$TMP/stderr" && [ ! -s "$TMP/stderr" ] ||
     fail "eval of equal names: a warning or an error: $(cat "$TMP/stderr")"
+# both unpadded alike (b2 b3 b10 against a2 a3 a10): the pairs are right, no warning
+mkdir -p "$TMP/nat2" && for v in 2 3 10; do cp "$TMP/three/000.png" "$TMP/nat2/b$v.png"; done
+"$BIN" eval "$TMP/nat" "$TMP/nat2" >"$TMP/stdout" 2>"$TMP/stderr" && [ ! -s "$TMP/stderr" ] ||
+    fail "eval of two folders unpadded alike: a warning or an error: $(cat "$TMP/stderr")"
 # and as the config
 mkfifo "$TMP/fifo.txt" && expect_err "config FIFO" "fifo.txt.*not a regular file" "$BIN" train --config "$TMP/fifo.txt"
 

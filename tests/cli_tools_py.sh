@@ -103,6 +103,9 @@ one_line_error "shake_photos.py --crop 500" "too small for --crop 500" "$out" $s
 ls -d "$T"/shk3* >/dev/null 2>&1 && fail "shake_photos.py --crop 500 left $(ls -d "$T"/shk3*)"
 out=$("$PY3" "$SRC/tools/shake_photos.py" "$T/shk_in" "$T/shk" $SHK_ARGS --crop 16 2>&1); st=$?
 one_line_error "shake_photos.py into a full folder" "$T/shk: folder is not empty (use --force to replace it)" "$out" $st
+out=$("$PY3" "$SRC/tools/shake_photos.py" "$T/shk_in" "$T/shk_in" $SHK_ARGS --crop 16 --force 2>&1); st=$?
+one_line_error "shake_photos.py --force into its own input" "$T/shk_in: holds the input" "$out" $st
+[ -d "$T/shk_in/imgs" ] || fail "shake_photos.py --force into its own input: the input is gone"
 out=$("$PY3" "$SRC/tools/perturb_poses.py" "$T/scene/motion" "$T/scene/motion" 2>&1); st=$?
 one_line_error "perturb_poses.py OUT = SCENE" "is SCENE itself" "$out" $st
 # a python3 without numpy (a numpy that fails to import first on the path): the tools say what they need

@@ -197,6 +197,10 @@ def main():
         sys.exit('%s: folder is not empty (use --force to replace it)' % out)
     if not os.path.isdir(os.path.dirname(out)):
         sys.exit('%s: parent folder does not exist' % os.path.dirname(out))
+    real_out = os.path.realpath(out)
+    for what in (a.scene, src, imgdir):  # --force replaces OUT: never the inputs with it
+        if os.path.commonpath([os.path.realpath(what), real_out]) == real_out:
+            sys.exit('%s: holds the input %s (it would be replaced)' % (out, what))
     # written beside OUT and moved into place at the end: OUT is never half-written
     tmp = out + '.partial-%d' % os.getpid()
     try:
@@ -205,11 +209,18 @@ def main():
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     old = None
-    if os.path.isdir(out):
+    if os.path.lexists(out):
         old = out + '.old-%d' % os.getpid()
         os.rename(out, old)
-    os.rename(tmp, out)
-    if old:
+    try:
+        os.rename(tmp, out)
+    except OSError:
+        if old:
+            os.rename(old, out)  # the previous OUT back
+        raise
+    if old and os.path.islink(old):
+        os.unlink(old)  # a link to a folder: the link goes, not what it points to
+    elif old:
         shutil.rmtree(old)
 
 

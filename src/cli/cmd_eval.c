@@ -49,6 +49,33 @@ static int numbers_out_of_order(const ImageList *l) {
     return -1;
 }
 
+static char **g_names; /* qsort's context */
+static int cmp_natural_idx(const void *a, const void *b) {
+    return natural_cmp(g_names[*(const int *)a], g_names[*(const int *)b]);
+}
+
+/* rank[i]: the place of name i (byte order) in numeric order; 0, or -1 out of memory */
+static int natural_ranks(const ImageList *l, int *rank) {
+    int *idx = malloc(sizeof(int) * (size_t)(l->n > 0 ? l->n : 1));
+    if (!idx) return -1;
+    for (int i = 0; i < l->n; i++) idx[i] = i;
+    g_names = l->names;
+    qsort(idx, (size_t)l->n, sizeof *idx, cmp_natural_idx);
+    for (int r = 0; r < l->n; r++) rank[idx[r]] = r;
+    free(idx);
+    return 0;
+}
+
+/* Whether pairing by numeric order would pair other images than byte order does */
+static int pairs_differ_as_numbers(const ImageList *la, const ImageList *lb) {
+    int *ra = malloc(sizeof(int) * (size_t)la->n), *rb = malloc(sizeof(int) * (size_t)la->n), differ = 0;
+    if (ra && rb && natural_ranks(la, ra) == 0 && natural_ranks(lb, rb) == 0)
+        for (int i = 0; i < la->n && !differ; i++) differ = ra[i] != rb[i];
+    free(ra);
+    free(rb);
+    return differ;
+}
+
 int cmd_eval(int argc, char **argv) {
     int s = (argc > 1 && !strcmp(argv[1], "eval")) ? 2 : 1;
     if (argc - s != 2) {
@@ -76,11 +103,10 @@ int cmd_eval(int argc, char **argv) {
         fprintf(stderr, "deblur-nerf eval: %s has %d png/jpg images but %s has %d\n", da, la.n, db, lb.n);
         rc = 2;
     }
-    /* Pairs are by sorted name. Where the names differ, numbers written without
-     * zero padding (a2, a10) pair the wrong images: say so. */
-    int differ = 0;
-    for (int i = 0; rc == 0 && i < la.n; i++) differ |= strcmp(la.names[i], lb.names[i]) != 0;
-    for (int q = 0; rc == 0 && differ && q < 2; q++) {
+    /* Pairs are by sorted name. Where numbers written without zero padding (a2,
+     * a10) would pair other images in numeric order, say so. */
+    const int differ = rc == 0 && la.n > 1 && pairs_differ_as_numbers(&la, &lb);
+    for (int q = 0; differ && q < 2; q++) {
         const ImageList *l = q ? &lb : &la;
         const int i = numbers_out_of_order(l);
         if (i >= 0) {

@@ -8,9 +8,13 @@
 #include <unistd.h>
 
 FILE *dn_fopen_regular(const char *path, const char *mode) {
-    const int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    struct stat st; /* the type first: opening some devices does something */
+    if (stat(path, &st) == 0 && !S_ISREG(st.st_mode)) {
+        errno = S_ISDIR(st.st_mode) ? EISDIR : EINVAL;
+        return NULL;
+    }
+    const int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC | O_NOCTTY);
     if (fd < 0) return NULL;
-    struct stat st;
     int e = 0;
     if (fstat(fd, &st) != 0) e = errno;
     else if (S_ISDIR(st.st_mode)) e = EISDIR;

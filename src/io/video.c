@@ -121,7 +121,13 @@ int video_open(VideoWriter **out, const char *path, int W, int H, int fps, DnErr
      * half-way through the file on its own */
     posix_spawnattr_t at;
     posix_spawnattr_init(&at);
-    posix_spawnattr_setflags(&at, POSIX_SPAWN_SETPGROUP);
+    /* a background group that writes an error to the terminal under `stty tostop`
+     * would be stopped by SIGTTOU (and we would wait for ever): blocked, the write goes through */
+    sigset_t mask;
+    sigprocmask(SIG_BLOCK, NULL, &mask);
+    sigaddset(&mask, SIGTTOU);
+    posix_spawnattr_setsigmask(&at, &mask);
+    posix_spawnattr_setflags(&at, POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSIGMASK);
     posix_spawnattr_setpgroup(&at, 0);
     int rc = posix_spawn(&vw->pid, exe, &fa, &at, argv, environ);
     posix_spawnattr_destroy(&at);

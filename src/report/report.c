@@ -130,7 +130,7 @@ static int write_atomic(const char *path, const char *const *data, const size_t 
 static int copy_file(const char *src, const char *dst, DnErr *err) {
     size_t n;
     char *d = read_all(src, &n);
-    if (!d) return dn_fail(err, "%s: cannot read: %s", src, strerror(errno));
+    if (!d) return dn_fail(err, "%s: cannot read: %s", src, dn_open_reason(errno));
     const char *pc[1] = {d};
     int rc = write_atomic(dst, pc, &n, 1, err);
     free(d);

@@ -27,7 +27,8 @@ int make_dirs(const char *path, DnErr *err) {
     if (mkdir(tmp, 0755) != 0 && errno != EEXIST) return dn_fail(err, "%s: cannot create directory: %s", tmp, strerror(errno));
     /* an existing file of that name is no folder: say so here, not at the first write into it */
     struct stat st;
-    if (stat(tmp, &st) != 0 || !S_ISDIR(st.st_mode)) return dn_fail(err, "%s: exists and is not a directory", tmp);
+    if (stat(tmp, &st) != 0) return dn_fail(err, "%s: cannot create directory: %s", tmp, strerror(errno)); /* a dangling link */
+    if (!S_ISDIR(st.st_mode)) return dn_fail(err, "%s: exists and is not a directory", tmp);
     return 0;
 }
 
