@@ -19,10 +19,10 @@ stbinc=$(for d in /usr/include/stb /usr/local/include/stb /usr/include; do [ -f 
 cflags="-std=c11 -g -O1 -D_POSIX_C_SOURCE=200809L -fsanitize=fuzzer,address,undefined
         -fno-sanitize-recover=undefined -fno-omit-frame-pointer -Wall -Wno-unused-parameter -I$stbinc"
 # The numeric sources (checkpoint, params, adam) as the program builds them: float.
-ckpt_src="src/train/checkpoint.c src/train/adam.c src/core/params.c src/core/err.c"
+ckpt_src="src/train/checkpoint.c src/train/adam.c src/core/params.c src/core/err.c src/io/read_file.c"
 declare -A src=(
-  [npy]="fuzz/fuzz_npy.c src/io/npy.c src/core/err.c"
-  [config]="fuzz/fuzz_config.c src/io/config.c src/core/err.c"
+  [npy]="fuzz/fuzz_npy.c src/io/npy.c src/io/read_file.c src/core/err.c"
+  [config]="fuzz/fuzz_config.c src/io/config.c src/io/read_file.c src/core/err.c"
   [image]="fuzz/fuzz_image.c fuzz/stb_impl.c src/io/image.c src/io/read_file.c src/core/err.c"
   [checkpoint]="fuzz/fuzz_checkpoint.c $ckpt_src"
 )
