@@ -432,8 +432,9 @@ int train_step_shake(Model *m, const Cameras *cam, const ShakeImages *im, long l
     if (aux_w > 0) w->path_loss += aux_w * aux;
     const MotionBlur *mb = &m->blur.motion;
     const size_t nm = shape ? motion_param_count(mb) : 0;
-    real *gkeep = w->gm, *gplace = w->gm + nm, *gshape = w->gm + 2 * nm, *gzero = w->gm + 3 * nm;
+    real *gkeep = NULL, *gplace = NULL, *gshape = NULL, *gzero = NULL;
     if (shape) { /* the render's own path gradient, for the paths' time averages */
+        gkeep = w->gm, gplace = w->gm + nm, gshape = w->gm + 2 * nm, gzero = w->gm + 3 * nm;
         motion_grad_get(mb, G, gkeep);
         memset(gzero, 0, sizeof(real) * nm);
         motion_grad_put(mb, gzero, G);
