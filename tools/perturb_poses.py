@@ -11,6 +11,8 @@ try:
     import numpy as np
 except ImportError:  # e.g. a pyenv python3 first on PATH; Debian's python3-numpy serves /usr/bin/python3
     sys.exit(f"{sys.argv[0]}: needs numpy (apt-get install python3-numpy, then run it with /usr/bin/python3)")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from poses_bounds import load_poses_bounds  # noqa: E402
 
 
 def rodrigues(w):
@@ -35,12 +37,7 @@ def main():
         sys.exit('%s: not found' % src)
     if os.path.isdir(a.out) and os.path.samefile(a.out, a.scene):
         sys.exit('%s: is SCENE itself (its poses_bounds.npy would be overwritten)' % a.out)
-    try:
-        pb = np.load(src)
-    except (OSError, ValueError) as e:
-        sys.exit('%s: not a .npy array (%s)' % (src, str(e).splitlines()[0] if str(e) else type(e).__name__))
-    if pb.ndim != 2 or pb.shape[1] != 17:
-        sys.exit('%s: shape %s, not views x 17 (poses_bounds.npy)' % (src, pb.shape))
+    pb = load_poses_bounds(src)
     rng = np.random.default_rng(a.seed)
     for i in range(pb.shape[0]):
         if i % a.hold == 0:
