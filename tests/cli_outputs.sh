@@ -74,6 +74,9 @@ fi
 
 # --- render --path: colour-mapped depth; no ffmpeg on PATH: PNG frames, exit 0 ----
 P=$EXP/renderonly_path_000004
+# what an earlier render of more views, with ffmpeg, left there: the render replaces it
+mkdir -p "$P"
+for f in 120.png 120_depth.png 999.png video.mp4 video_depth.mp4 notes.txt; do echo old >"$P/$f"; done
 PATH= "$BIN" render $ARGS --path --render_factor 10 >"$TMP/p0.out" 2>"$TMP/p0.err"
 rc=$?
 if [ $rc -ne 0 ]; then
@@ -83,9 +86,13 @@ else
     nd=$(ls "$P" | grep -c '^[0-9][0-9][0-9]_depth\.png$')
     [ "$n" -eq 120 ] && [ "$nd" -eq 120 ] || fail "render --path wrote $n colour and $nd depth frames, expected 120 each"
     [ "$(png_type "$P/000_depth.png")" = 2 ] || fail "000_depth.png is not colour-mapped (RGB)"
-    [ -e "$P/video.mp4" ] && fail "video.mp4 written without ffmpeg on PATH"
+    [ -e "$P/video.mp4" ] && fail "video.mp4 written or an old one kept without ffmpeg on PATH"
+    for f in 120.png 120_depth.png 999.png video_depth.mp4; do
+        [ -e "$P/$f" ] && fail "the earlier render's $f is still in $P"
+    done
+    [ -s "$P/notes.txt" ] || fail "render --path removed a file that is not its own (notes.txt)"
     [ "$(grep -c 'ffmpeg not found' "$TMP/p0.out")" -eq 1 ] || fail "expected one 'ffmpeg not found' note: $(cat "$TMP/p0.out")"
-    [ $FAILS -eq 0 ] && ok "render --path without ffmpeg: 120 PNG frames + colour depth, one note, exit 0"
+    [ $FAILS -eq 0 ] && ok "render --path without ffmpeg: 120 PNG frames + colour depth, an earlier render's extra frames and videos removed, one note, exit 0"
 fi
 
 # --- with ffmpeg: video.mp4 and video_depth.mp4 -------------------------------

@@ -5,6 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <dirent.h>
+#include <unistd.h>
 #include <cJSON.h>
 #include "../core/clock.h"
 #include "../data/blender.h"
@@ -152,9 +154,44 @@ static void views_video_frame(VideoWriter **vw, const float *rgb, const char *na
     }
 }
 
-static void views_video_close(VideoWriter *vw, const char *name) {
+/* 1 when the video was written */
+static int views_video_close(VideoWriter *vw, const char *name) {
     DnErr verr;
-    if (vw && video_close(vw, &verr) != 0) fprintf(stderr, "Note: no %s: %s\n", name, verr.msg);
+    if (!vw) return 0;
+    if (video_close(vw, &verr) == 0) return 1;
+    fprintf(stderr, "Note: no %s: %s\n", name, verr.msg);
+    return 0;
+}
+
+/* A finished render replaces what an earlier render left in its folder: frames
+ * numbered from n on (a render of more views) and a video that this one did not
+ * write (fewer than 2 frames, or no ffmpeg now), which the report would show
+ * beside the new frames. Only our own names: NNN.png, NNN_depth.png, the two videos. */
+static void remove_stale_outputs(const char *outdir, int n, int sequence, int wrote, int wrote_depth) {
+    DIR *dir = opendir(outdir);
+    if (!dir) return;
+    struct dirent *de;
+    char path[2600];
+    while ((de = readdir(dir))) {
+        const char *s = de->d_name;
+        size_t k = 0;
+        while (s[k] >= '0' && s[k] <= '9') k++;
+        if (k < 3 || k > 9 || (strcmp(s + k, ".png") != 0 && strcmp(s + k, "_depth.png") != 0)) continue;
+        if (atol(s) < n) continue;
+        snprintf(path, sizeof path, "%s/%s", outdir, s);
+        struct stat st;
+        if (lstat(path, &st) == 0 && S_ISREG(st.st_mode)) unlink(path);
+    }
+    closedir(dir);
+    if (!sequence) return; /* only the sequence renders write videos */
+    const char *vids[2] = {"video.mp4", "video_depth.mp4"};
+    const int kept[2] = {wrote, wrote_depth};
+    for (int i = 0; i < 2; i++) {
+        if (kept[i]) continue;
+        snprintf(path, sizeof path, "%s/%s", outdir, vids[i]);
+        struct stat st;
+        if (lstat(path, &st) == 0 && S_ISREG(st.st_mode)) unlink(path);
+    }
 }
 
 int experiment_render_views(Experiment *e, const double *poses, int n, const char *outdir, int save_depth,
@@ -219,8 +256,9 @@ int experiment_render_views(Experiment *e, const double *poses, int n, const cha
         video_abort(vw);
         video_abort(vd);
     } else {
-        views_video_close(vw, "video.mp4");
-        views_video_close(vd, "video_depth.mp4");
+        const int wrote = views_video_close(vw, "video.mp4");
+        const int wrote_d = views_video_close(vd, "video_depth.mp4");
+        if (outdir) remove_stale_outputs(outdir, n, depth_on, wrote, wrote_d);
         if (no_ffmpeg) printf("Note: ffmpeg not found: kept the PNG frames in %s, no video.mp4\n", outdir);
     }
     free(rgb);
