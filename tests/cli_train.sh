@@ -109,6 +109,7 @@ else
 fi
 
 # --- render --test: the same pixels as the training's test render ----------
+cp "$EXP/test_metrics.json" "$TMP/train_metrics.json"
 t0=$(date +%s.%N)
 "$BIN" render --config "$EXP/config.txt" --test >"$TMP/rt.out" 2>"$TMP/rt.err"
 rc=$?
@@ -123,7 +124,11 @@ else
     m1=$(grep -E '^ +mean ' "$TMP/train.out" | awk '{print $2, $3}')
     m2=$(grep -E '^ +mean ' "$TMP/rt.out" | awk '{print $2, $3}')
     [ -n "$m1" ] && [ "$m1" = "$m2" ] || fail "render --test mean '$m2' differs from training's '$m1'"
-    [ "$(grep -c '^iter4: ' "$EXP/test_metrics.txt")" -eq 2 ] || fail "render --test did not append to test_metrics.txt"
+    [ "$(grep -c '^iter4: ' "$EXP/test_metrics.txt")" -eq 1 ] || fail "render --test wrote into the run's test_metrics.txt"
+    cmp -s "$TMP/train_metrics.json" "$EXP/test_metrics.json" || fail "render --test replaced the run's test_metrics.json"
+    grep -q '^iter4: ' "$EXP/renderonly_test_000004/test_metrics.txt" 2>/dev/null &&
+        grep -q '"mean_psnr"' "$EXP/renderonly_test_000004/test_metrics.json" 2>/dev/null ||
+        fail "render --test: no test_metrics.txt / .json in renderonly_test_000004"
     [ $FAILS -eq 0 ] && ok "render --test reproduces the training's test views byte for byte (mean $m2)"
 fi
 

@@ -241,7 +241,9 @@ int cmd_render(int argc, char **argv) {
         snprintf(dir, sizeof dir, "%s/renderonly_test_%06lld", e.dir, (long long)st.step);
         printf("Rendering the %d held-out views from %s -> %s\n", e.scene.n_test, ck, dir);
         fflush(stdout);
-        rc = experiment_eval_test(&e, st.step, dir, NULL, NULL, &err);
+        /* its metrics beside its views: the run's test_metrics are the training's record
+         * (a render of an older checkpoint, or with other sampling keys, must not replace them) */
+        rc = experiment_eval_test(&e, st.step, dir, dir, NULL, NULL, &err);
     }
     const int sig = rc == EXPERIMENT_INTERRUPTED ? train_signals_pending() : 0;
     train_signals_restore();

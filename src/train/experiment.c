@@ -268,8 +268,8 @@ int experiment_render_views(Experiment *e, const double *poses, int n, const cha
     return rc;
 }
 
-int experiment_eval_test(Experiment *e, long long iter, const char *outdir, double *mean_psnr, double *mean_ssim,
-                         DnErr *err) {
+int experiment_eval_test(Experiment *e, long long iter, const char *outdir, const char *metrics_dir, double *mean_psnr,
+                         double *mean_ssim, DnErr *err) {
     const Scene *s = &e->scene;
     const int H = s->H, W = s->W, nt = s->n_test;
     if (nt == 0) return dn_fail(err, "%s: the scene has no held-out views", e->cfg.datadir);
@@ -314,7 +314,8 @@ int experiment_eval_test(Experiment *e, long long iter, const char *outdir, doub
         cJSON_AddNullToObject(root, "lpips");
         cJSON_AddItemToObject(root, "views", views);
         char path[2600], tmp[2700];
-        snprintf(path, sizeof path, "%s/test_metrics.txt", e->dir);
+        const char *md = metrics_dir ? metrics_dir : e->dir;
+        snprintf(path, sizeof path, "%s/test_metrics.txt", md);
         FILE *f = fopen(path, "a");
         if (!f) {
             rc = dn_fail(err, "%s: cannot write: %s", path, strerror(errno));
@@ -322,7 +323,7 @@ int experiment_eval_test(Experiment *e, long long iter, const char *outdir, doub
             fprintf(f, "iter%lld: MSE:%.8f PSNR:%.8f SSIM:%.8f LPIPS:n/a\n", iter, sm, sp, ss);
             fclose(f);
         }
-        snprintf(path, sizeof path, "%s/test_metrics.json", e->dir);
+        snprintf(path, sizeof path, "%s/test_metrics.json", md);
         snprintf(tmp, sizeof tmp, "%s.tmp", path);
         char *js = cJSON_Print(root);
         f = fopen(tmp, "w");

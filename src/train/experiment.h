@@ -34,10 +34,11 @@ int experiment_render_views(Experiment *e, const double *poses, int n, const cha
                             float *rgb_out, int quiet, DnErr *err);
 
 /* Renders the held-out views, writes outdir/NNN.png and appends the metrics to
- * dir/test_metrics.txt and writes dir/test_metrics.json; prints the table.
+ * metrics_dir/test_metrics.txt and writes metrics_dir/test_metrics.json (NULL:
+ * the experiment's folder, the training's own record); prints the table.
  * 0, -1, or EXPERIMENT_INTERRUPTED (as experiment_render_views; no metrics then). */
-int experiment_eval_test(Experiment *e, long long iter, const char *outdir, double *mean_psnr, double *mean_ssim,
-                         DnErr *err);
+int experiment_eval_test(Experiment *e, long long iter, const char *outdir, const char *metrics_dir, double *mean_psnr,
+                         double *mean_ssim, DnErr *err);
 
 /* mkdir -p. */
 /* 0 when the split leaves training views; else -1, err naming the datadir and llffhold */

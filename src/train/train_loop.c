@@ -734,7 +734,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             end_bar(&bar_shown);
             double ps, ss;
             printf("Test views after %.1f minutes of training (iteration %lld)\n", train_time / 60.0, iter);
-            if ((rc = experiment_eval_test(&e, iter, NULL, &ps, &ss, err)) != 0) {
+            if ((rc = experiment_eval_test(&e, iter, NULL, NULL, &ps, &ss, err)) != 0) {
                 RENDER_FAILED(rc, iter);
                 break;
             }
@@ -758,7 +758,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
             snprintf(dir, sizeof dir, "%s/testset_%06lld", e.dir, iter);
             printf("Test views at iteration %lld -> %s\n", iter, dir);
             double ps, ss;
-            if ((rc = experiment_eval_test(&e, iter, dir, &ps, &ss, err)) != 0) {
+            if ((rc = experiment_eval_test(&e, iter, dir, NULL, &ps, &ss, err)) != 0) {
                 RENDER_FAILED(rc, iter);
                 break;
             }
@@ -790,7 +790,7 @@ int train_run(const Config *c, const TrainOptions *o, DnErr *err) {
         if (access(last_png, F_OK) != 0) {
             printf("Test views at iteration %lld (not rendered by the run that reached it) -> %s\n", start, dir);
             double ps = 0, ss = 0;
-            if ((rc = experiment_eval_test(&e, start, dir, &ps, &ss, err)) != 0) RENDER_FAILED(rc, start);
+            if ((rc = experiment_eval_test(&e, start, dir, NULL, &ps, &ss, err)) != 0) RENDER_FAILED(rc, start);
 #undef RENDER_FAILED
             /* the run's last row, which the interrupted run did not write (only with
              * the training time from the checkpoint, and not twice) */
