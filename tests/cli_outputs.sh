@@ -72,6 +72,18 @@ else
     [ $FAILS -eq 0 ] && ok "render --multipoints 1: 5 points + weights, blend, sharp, blurry ($(grep -Eo 'PSNR [0-9.]+ dB' "$TMP/m.out"))"
 fi
 
+# --- an output folder that cannot be made (a file of its name): one line, exit 2, as train ---
+rm -rf "$EXP/multipoints_000004" # checked above
+touch "$EXP/renderonly_test_000004" "$EXP/multipoints_000004"
+for how in "--test" "--multipoints 1"; do
+    "$BIN" render $ARGS $how >"$TMP/ro.out" 2>"$TMP/ro.err"
+    rc=$?
+    [ $rc -eq 2 ] && [ "$(wc -l <"$TMP/ro.err")" -eq 1 ] && grep -q 'not a directory' "$TMP/ro.err" ||
+        fail "render $how into a file: exit $rc, stderr: $(cat "$TMP/ro.err")"
+done
+rm -f "$EXP/renderonly_test_000004" "$EXP/multipoints_000004"
+[ $FAILS -eq 0 ] && ok "render --test / --multipoints: an output folder that is a file: one line, exit 2"
+
 # --- render --path: colour-mapped depth; no ffmpeg on PATH: PNG frames, exit 0 ----
 P=$EXP/renderonly_path_000004
 # what an earlier render of more views, with ffmpeg, left there: the render replaces it

@@ -62,8 +62,8 @@ static int render_kernels(Experiment *e, long long step, int kview, int grid, in
                     s->W, s->H, scale, (double)s->W * scale * s->H * scale, (long)IMAGE_MAX_PIXELS, fix);
             return 2;
         }
-        if (make_dirs(dir, err) != 0 ||
-            kernel_picture(&e->model, &cam, s->images + (size_t)kview * 3 * s->H * s->W, kview, grid, scale, png,
+        if (make_dirs(dir, err) != 0) return 2; /* as train: an output folder it cannot make is exit 2 */
+        if (kernel_picture(&e->model, &cam, s->images + (size_t)kview * 3 * s->H * s->W, kview, grid, scale, png,
                            csv, err) != 0)
             return 1;
         printf("Kernels of view %d (%s) at %dx%d pixels, %d points each, drawn %dx: %s (numbers: %s)\n", kview,
@@ -78,7 +78,7 @@ static int render_kernels(Experiment *e, long long step, int kview, int grid, in
                dir);
         fflush(stdout);
         double psnr;
-        if (make_dirs(dir, err) != 0) return 1;
+        if (make_dirs(dir, err) != 0) return 2;
         int rc = kernel_multipoints(&e->model, &cam, s->images + (size_t)mview * 3 * s->H * s->W, mview, dir,
                                     train_signals_pending, &psnr, err);
         if (rc == KV_STOPPED) {
@@ -209,6 +209,12 @@ int cmd_render(int argc, char **argv) {
         }
     } else if (set[1]) {
         snprintf(dir, sizeof dir, "%s/renderonly_path_%06lld", e.dir, (long long)st.step);
+        if (make_dirs(dir, &err) != 0) { /* as train: an output folder it cannot make is exit 2 */
+            fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
+            train_signals_restore();
+            experiment_close(&e);
+            return 2;
+        }
         /* render_factor > 0: a downscaled preview (published: H // f, W // f).
          * Unlike the published render_path, which keeps K and so renders the
          * top-left crop, K is scaled too. The NDC mapping stays the training
@@ -239,6 +245,12 @@ int cmd_render(int argc, char **argv) {
             return 2;
         }
         snprintf(dir, sizeof dir, "%s/renderonly_test_%06lld", e.dir, (long long)st.step);
+        if (make_dirs(dir, &err) != 0) { /* as train: an output folder it cannot make is exit 2 */
+            fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
+            train_signals_restore();
+            experiment_close(&e);
+            return 2;
+        }
         printf("Rendering the %d held-out views from %s -> %s\n", e.scene.n_test, ck, dir);
         fflush(stdout);
         /* its metrics beside its views: the run's test_metrics are the training's record
