@@ -73,22 +73,22 @@ else
 fi
 
 # --- an output folder that cannot be made (a file of its name): one line, exit 2, as train ---
-rm -rf "$EXP/multipoints_000004" # checked above
-touch "$EXP/renderonly_test_000004" "$EXP/multipoints_000004"
-for how in "--test" "--multipoints 1"; do
+rm -rf "$EXP/multipoints_000004" "$EXP/kernels_000004" # checked above
+touch "$EXP/renderonly_test_000004" "$EXP/renderonly_path_000004" "$EXP/multipoints_000004" "$EXP/kernels_000004"
+for how in "--test" "--path --render_factor 10" "--multipoints 1" "--kernels 1 --kernel_grid 4"; do
     "$BIN" render $ARGS $how >"$TMP/ro.out" 2>"$TMP/ro.err"
     rc=$?
     [ $rc -eq 2 ] && [ "$(wc -l <"$TMP/ro.err")" -eq 1 ] && grep -q 'not a directory' "$TMP/ro.err" ||
         fail "render $how into a file: exit $rc, stderr: $(cat "$TMP/ro.err")"
 done
-rm -f "$EXP/renderonly_test_000004" "$EXP/multipoints_000004"
-[ $FAILS -eq 0 ] && ok "render --test / --multipoints: an output folder that is a file: one line, exit 2"
+rm -f "$EXP/renderonly_test_000004" "$EXP/renderonly_path_000004" "$EXP/multipoints_000004" "$EXP/kernels_000004"
+[ $FAILS -eq 0 ] && ok "render --test / --path / --multipoints / --kernels: an output folder that is a file: one line, exit 2"
 
 # --- render --path: colour-mapped depth; no ffmpeg on PATH: PNG frames, exit 0 ----
 P=$EXP/renderonly_path_000004
 # what an earlier render of more views, with ffmpeg, left there: the render replaces it
 mkdir -p "$P"
-for f in 120.png 120_depth.png 999.png video.mp4 video_depth.mp4 notes.txt; do echo old >"$P/$f"; done
+for f in 120.png 120_depth.png 999.png video.mp4 video_depth.mp4 video.mp4.tmp.mp4 notes.txt; do echo old >"$P/$f"; done
 PATH= "$BIN" render $ARGS --path --render_factor 10 >"$TMP/p0.out" 2>"$TMP/p0.err"
 rc=$?
 if [ $rc -ne 0 ]; then
@@ -99,7 +99,7 @@ else
     [ "$n" -eq 120 ] && [ "$nd" -eq 120 ] || fail "render --path wrote $n colour and $nd depth frames, expected 120 each"
     [ "$(png_type "$P/000_depth.png")" = 2 ] || fail "000_depth.png is not colour-mapped (RGB)"
     [ -e "$P/video.mp4" ] && fail "video.mp4 written or an old one kept without ffmpeg on PATH"
-    for f in 120.png 120_depth.png 999.png video_depth.mp4; do
+    for f in 120.png 120_depth.png 999.png video_depth.mp4 video.mp4.tmp.mp4; do
         [ -e "$P/$f" ] && fail "the earlier render's $f is still in $P"
     done
     [ -s "$P/notes.txt" ] || fail "render --path removed a file that is not its own (notes.txt)"

@@ -197,7 +197,7 @@ if [ -s "$CK" ]; then
         n=$(npng "$RD")
         [ $RC -eq 143 ] && [ $DT -le $LIMIT ] && [ "$n" -ge 1 ] && [ "$n" -lt 5 ] && whole_pngs "$RD" &&
             [ "$(wc -l <"$TMP/rr.err")" -eq 1 ] && grep -q "interrupted by SIGTERM after $n of 5 views" "$TMP/rr.err" &&
-            [ ! -e "$RB/$E/test_metrics.json" ] &&
+            [ ! -e "$RD/test_metrics.json" ] && [ ! -e "$RD/test_metrics.txt" ] &&
             ok "render --test, SIGTERM: exit 143 after $DT ms, $n of 5 whole views: $(cat "$TMP/rr.err")" ||
             fail "render --test, SIGTERM: status $RC after $DT ms (want 143, <= $LIMIT), $n views: $(head -c 300 "$TMP/rr.err")"
     else

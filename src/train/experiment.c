@@ -184,9 +184,10 @@ static void remove_stale_outputs(const char *outdir, int n, int sequence, int wr
     }
     closedir(dir);
     if (!sequence) return; /* only the sequence renders write videos */
-    const char *vids[2] = {"video.mp4", "video_depth.mp4"};
-    const int kept[2] = {wrote, wrote_depth};
-    for (int i = 0; i < 2; i++) {
+    /* and the temporaries of a render killed with SIGKILL (video_close renames or removes its own) */
+    const char *vids[4] = {"video.mp4", "video_depth.mp4", "video.mp4.tmp.mp4", "video_depth.mp4.tmp.mp4"};
+    const int kept[4] = {wrote, wrote_depth, 0, 0};
+    for (int i = 0; i < 4; i++) {
         if (kept[i]) continue;
         snprintf(path, sizeof path, "%s/%s", outdir, vids[i]);
         struct stat st;

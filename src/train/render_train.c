@@ -115,7 +115,7 @@ int experiment_render_train(Experiment *e, long long iter, const char *gt_dir, c
     if (rc == 0 && nv == 0 && experiment_need_train_views(e, err) != 0) rc = RENDER_TRAIN_BAD_INPUT;
     if (rc == 0) {
         fs_rm_rf(tmp); /* left by a run that was killed */
-        if (make_dirs(tmp, err) != 0) rc = -1;
+        if (make_dirs(tmp, err) != 0) rc = RENDER_TRAIN_BAD_INPUT; /* exit 2, as every render's output folder */
     }
     if (rc == 0) {
         if (gt)
