@@ -95,23 +95,25 @@ run "$TMP/shake-late" shake-late $HASH --kernel_type ${SHAKE0//:/ } --shake_ever
         ok "shake_start_at's default 0.2: the shake-patch steps start at iteration 3; the report says so (and the fade)" ||
         fail "shake_start_at 0.2: no start at iteration 3 or not in the report: $(grep -m1 "shake-patch" "$TMP/shake-late.out")"; }
 # configs/handheld_shake.txt is configs/room1_motion.txt with the motion settings of its
-# comments (the runs that README's figures come from), a finer proposal grid and the fading edge mask: the same key lines but the DSK's and
+# comments (the runs that README's figures come from), a finer proposal grid, the fading edge mask and 24 field samples
+# per ray (64 at test time): the same key lines but the DSK's and
 # the motion model's, and the same checkpoint, bit for bit, in a small run
 hh_keys() { # the key lines of a config, without its name, data and DSK architecture, sorted
     grep -v -E '^[[:space:]]*(#|$)' "$1" | grep -v -E '^(expname|datadir|kernel_(type|ptnum|random_hwindow|random_mode|img_embed|rand_embed|spatial_embed|depth_embed|num_hidden|num_wide|shortcut|spatialvariant_trans))\b' | sort
 }
-{ hh_keys "$SRC/configs/room1_motion.txt"
+{ hh_keys "$SRC/configs/room1_motion.txt" | grep -v '^prop_fine = '
     printf '%s\n' "kernel_type = motion" "motion_ctrl = 8" "motion_samples = 4" motion_jitter "shake_patches = 8" \
-        "prop_finest_res = 256" "shake_edge = 0.4" "shake_edge_end = 0.6"; } |
+        "prop_finest_res = 256" "shake_edge = 0.4" "shake_edge_end = 0.6" "prop_fine = 24" "render_prop_fine = 64"; } |
     sort >"$TMP/hh_want" && grep -v -E '^[[:space:]]*(#|$)' "$SRC/configs/handheld_shake.txt" | grep -v -E '^(expname|datadir)\b' |
     sort | diff "$TMP/hh_want" - >"$TMP/hh_diff" &&
-    ok "configs/handheld_shake.txt: room1_motion.txt's keys + kernel_type motion, ctrl 8, 4 + jitter, shake patches 8, proposal grid 256, the fading mask" ||
+    ok "configs/handheld_shake.txt: room1_motion.txt's keys + kernel_type motion, ctrl 8, 4 + jitter, shake patches 8, proposal grid 256, the fading mask, 24 samples per ray (64 at test time)" ||
     fail "configs/handheld_shake.txt: its keys are not room1_motion.txt's + the motion settings: $(cat "$TMP/hh_diff")"
+# (HASHNET marches: render_prop_fine, which needs the proposal sampler, back to 0)
 TINYNET="$HASHNET --N_iters 10 --i_weights 10 --i_testset 1000
-         --datadir $SRC/demo/room1_motion --factor 2 --N_rand 32 --kernel_start_iter 2 --llffhold 100"
+         --datadir $SRC/demo/room1_motion --factor 2 --N_rand 32 --kernel_start_iter 2 --llffhold 100 --render_prop_fine 0"
 if ! "$BIN" train --config "$SRC/configs/room1_motion.txt" $TINYNET --kernel_type motion --motion_ctrl 8 \
     --motion_samples 4 --motion_jitter --shake_patches 8 --prop_finest_res 256 --shake_edge 0.4 --shake_edge_end 0.6 \
-    --basedir "$TMP/hh" --expname a >"$TMP/hh_a.out" 2>&1; then
+    --prop_fine 24 --basedir "$TMP/hh" --expname a >"$TMP/hh_a.out" 2>&1; then
     fail "room1_motion.txt with the motion settings: $(tail -n 1 "$TMP/hh_a.out")"
 elif "$BIN" train --config "$SRC/configs/handheld_shake.txt" $TINYNET --basedir "$TMP/hh" --expname b \
     >"$TMP/hh_b.out" 2>&1 && grep -q "shake-patch steps from here on" "$TMP/hh_b.out" &&
