@@ -93,6 +93,17 @@ static int render_kernels(Experiment *e, long long step, int kview, int grid, in
     return 0;
 }
 
+/* As train: an output folder that cannot be made is one line and exit 2
+ * (1: refused, the signals restored and the experiment closed). */
+static int out_dir_refused(Experiment *e, const char *dir) {
+    DnErr err;
+    if (make_dirs(dir, &err) == 0) return 0;
+    fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
+    train_signals_restore();
+    experiment_close(e);
+    return 1;
+}
+
 int cmd_render(int argc, char **argv) {
     Config c;
     DnErr err;
@@ -209,12 +220,7 @@ int cmd_render(int argc, char **argv) {
         }
     } else if (set[1]) {
         snprintf(dir, sizeof dir, "%s/renderonly_path_%06lld", e.dir, (long long)st.step);
-        if (make_dirs(dir, &err) != 0) { /* as train: an output folder it cannot make is exit 2 */
-            fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
-            train_signals_restore();
-            experiment_close(&e);
-            return 2;
-        }
+        if (out_dir_refused(&e, dir)) return 2;
         /* render_factor > 0: a downscaled preview (published: H // f, W // f).
          * Unlike the published render_path, which keeps K and so renders the
          * top-left crop, K is scaled too. The NDC mapping stays the training
@@ -245,12 +251,7 @@ int cmd_render(int argc, char **argv) {
             return 2;
         }
         snprintf(dir, sizeof dir, "%s/renderonly_test_%06lld", e.dir, (long long)st.step);
-        if (make_dirs(dir, &err) != 0) { /* as train: an output folder it cannot make is exit 2 */
-            fprintf(stderr, "deblur-nerf render: %s\n", err.msg);
-            train_signals_restore();
-            experiment_close(&e);
-            return 2;
-        }
+        if (out_dir_refused(&e, dir)) return 2;
         printf("Rendering the %d held-out views from %s -> %s\n", e.scene.n_test, ck, dir);
         fflush(stdout);
         /* its metrics beside its views: the run's test_metrics are the training's record

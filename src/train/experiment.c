@@ -163,6 +163,12 @@ static int views_video_close(VideoWriter *vw, const char *name) {
     return 0;
 }
 
+/* a user's link or folder of that name stays */
+static void unlink_regular(const char *path) {
+    struct stat st;
+    if (lstat(path, &st) == 0 && S_ISREG(st.st_mode)) unlink(path);
+}
+
 /* A finished render replaces what an earlier render left in its folder: frames
  * numbered from n on (a render of more views) and a video that this one did not
  * write (fewer than 2 frames, or no ffmpeg now), which the report would show
@@ -179,8 +185,7 @@ static void remove_stale_outputs(const char *outdir, int n, int sequence, int wr
         if (k < 3 || k > 9 || (strcmp(s + k, ".png") != 0 && strcmp(s + k, "_depth.png") != 0)) continue;
         if (atol(s) < n) continue;
         snprintf(path, sizeof path, "%s/%s", outdir, s);
-        struct stat st;
-        if (lstat(path, &st) == 0 && S_ISREG(st.st_mode)) unlink(path);
+        unlink_regular(path);
     }
     closedir(dir);
     if (!sequence) return; /* only the sequence renders write videos */
@@ -190,8 +195,7 @@ static void remove_stale_outputs(const char *outdir, int n, int sequence, int wr
     for (int i = 0; i < 4; i++) {
         if (kept[i]) continue;
         snprintf(path, sizeof path, "%s/%s", outdir, vids[i]);
-        struct stat st;
-        if (lstat(path, &st) == 0 && S_ISREG(st.st_mode)) unlink(path);
+        unlink_regular(path);
     }
 }
 
